@@ -1,0 +1,263 @@
+"""An embedded CAN hub: a minimal socketcand (rawmode) server on loopback that fans frames out.
+
+For machines without a kernel CAN stack. Nodes join it with python-can's built-in ``socketcand``
+interface (``interface=socketcand, channel=hil0, host=127.0.0.1, port=29536``), so the same nodes
+run unchanged on ``socketcan vcan0`` or a real adapter. Every frame a client sends is delivered to
+every *other* client that opened the same channel, like a CAN bus (the sender gets no echo).
+
+Protocol subset (socketcand rawmode): server ``< hi >``; client ``< open CH >`` -> ``< ok >``;
+client ``< rawmode >`` -> ``< ok >``; client ``< send ID DLC B0 .. Bn >``; server to the others
+``< frame ID SECS.USECS HEXDATA >``. The hub binds to 127.0.0.1 only.
+
+Run it on its own with ``can-hub`` (or ``python -m dbc.hub``), or embed it with :class:`Hub`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ipaddress
+import selectors
+import socket
+import sys
+import threading
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+DEFAULT_HOST = "127.0.0.1"
+DEFAULT_PORT = 29536
+DEFAULT_CHANNEL = "hil0"
+
+
+@dataclass
+class _Client:
+    sock: socket.socket
+    state: str = "open"  # open -> rawmode -> raw
+    channel: str = ""
+    inbuf: bytearray = field(default_factory=bytearray)
+    outbuf: bytearray = field(default_factory=bytearray)
+
+
+class Hub:
+    """socketcand-compatible fan-out server on loopback.
+
+    :param port: TCP port; 0 picks a free one (see :attr:`port` after :meth:`start`).
+    :param host: must be a loopback address.
+    :raises ValueError: for a non-loopback ``host``.
+    """
+
+    def __init__(self, port: int = DEFAULT_PORT, host: str = DEFAULT_HOST) -> None:
+        if not ipaddress.ip_address(host).is_loopback:
+            raise ValueError(f"hub host: expected a loopback address (127.0.0.0/8 or ::1), but got {host}")
+        self._host = host
+        self._requested_port = port
+        self._selector = selectors.DefaultSelector()
+        self._clients: dict[socket.socket, _Client] = {}
+        self._server: socket.socket | None = None
+        self._thread: threading.Thread | None = None
+        self._stop = threading.Event()
+        self._wake_r, self._wake_w = socket.socketpair()
+        self.frames_forwarded = 0
+        self.port = port
+
+    # -- life cycle ------------------------------------------------------------------------------
+    def start(self) -> Hub:
+        """Bind, listen and serve in a background thread; returns self."""
+        self.bind()
+        self._thread = threading.Thread(target=self.serve_forever, name="can-hub", daemon=True)
+        self._thread.start()
+        return self
+
+    def bind(self) -> None:
+        family = socket.AF_INET6 if ":" in self._host else socket.AF_INET
+        server = socket.socket(family, socket.SOCK_STREAM)
+        server.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            server.bind((self._host, self._requested_port))
+        except OSError as exc:
+            server.close()
+            raise OSError(
+                f"hub: cannot listen on {self._host}:{self._requested_port}: {exc.strerror}"
+            ) from exc
+        server.listen(16)
+        server.setblocking(False)
+        self._server = server
+        self.port = server.getsockname()[1]
+        self._selector.register(server, selectors.EVENT_READ, "accept")
+        self._selector.register(self._wake_r, selectors.EVENT_READ, "wake")
+
+    def stop(self) -> None:
+        """Stop serving and close every socket (idempotent)."""
+        self._stop.set()
+        try:
+            self._wake_w.send(b"x")
+        except OSError:
+            pass
+        if self._thread is not None and self._thread is not threading.current_thread():
+            self._thread.join(timeout=2.0)
+            self._thread = None
+
+    def __enter__(self) -> Hub:
+        return self.start()
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+    # -- the loop ------------------------------------------------------------------------------
+    def serve_forever(self) -> None:
+        try:
+            while not self._stop.is_set():
+                for key, events in self._selector.select(timeout=0.5):
+                    if key.data == "accept":
+                        self._accept()
+                    elif key.data == "wake":
+                        self._wake_r.recv(64)
+                    else:
+                        client = self._clients.get(key.fileobj)  # type: ignore[arg-type]
+                        if client is None:
+                            continue
+                        if events & selectors.EVENT_READ:
+                            self._read(client)
+                        if events & selectors.EVENT_WRITE and client.sock in self._clients:
+                            self._flush(client)
+        finally:
+            self._close_all()
+
+    def _close_all(self) -> None:
+        for client in list(self._clients.values()):
+            self._drop(client)
+        if self._server is not None:
+            try:
+                self._selector.unregister(self._server)
+            except (KeyError, ValueError):
+                pass
+            self._server.close()
+            self._server = None
+        self._selector.close()
+        self._wake_r.close()
+        self._wake_w.close()
+
+    def _accept(self) -> None:
+        assert self._server is not None
+        try:
+            sock, _ = self._server.accept()
+        except BlockingIOError:
+            return
+        sock.setblocking(False)
+        sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        client = _Client(sock)
+        self._clients[sock] = client
+        self._selector.register(sock, selectors.EVENT_READ, "client")
+        self._queue(client, b"< hi >")
+
+    def _drop(self, client: _Client) -> None:
+        self._clients.pop(client.sock, None)
+        try:
+            self._selector.unregister(client.sock)
+        except (KeyError, ValueError):
+            pass
+        client.sock.close()
+
+    def _read(self, client: _Client) -> None:
+        try:
+            data = client.sock.recv(65536)
+        except (BlockingIOError, InterruptedError):
+            return
+        except OSError:
+            data = b""
+        if not data:
+            self._drop(client)
+            return
+        client.inbuf += data
+        while True:
+            start = client.inbuf.find(b"<")
+            end = client.inbuf.find(b">", start + 1) if start >= 0 else -1
+            if start < 0 or end < 0:
+                if start < 0:
+                    client.inbuf.clear()
+                break
+            command = bytes(client.inbuf[start + 1 : end]).split()
+            del client.inbuf[: end + 1]
+            self._handle(client, command)
+            if client.sock not in self._clients:
+                return
+
+    def _handle(self, client: _Client, command: list[bytes]) -> None:
+        if not command:
+            return
+        verb = command[0]
+        if client.state == "open" and verb == b"open" and len(command) == 2:
+            client.channel = command[1].decode("ascii", "replace")
+            client.state = "rawmode"
+            self._queue(client, b"< ok >")
+        elif client.state == "rawmode" and verb == b"rawmode":
+            client.state = "raw"
+            self._queue(client, b"< ok >")
+        elif client.state == "raw" and verb == b"send" and len(command) >= 3:
+            self._forward(client, command)
+        else:
+            self._queue(client, b"< error unexpected command >")
+
+    def _forward(self, sender: _Client, command: list[bytes]) -> None:
+        try:
+            can_id = command[1]
+            dlc = int(command[2], 16)
+            payload = b"".join(b"%02X" % int(b, 16) for b in command[3 : 3 + dlc])
+        except ValueError:
+            self._queue(sender, b"< error bad frame >")
+            return
+        now = time.time()
+        frame = b"< frame %s %d.%06d %s >" % (can_id.upper(), int(now), int((now % 1) * 1e6), payload)
+        self.frames_forwarded += 1
+        for client in list(self._clients.values()):
+            if client is not sender and client.state == "raw" and client.channel == sender.channel:
+                self._queue(client, frame)
+
+    def _queue(self, client: _Client, data: bytes) -> None:
+        flushing = bool(client.outbuf)
+        client.outbuf += data
+        if not flushing:
+            self._flush(client)
+
+    def _flush(self, client: _Client) -> None:
+        try:
+            sent = client.sock.send(client.outbuf)
+        except (BlockingIOError, InterruptedError):
+            sent = 0
+        except OSError:
+            self._drop(client)
+            return
+        del client.outbuf[:sent]
+        events = selectors.EVENT_READ | (selectors.EVENT_WRITE if client.outbuf else 0)
+        try:
+            self._selector.modify(client.sock, events, "client")
+        except (KeyError, ValueError):
+            pass
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``can-hub``: serve the embedded hub until interrupted."""
+    parser = argparse.ArgumentParser(prog="can-hub", description=__doc__.splitlines()[0])
+    parser.add_argument("--port", type=int, default=DEFAULT_PORT, help=f"TCP port (default {DEFAULT_PORT})")
+    parser.add_argument("--host", default=DEFAULT_HOST, help="loopback address to bind (default 127.0.0.1)")
+    args = parser.parse_args(argv)
+    try:
+        hub = Hub(args.port, args.host)
+        hub.bind()
+    except (ValueError, OSError) as exc:
+        sys.stderr.write(f"error: {exc}\n")
+        return 2 if isinstance(exc, ValueError) else 1
+    sys.stderr.write(
+        f"can-hub: serving socketcand rawmode on {args.host}:{hub.port}; join with "
+        f"--interface socketcand --channel {DEFAULT_CHANNEL} --bus-kwargs host={args.host} port={hub.port}\n"
+    )
+    try:
+        hub.serve_forever()
+    except KeyboardInterrupt:
+        pass
+    sys.stderr.write(f"can-hub: stopped after forwarding {hub.frames_forwarded} frames\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,162 @@
+"""The DBC is the bus contract: messages, J1939 layouts, cycle times, and what cantools makes of it."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import cantools
+import pytest
+
+from dbc import Codec
+
+REQUIRED = {
+    "EEC1": "ENGINE",
+    "IC1": "ENGINE",
+    "AT1IG1": "ENGINE",
+    "EGF1": "ENGINE",
+    "LFE1": "ENGINE",
+    "AIRPATH": "ENGINE",
+    "COMBUSTION": "ENGINE",
+    "SOI_CMD": "CONTROLLER",
+    "CTRL_STATUS": "CONTROLLER",
+    "BENCH_CMD": "BENCH",
+    "SIM_TRUTH": "ENGINE",
+}
+
+
+def test_cantools_dump_lists_every_required_message(codec: Codec) -> None:
+    out = subprocess.run(
+        [sys.executable, "-m", "cantools", "dump", str(codec.path)],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    for name in REQUIRED:
+        assert f"Name:           {name}\n" in out
+
+
+@pytest.mark.parametrize("name, sender", sorted(REQUIRED.items()))
+def test_message_is_j1939_and_sent_by_its_node(codec: Codec, name: str, sender: str) -> None:
+    message = codec.database.get_message_by_name(name)
+    assert message.protocol == "j1939"
+    assert message.senders == [sender]
+    assert message.length == 8
+
+
+def test_node_addresses_are_engine_0_bench_f9(codec: Codec) -> None:
+    assert codec.node_addresses["ENGINE"] == 0x00
+    assert codec.node_addresses["BENCH"] == 0xF9
+    assert codec.node_addresses["CONTROLLER"] == 0x27
+
+
+@pytest.mark.parametrize(
+    "name, pgn, priority",
+    [
+        ("EEC1", 61444, 3),
+        ("IC1", 65270, 6),
+        ("AT1IG1", 61454, 6),
+        ("EGF1", 61450, 6),
+        ("LFE1", 65266, 6),
+        ("SOI_CMD", 0xEF00, 3),
+    ],
+)
+def test_standard_and_proprietary_a_pgns(codec: Codec, name: str, pgn: int, priority: int) -> None:
+    spec = codec.spec(name)
+    assert spec.pgn == pgn
+    assert (spec.frame_id >> 26) & 7 == priority
+
+
+def test_soi_cmd_is_addressed_to_the_engine(codec: Codec) -> None:
+    assert (codec.spec("SOI_CMD").frame_id >> 8) & 0xFF == 0x00
+
+
+@pytest.mark.parametrize(
+    "name", ["AIRPATH", "COMBUSTION", "SIM_TRUTH", "ENGINE_STATUS", "CTRL_STATUS", "BENCH_CMD"]
+)
+def test_proprietary_broadcasts_use_proprietary_b(codec: Codec, name: str) -> None:
+    assert 0xFF00 <= codec.spec(name).pgn <= 0xFFFF
+
+
+def test_eec1_engine_speed_reads_700_rpm_from_bytes_e0_15(codec: Codec) -> None:
+    import can
+
+    frame = can.Message(
+        arbitration_id=0x0CF00400, data=bytes([0xFF, 0xFF, 0xFF, 0xE0, 0x15, 0xFF, 0xFF, 0xFF])
+    )
+    assert codec.decode(frame).signals["EngineSpeed"] == 700.0
+
+
+@pytest.mark.parametrize(
+    "message, signal, spn_start, spn_length, scale, offset",
+    [
+        ("EEC1", "EngineSpeed", 24, 16, 0.125, 0),
+        ("IC1", "EngIntakeManifold1Press", 8, 8, 2, 0),
+        ("IC1", "EngIntakeManifold1Temp", 16, 8, 1, -40),
+        ("AT1IG1", "Aftrtrtmnt1IntakePercentOxygen", 16, 16, 0.000514, -12),
+        ("EGF1", "EngEGR1MassFlowRate", 0, 16, 0.05, 0),
+        ("EGF1", "EngIntakeAirMassFlowRate", 16, 16, 0.05, 0),
+        ("LFE1", "EngFuelRate", 0, 16, 0.05, 0),
+    ],
+)
+def test_standard_signals_use_the_sae_layout(
+    codec: Codec, message: str, signal: str, spn_start: int, spn_length: int, scale: float, offset: float
+) -> None:
+    sig = codec.database.get_message_by_name(message).get_signal_by_name(signal)
+    assert (sig.start, sig.length, sig.byte_order, sig.is_signed) == (
+        spn_start,
+        spn_length,
+        "little_endian",
+        False,
+    )
+    assert sig.scale == pytest.approx(scale) and sig.offset == pytest.approx(offset)
+
+
+def test_cyclic_messages_carry_gen_msg_cycle_time(codec: Codec) -> None:
+    cyclic = {n: s.cycle_time_s for n, s in codec.specs.items() if s.cycle_time_s}
+    assert set(cyclic) == {"EEC1", "IC1", "AT1IG1", "EGF1", "LFE1", "AIRPATH", "ENGINE_STATUS", "BENCH_CMD"}
+    assert cyclic["EEC1"] == 0.020 and cyclic["IC1"] == 0.5
+
+
+@pytest.mark.parametrize("name", ["COMBUSTION", "SOI_CMD", "CTRL_STATUS", "SIM_TRUTH"])
+def test_per_event_frames_say_so(codec: Codec, name: str) -> None:
+    message = codec.database.get_message_by_name(name)
+    assert message.cycle_time is None
+    assert "no cycle time" in message.comment.lower() or "with each" in message.comment.lower()
+
+
+@pytest.mark.parametrize(
+    "message, signal, resolution",
+    [
+        ("AIRPATH", "IntakeManifoldPressure", 0.1),
+        ("AIRPATH", "IntakeManifoldTemp", 0.1),
+        ("COMBUSTION", "CA50", 0.01),
+        ("COMBUSTION", "SOI", 0.01),
+        ("SOI_CMD", "SOI", 0.01),
+    ],
+)
+def test_control_signals_meet_required_resolution(
+    codec: Codec, message: str, signal: str, resolution: float
+) -> None:
+    assert codec.database.get_message_by_name(message).get_signal_by_name(signal).scale <= resolution
+
+
+def test_ca50_range_covers_minus_30_to_60_cad(codec: Codec) -> None:
+    sig = codec.database.get_message_by_name("COMBUSTION").get_signal_by_name("CA50")
+    assert sig.minimum <= -30 and sig.maximum >= 60
+
+
+def test_cantools_decode_cli_decodes_a_candump_line(codec: Codec) -> None:
+    line = "(1.000000) vcan0 0CF00400#FFFFFFE015FFFFFF\n"
+    out = subprocess.run(
+        [sys.executable, "-m", "cantools", "decode", str(codec.path)],
+        input=line,
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    assert "EngineSpeed: 700.0 rpm" in out
+
+
+def test_every_dbc_loads_strictly(codec: Codec) -> None:
+    cantools.database.load_file(str(codec.path), strict=True)

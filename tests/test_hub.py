@@ -1,0 +1,66 @@
+"""The embedded hub is a socketcand rawmode server on loopback that behaves like a bus."""
+
+from __future__ import annotations
+
+import can
+import pytest
+
+from dbc.hub import Hub
+from dbc.transport import TransportError, open_bus
+
+
+def test_frame_from_one_client_reaches_every_other_client(hub_config: dict) -> None:
+    with open_bus(hub_config) as a, open_bus(hub_config) as b, open_bus(hub_config) as c:
+        a.send(can.Message(arbitration_id=0x0CF00400, data=bytes([1, 2, 3, 4, 0xE0, 0x15, 7, 8])))
+        for rx in (b, c):
+            msg = rx.recv(2.0)
+            assert msg is not None and msg.arbitration_id == 0x0CF00400 and msg.is_extended_id
+            assert bytes(msg.data) == bytes([1, 2, 3, 4, 0xE0, 0x15, 7, 8])
+
+
+def test_sender_gets_no_echo(hub_config: dict) -> None:
+    with open_bus(hub_config) as a, open_bus(hub_config) as b:
+        a.send(can.Message(arbitration_id=0x123, is_extended_id=False, data=b"\x01"))
+        assert b.recv(2.0) is not None
+        assert a.recv(0.2) is None
+
+
+def test_standard_ids_and_short_frames_keep_their_format(hub_config: dict) -> None:
+    with open_bus(hub_config) as a, open_bus(hub_config) as b:
+        a.send(can.Message(arbitration_id=0x7FF, is_extended_id=False, data=b"\xaa\x0b"))
+        msg = b.recv(2.0)
+        assert (msg.arbitration_id, msg.is_extended_id, bytes(msg.data)) == (0x7FF, False, b"\xaa\x0b")
+
+
+def test_channels_are_separate_buses(hub_config: dict) -> None:
+    other = {**hub_config, "channel": "hil1"}
+    with open_bus(hub_config) as a, open_bus(other) as b:
+        a.send(can.Message(arbitration_id=0x10, is_extended_id=False, data=b""))
+        assert b.recv(0.2) is None
+
+
+def test_burst_of_2000_frames_arrives_complete_and_in_order(hub_config: dict) -> None:
+    with open_bus(hub_config) as a, open_bus(hub_config) as b:
+        for i in range(2000):
+            a.send(can.Message(arbitration_id=0x18FF1000, data=i.to_bytes(2, "little") + bytes(6)))
+        got = []
+        while len(got) < 2000:
+            msg = b.recv(2.0)
+            assert msg is not None, f"lost after {len(got)} frames"
+            got.append(int.from_bytes(msg.data[:2], "little"))
+        assert got == list(range(2000))
+
+
+def test_hub_refuses_a_non_loopback_address() -> None:
+    with pytest.raises(ValueError, match="expected a loopback address"):
+        Hub(port=0, host="0.0.0.0")
+
+
+def test_missing_hub_is_a_clear_transport_error() -> None:
+    with Hub(port=0) as hub:
+        port = hub.port
+    config = {"interface": "socketcand", "channel": "hil0", "host": "127.0.0.1", "port": port}
+    with pytest.raises(
+        TransportError, match=r"bus: cannot open socketcand hil0 @ 127.0.0.1:\d+: no socketcand server"
+    ):
+        open_bus(config, connect_timeout_s=0.3)
