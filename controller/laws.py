@@ -1,0 +1,572 @@
+"""Per-cylinder SOI control laws (adaptive, feedforward, PID) and the SOI limiter.
+
+All laws are pure, stateful objects: every input is passed in (no clock, no I/O), one call of
+``command`` is one engine cycle of one cylinder. Units: crank angles in CAD aTDC (firing TDC = 0,
+negative = before TDC), pressure in bar absolute, temperature in K, speed in rpm.
+
+The laws return the *unlimited* SOI request; :class:`SoiLimiter` applies the SOI window and the
+per-cycle rate limit. The SOI actually applied (after limiting) is what the caller feeds back as
+``soi_prev_cad`` and inside :class:`Ca50Feedback`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Protocol
+
+from controller.model import (
+    PAPER_GEOMETRY,
+    X_R_MEAN,
+    ControlModel,
+    EngineGeometry,
+    alpha,
+    beta,
+    egr_from_o2,
+    model_states,
+    soi_feedforward,
+)
+
+__all__ = [
+    "AdaptiveLaw",
+    "Ca50Feedback",
+    "FeedforwardLaw",
+    "Law",
+    "LimitedSoi",
+    "Measurements",
+    "PidGains",
+    "PidLaw",
+    "SoiLimiter",
+    "SoiLimits",
+]
+
+
+@dataclass(frozen=True)
+class Measurements:
+    """Engine-level measurements of one cycle (shared by all cylinders).
+
+    Parameters
+    ----------
+    speed_rpm : float
+        Engine speed in rpm.
+    p_im_bar : float
+        Intake manifold pressure in bar absolute.
+    t_im_K : float
+        Intake manifold temperature in K.
+    x_o2_amb, x_o2_int, x_o2_exh : float
+        O2 fractions (0..1) of ambient air, intake manifold and exhaust, for Eq. (1).
+    phi : float
+        Fuel equivalence ratio (-).
+    """
+
+    speed_rpm: float
+    p_im_bar: float
+    t_im_K: float
+    x_o2_amb: float
+    x_o2_int: float
+    x_o2_exh: float
+    phi: float
+
+    @property
+    def egr(self) -> float:
+        """EGR fraction (0..1) from Eq. (1); raises ValueError if not computable."""
+        return egr_from_o2(self.x_o2_amb, self.x_o2_int, self.x_o2_exh)
+
+    def is_valid(self) -> bool:
+        """True if every value is finite and physical (positive speed, pressure, temperature, phi)
+        and Eq. (1) gives an EGR fraction in [0, 1)."""
+        values = (
+            self.speed_rpm, self.p_im_bar, self.t_im_K, self.x_o2_amb, self.x_o2_int, self.x_o2_exh, self.phi,
+        )  # fmt: skip
+        if not all(isinstance(v, int | float) and math.isfinite(v) for v in values):
+            return False
+        if min(self.speed_rpm, self.p_im_bar, self.t_im_K, self.phi) <= 0.0:
+            return False
+        try:
+            egr = self.egr
+        except ValueError:
+            return False
+        return 0.0 <= egr < 1.0
+
+
+@dataclass(frozen=True)
+class Ca50Feedback:
+    """One CA50 measurement of a cylinder and the SOI that produced it.
+
+    Parameters
+    ----------
+    ca50_cad : float
+        Measured CA50 in CAD aTDC.
+    soi_cad : float
+        SOI actually applied (after limiting) in the measured cycle, CAD aTDC.
+    cycle : int, optional
+        Cycle counter of the measurement. When given, a law uses each sample once: a repeated
+        ``cycle`` does not update the observer/integrator again. ``None`` means "new sample".
+    """
+
+    ca50_cad: float
+    soi_cad: float
+    cycle: int | None = None
+
+
+class Law(Protocol):
+    """Interface of a per-cylinder law (one call per engine cycle)."""
+
+    def command(
+        self,
+        meas: Measurements,
+        ca50_ref_cad: float,
+        soi_prev_cad: float,
+        feedback: Ca50Feedback | None = None,
+    ) -> float:
+        """Return the unlimited SOI request in CAD aTDC."""
+        ...
+
+    def reset(self, soi_cad: float | None = None) -> None:
+        """Forget internal state (re-initialise on the next command)."""
+        ...
+
+
+class _FeedbackOnce:
+    """Remembers the last used ``Ca50Feedback.cycle`` so each sample is consumed once."""
+
+    def __init__(self) -> None:
+        self._last_cycle: int | None = None
+
+    def fresh(self, feedback: Ca50Feedback | None) -> bool:
+        if feedback is None:
+            return False
+        if feedback.cycle is not None:
+            if feedback.cycle == self._last_cycle:
+                return False
+            self._last_cycle = feedback.cycle
+        return True
+
+    def clear(self) -> None:
+        self._last_cycle = None
+
+
+# --------------------------------------------------------------------------------------------- adaptive
+
+
+class AdaptiveLaw:
+    """Adaptive CA50 law with a gradient observer, Eqs. (20), (22), (32)-(33).
+
+    Control, Eq. (20): ``u = y_d - alpha x1_hat - beta x2_hat`` with alpha, beta from the current
+    measured speed and phi, Eqs. (17)-(18).
+
+    Observer, Eqs. (32)-(33) with the gain ``g`` in place of the paper's 0.3::
+
+        x1_hat += g alpha / (alpha^2 + beta^2) (y - ybar)
+        x2_hat += g beta  / (alpha^2 + beta^2) (y - ybar)
+
+    where ``y`` is the measured CA50 and ``ybar = u_applied + alpha x1_hat + beta x2_hat`` is the
+    observed output of Eq. (22), computed with the SOI actually applied in the measured cycle. When
+    that cycle's command was not limited, ``u_applied = y_d - alpha x1_hat - beta x2_hat`` and
+    ``ybar = y_d`` (Eqs. (23)-(24)), i.e. exactly the paper's update. Under saturation or rate
+    limiting the paper's ``y - y_d`` would blame the model for the limiter and wind the estimates
+    up; ``y - ybar`` stays the model's prediction error, so the estimates remain correct.
+    With constant states and no limiting, the tracking error contracts by ``(1 - g)`` per cycle and
+    its square by ``(1 - g)^2`` (0.49 for g = 0.3, Appendix Eqs. (36)-(48)); 0 < g < 2 is required.
+
+    The estimates are initialised from the model, Eqs. (15)-(16), at the measurements of the first
+    command and the previous SOI; :meth:`reset` makes the next command re-initialise them.
+
+    Parameters
+    ----------
+    model : ControlModel
+        Coefficients.
+    cylinder : int
+        1..6.
+    observer_gain : float
+        Normalised observer gain g (paper: 0.3), 0 < g < 2.
+    x_r_mean : float
+        Residual fraction used to initialise x2 (paper mean 0.0642).
+    geometry : EngineGeometry
+        Cylinder geometry for V_SOI.
+    """
+
+    def __init__(
+        self,
+        model: ControlModel,
+        cylinder: int,
+        *,
+        observer_gain: float = 0.3,
+        x_r_mean: float = X_R_MEAN,
+        geometry: EngineGeometry = PAPER_GEOMETRY,
+    ) -> None:
+        if not (0.0 < observer_gain < 2.0):
+            raise ValueError(f"Expected 0 < observer_gain < 2, but got {observer_gain!r}")
+        model.cylinder(cylinder)  # validates the cylinder number
+        self.model = model
+        self.cylinder = cylinder
+        self.observer_gain = observer_gain
+        self.x_r_mean = x_r_mean
+        self.geometry = geometry
+        self._x1_hat: float | None = None
+        self._x2_hat: float | None = None
+        self._once = _FeedbackOnce()
+
+    @property
+    def x1_hat(self) -> float | None:
+        """Estimated x1 (Eq. (15) state), ``None`` before the first command or after reset."""
+        return self._x1_hat
+
+    @property
+    def x2_hat(self) -> float | None:
+        """Estimated x2 (Eq. (16) state), ``None`` before the first command or after reset."""
+        return self._x2_hat
+
+    def reset(self, soi_cad: float | None = None) -> None:
+        """Forget the estimates; the next command re-initialises them from the model.
+
+        Parameters
+        ----------
+        soi_cad : float, optional
+            Unused (interface compatibility with :class:`PidLaw`).
+        """
+        self._x1_hat = None
+        self._x2_hat = None
+        self._once.clear()
+
+    def initialise(self, meas: Measurements, soi_cad: float) -> None:
+        """Set the estimates to the model states, Eqs. (15)-(16), at ``meas`` and ``soi_cad`` (CAD aTDC)."""
+        s = model_states(
+            self.model, self.cylinder, soi_cad, speed_rpm=meas.speed_rpm, p_im_bar=meas.p_im_bar,
+            t_im_K=meas.t_im_K, egr=meas.egr, phi=meas.phi, x_r=self.x_r_mean, geometry=self.geometry,
+        )  # fmt: skip
+        self._x1_hat = s.x1
+        self._x2_hat = s.x2
+
+    def command(
+        self,
+        meas: Measurements,
+        ca50_ref_cad: float,
+        soi_prev_cad: float,
+        feedback: Ca50Feedback | None = None,
+    ) -> float:
+        """One cycle: initialise if needed, update the observer with ``feedback``, return Eq. (20).
+
+        Parameters
+        ----------
+        meas : Measurements
+            Current measurements (alpha, beta from speed and phi).
+        ca50_ref_cad : float
+            Desired CA50 y_d in CAD aTDC.
+        soi_prev_cad : float
+            Previous applied SOI of this cylinder, CAD aTDC (used only to initialise the estimates).
+        feedback : Ca50Feedback, optional
+            Last CA50 measurement and the SOI applied in that cycle; ``None`` = no new sample, the
+            estimates are kept.
+
+        Returns
+        -------
+        float
+            Unlimited SOI request u in CAD aTDC.
+        """
+        if self._x1_hat is None or self._x2_hat is None:
+            self.initialise(meas, soi_prev_cad)
+        assert self._x1_hat is not None and self._x2_hat is not None
+        a = alpha(meas.speed_rpm, meas.phi, self.model)  # Eq. (17)
+        b = beta(meas.phi, self.model)  # Eq. (18)
+        if self._once.fresh(feedback):
+            assert feedback is not None
+            ybar = feedback.soi_cad + a * self._x1_hat + b * self._x2_hat  # Eq. (22)
+            err = feedback.ca50_cad - ybar
+            k = self.observer_gain / (a * a + b * b)  # Eq. (31)
+            self._x1_hat += k * a * err  # Eq. (32)
+            self._x2_hat += k * b * err  # Eq. (33)
+        return ca50_ref_cad - a * self._x1_hat - b * self._x2_hat  # Eq. (20)
+
+
+# --------------------------------------------------------------------------------------------- feedforward
+
+
+class FeedforwardLaw:
+    """Open-loop model-based law, Eq. (35); needs no CA50 feedback.
+
+    V_SOI is taken at the previous applied SOI and X_r at its mean (paper: 0.0642).
+
+    Parameters
+    ----------
+    model : ControlModel
+        Coefficients.
+    cylinder : int
+        1..6.
+    x_r_mean : float
+        Residual gas fraction (0..1).
+    geometry : EngineGeometry
+        Cylinder geometry.
+    """
+
+    def __init__(
+        self,
+        model: ControlModel,
+        cylinder: int,
+        *,
+        x_r_mean: float = X_R_MEAN,
+        geometry: EngineGeometry = PAPER_GEOMETRY,
+    ) -> None:
+        model.cylinder(cylinder)
+        self.model = model
+        self.cylinder = cylinder
+        self.x_r_mean = x_r_mean
+        self.geometry = geometry
+
+    def reset(self, soi_cad: float | None = None) -> None:
+        """No state; provided for the :class:`Law` interface."""
+
+    def command(
+        self,
+        meas: Measurements,
+        ca50_ref_cad: float,
+        soi_prev_cad: float,
+        feedback: Ca50Feedback | None = None,
+    ) -> float:
+        """Return the Eq. (35) SOI in CAD aTDC (``feedback`` is ignored)."""
+        return soi_feedforward(
+            self.model, self.cylinder, ca50_ref_cad, soi_prev_cad, speed_rpm=meas.speed_rpm,
+            p_im_bar=meas.p_im_bar, t_im_K=meas.t_im_K, egr=meas.egr, phi=meas.phi, x_r=self.x_r_mean,
+            geometry=self.geometry,
+        )  # fmt: skip
+
+
+# --------------------------------------------------------------------------------------------- PID
+
+
+@dataclass(frozen=True)
+class PidGains:
+    """Discrete per-cycle PID gains on the CA50 error ``e = CA50_ref - CA50`` (CAD).
+
+    Output ``SOI = base + kp e + I + D``, ``I += ki e`` per cycle, ``D = -kd (CA50_k - CA50_k-1)``
+    (derivative on measurement, no kick on reference steps).
+
+    The defaults (kp 0.05, ki 0.1, kd 0) are deliberately slow, like the paper's baseline PID. On a
+    plant ``CA50 = g SOI + d`` with a one-cycle measurement delay the closed-loop error obeys
+    ``e_k+1 = (1 - g kp - g ki) e_k + g kp e_k-1``: the dominant pole is 0.905 for g = 1 and 0.923 for
+    g = 0.8, i.e. a 2 % settling time of about 39-49 cycles, and the loop stays stable for g up to ~5.
+
+    Parameters
+    ----------
+    kp : float
+        Proportional gain, CAD SOI per CAD CA50 error.
+    ki : float
+        Integral gain per cycle, CAD SOI per CAD error per cycle.
+    kd : float
+        Derivative gain, CAD SOI per CAD CA50 change per cycle.
+    """
+
+    kp: float = 0.05
+    ki: float = 0.1
+    kd: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("kp", "ki", "kd"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0.0):
+                raise ValueError(f"Expected pid.{name} to be a finite number >= 0, but got {v!r}")
+
+
+class PidLaw:
+    """Per-cylinder discrete PID on the CA50 error (the paper's baseline), with anti-windup.
+
+    Anti-windup is conditional integration against the SOI window: the integrator does not take a
+    step that would push an output already beyond the window further out, and ``base + I`` is
+    clamped to the window. Without a new CA50 sample the last output is held.
+
+    Parameters
+    ----------
+    gains : PidGains
+        Gains (defaults documented in :class:`PidGains`).
+    base_soi_cad : float
+        Starting/base SOI in CAD aTDC (output with zero error and zero integrator).
+    soi_min_cad, soi_max_cad : float
+        SOI window used for anti-windup, CAD aTDC.
+    """
+
+    def __init__(
+        self,
+        gains: PidGains | None = None,
+        *,
+        base_soi_cad: float = -6.0,
+        soi_min_cad: float = -12.0,
+        soi_max_cad: float = 2.0,
+    ) -> None:
+        if not soi_min_cad < soi_max_cad:
+            raise ValueError(f"Expected soi_min_cad < soi_max_cad, but got {soi_min_cad!r}, {soi_max_cad!r}")
+        self.gains = gains if gains is not None else PidGains()
+        self.base_soi_cad = base_soi_cad
+        self.soi_min_cad = soi_min_cad
+        self.soi_max_cad = soi_max_cad
+        self._integrator_cad = 0.0
+        self._last_ca50: float | None = None
+        self._last_output: float | None = None
+        self._once = _FeedbackOnce()
+
+    @property
+    def integrator_cad(self) -> float:
+        """Integrator state I in CAD SOI."""
+        return self._integrator_cad
+
+    def reset(self, soi_cad: float | None = None) -> None:
+        """Reset for a (bumpless) start.
+
+        Parameters
+        ----------
+        soi_cad : float, optional
+            SOI (CAD aTDC) the output should continue from: ``I = clip(soi) - base``. ``None``
+            resets the integrator to zero (output starts at ``base_soi_cad``).
+        """
+        if soi_cad is None or not math.isfinite(soi_cad):
+            self._integrator_cad = 0.0
+        else:
+            self._integrator_cad = min(max(soi_cad, self.soi_min_cad), self.soi_max_cad) - self.base_soi_cad
+        self._last_ca50 = None
+        self._last_output = None
+        self._once.clear()
+
+    def command(
+        self,
+        meas: Measurements,
+        ca50_ref_cad: float,
+        soi_prev_cad: float,
+        feedback: Ca50Feedback | None = None,
+    ) -> float:
+        """One cycle of the PID.
+
+        Parameters
+        ----------
+        meas : Measurements
+            Unused by the PID (interface compatibility).
+        ca50_ref_cad : float
+            CA50 reference in CAD aTDC.
+        soi_prev_cad : float
+            Unused (the PID works from its own integrator); kept for the interface.
+        feedback : Ca50Feedback, optional
+            Last CA50 measurement; ``None`` (or a repeated cycle) holds the last output.
+
+        Returns
+        -------
+        float
+            Unlimited SOI request in CAD aTDC.
+        """
+        if not self._once.fresh(feedback):
+            if self._last_output is None:
+                return self.base_soi_cad + self._integrator_cad
+            return self._last_output
+        assert feedback is not None
+        g = self.gains
+        err = ca50_ref_cad - feedback.ca50_cad
+        d_term = 0.0 if self._last_ca50 is None else -g.kd * (feedback.ca50_cad - self._last_ca50)
+        self._last_ca50 = feedback.ca50_cad
+        i_new = self._integrator_cad + g.ki * err
+        u_try = self.base_soi_cad + g.kp * err + i_new + d_term
+        winding_up = (u_try > self.soi_max_cad and err > 0.0) or (u_try < self.soi_min_cad and err < 0.0)
+        if not winding_up:
+            lo, hi = self.soi_min_cad - self.base_soi_cad, self.soi_max_cad - self.base_soi_cad
+            self._integrator_cad = min(max(i_new, lo), hi)
+        out = self.base_soi_cad + g.kp * err + self._integrator_cad + d_term
+        self._last_output = out
+        return out
+
+
+# --------------------------------------------------------------------------------------------- limiter
+
+
+@dataclass(frozen=True)
+class SoiLimits:
+    """SOI window and rate limit.
+
+    Parameters
+    ----------
+    min_cad, max_cad : float
+        SOI window in CAD aTDC (default -12.0 .. 2.0).
+    rate_cad_per_cycle : float
+        Maximum change per engine cycle relative to the previous commanded SOI, CAD (default 2.0).
+    """
+
+    min_cad: float = -12.0
+    max_cad: float = 2.0
+    rate_cad_per_cycle: float = 2.0
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.min_cad) and math.isfinite(self.max_cad) and self.min_cad < self.max_cad):
+            raise ValueError(f"Expected finite min_cad < max_cad, but got {self.min_cad!r}, {self.max_cad!r}")
+        if not (math.isfinite(self.rate_cad_per_cycle) and self.rate_cad_per_cycle > 0.0):
+            raise ValueError(f"Expected rate_cad_per_cycle > 0, but got {self.rate_cad_per_cycle!r}")
+
+    def clip(self, soi_cad: float) -> float:
+        """Clip to the window."""
+        return min(max(soi_cad, self.min_cad), self.max_cad)
+
+
+@dataclass(frozen=True)
+class LimitedSoi:
+    """Result of :meth:`SoiLimiter.apply`.
+
+    Attributes
+    ----------
+    soi_cad : float
+        Limited SOI in CAD aTDC.
+    saturated : bool
+        The request was outside the window (strictly) or not finite.
+    rate_limited : bool
+        The (window-clipped) request differed from the previous SOI by more than the rate limit.
+    """
+
+    soi_cad: float
+    saturated: bool
+    rate_limited: bool
+
+
+class SoiLimiter:
+    """Saturate an SOI request to the window, then rate-limit it relative to the previous command.
+
+    The window always wins: the result is inside the window even if the previous SOI was not.
+    A non-finite request (NaN/inf, e.g. a model evaluated far outside its range) holds the previous
+    SOI (clipped to the window) and is flagged as saturated.
+
+    Parameters
+    ----------
+    limits : SoiLimits
+        Window and rate.
+    """
+
+    def __init__(self, limits: SoiLimits | None = None) -> None:
+        self.limits = limits if limits is not None else SoiLimits()
+
+    def apply(self, soi_request_cad: float, soi_prev_cad: float | None) -> LimitedSoi:
+        """Limit one request.
+
+        Parameters
+        ----------
+        soi_request_cad : float
+            Unlimited SOI request, CAD aTDC.
+        soi_prev_cad : float or None
+            Previous commanded SOI of this cylinder, CAD aTDC; ``None`` = no rate limit (first command).
+
+        Returns
+        -------
+        LimitedSoi
+
+        Raises
+        ------
+        ValueError
+            The request is not finite and there is no previous SOI to hold.
+        """
+        lim = self.limits
+        if not math.isfinite(soi_request_cad):
+            if soi_prev_cad is None:
+                raise ValueError(
+                    f"Expected a finite SOI request or a previous SOI, but got {soi_request_cad!r}"
+                )
+            return LimitedSoi(lim.clip(soi_prev_cad), saturated=True, rate_limited=False)
+        target = lim.clip(soi_request_cad)
+        saturated = target != soi_request_cad
+        if soi_prev_cad is None:
+            return LimitedSoi(target, saturated=saturated, rate_limited=False)
+        delta = target - soi_prev_cad
+        rate_limited = abs(delta) > lim.rate_cad_per_cycle
+        if rate_limited:
+            delta = math.copysign(lim.rate_cad_per_cycle, delta)
+        return LimitedSoi(lim.clip(soi_prev_cad + delta), saturated=saturated, rate_limited=rate_limited)

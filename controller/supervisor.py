@@ -1,0 +1,509 @@
+"""Per-cylinder mode selection, fault bits, and the controller configuration.
+
+Pure: time is passed in as numbers (``sensors_age_s``), CA50 health flags are computed elsewhere
+(the node's message-validity tracking) and passed in as booleans. Nothing here imports ``emulator``
+or a CAN library.
+
+Mode logic of one cylinder, checked in this order every engine cycle:
+
+1. ``law is None`` -> :attr:`Mode.NONE`: command ``base_soi_cad`` (through the limiter).
+2. Sensor inputs stale or invalid (``meas is None``, ``sensors_age_s > sensor_timeout_s`` or
+   non-finite, or :meth:`Measurements.is_valid` false) -> :attr:`Mode.HOLD`: hold the last commanded
+   SOI unchanged and raise :attr:`Fault.SENSOR_STALE`.
+3. Closed-loop law (adaptive, pid) selected but the CA50 feedback of this cylinder unhealthy
+   (``fresh`` false, ``e2e_ok`` false, or no new sample for more than ``ca50_timeout_cycles``
+   cycles, which includes "never received") -> :attr:`Mode.FF_FALLBACK`: Eq. (35) feedforward, with
+   :attr:`Fault.CA50_STALE` and/or :attr:`Fault.CA50_E2E`.
+4. Otherwise the selected law: ADAPTIVE, FEEDFORWARD or PID.
+
+Whenever a law (re-)enters from another mode it is reset: the adaptive observer is re-initialised
+from the model, Eqs. (15)-(16), at the current measurements (its frozen estimates belong to an
+operating point that may be gone, and the model is the safe prior; the Appendix contraction then
+applies from the first fresh sample); the PID integrator is re-seeded bumplessly from the last
+commanded SOI. The limiter adds :attr:`Fault.SATURATED` / :attr:`Fault.RATE_LIMITED`. A law that
+fails numerically (overflow etc. with a model far outside its range) yields a non-finite request,
+which the limiter turns into "hold last SOI" with :attr:`Fault.SATURATED`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from enum import IntEnum, IntFlag, StrEnum
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from controller.laws import (
+    AdaptiveLaw,
+    Ca50Feedback,
+    FeedforwardLaw,
+    Law,
+    Measurements,
+    PidGains,
+    PidLaw,
+    SoiLimiter,
+    SoiLimits,
+)
+from controller.model import CYLINDERS, ControlModel
+
+__all__ = [
+    "Ca50Input",
+    "ConfigError",
+    "ControllerConfig",
+    "CylinderCommand",
+    "CylinderController",
+    "Fault",
+    "LawName",
+    "Mode",
+    "Supervisor",
+    "load_controller_config",
+]
+
+
+class Mode(IntEnum):
+    """Control mode of one cylinder (values are on the wire; do not renumber)."""
+
+    NONE = 0
+    ADAPTIVE = 1
+    FEEDFORWARD = 2
+    PID = 3
+    FF_FALLBACK = 4
+    HOLD = 5
+
+
+class Fault(IntFlag):
+    """Fault bits of one cylinder's command (values are on the wire; do not renumber)."""
+
+    NONE = 0
+    SENSOR_STALE = 1
+    CA50_STALE = 2
+    CA50_E2E = 4
+    SATURATED = 8
+    RATE_LIMITED = 16
+
+
+class LawName(StrEnum):
+    """Selectable law."""
+
+    ADAPTIVE = "adaptive"
+    FEEDFORWARD = "feedforward"
+    PID = "pid"
+
+
+_LAW_MODE = {LawName.ADAPTIVE: Mode.ADAPTIVE, LawName.FEEDFORWARD: Mode.FEEDFORWARD, LawName.PID: Mode.PID}
+_CLOSED_LOOP = (LawName.ADAPTIVE, LawName.PID)
+
+
+class ConfigError(ValueError):
+    """A controller config file is malformed or has an unknown/invalid key."""
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Controller configuration (YAML keys have the same names).
+
+    Parameters
+    ----------
+    law : LawName
+        Default law (``adaptive``).
+    soi_window_cad : tuple of float
+        SOI window ``(min, max)`` in CAD aTDC, default (-12.0, 2.0).
+    soi_rate_cad_per_cycle : float
+        SOI rate limit in CAD per engine cycle, default 2.0.
+    observer_gain : float
+        Adaptive observer gain, paper 0.3 (Eq. (31)); 0 < g < 2.
+    x_r_mean : float
+        Mean residual gas fraction for Eqs. (16), (35), default 0.0642.
+    pid : PidGains
+        PID gains, default kp 0.05, ki 0.1, kd 0.0.
+    ca50_ref_default_cad : float
+        CA50 reference when none is commanded, CAD aTDC, default 8.0.
+    ca50_timeout_cycles : int
+        CA50 feedback is stale after more than this many cycles without a new sample, default 3.
+    sensor_timeout_s : float
+        Engine measurements are stale when older than this, s, default 0.5.
+    source_address : int
+        Controller's J1939 source address, default 0x27.
+    base_soi_cad : float
+        Starting SOI (first "previous SOI", PID base, NONE-mode command), CAD aTDC, default -6.0.
+    model_file : str or None
+        Model coefficient file for :func:`controller.model.load_model` (``None`` = its default).
+        A relative path in a config file is resolved against the config file's directory.
+    """
+
+    law: LawName = LawName.ADAPTIVE
+    soi_window_cad: tuple[float, float] = (-12.0, 2.0)
+    soi_rate_cad_per_cycle: float = 2.0
+    observer_gain: float = 0.3
+    x_r_mean: float = 0.0642
+    pid: PidGains = field(default_factory=PidGains)
+    ca50_ref_default_cad: float = 8.0
+    ca50_timeout_cycles: int = 3
+    sensor_timeout_s: float = 0.5
+    source_address: int = 0x27
+    base_soi_cad: float = -6.0
+    model_file: str | None = None
+
+    def __post_init__(self) -> None:
+        lo, hi = self.soi_window_cad
+        SoiLimits(lo, hi, self.soi_rate_cad_per_cycle)  # validates window and rate
+        if not (lo <= self.base_soi_cad <= hi):
+            raise ValueError(f"Expected base_soi_cad inside soi_window_cad, but got {self.base_soi_cad!r}")
+        if not (0.0 < self.observer_gain < 2.0):
+            raise ValueError(f"Expected 0 < observer_gain < 2, but got {self.observer_gain!r}")
+        if not (0.0 <= self.x_r_mean < 1.0):
+            raise ValueError(f"Expected 0 <= x_r_mean < 1, but got {self.x_r_mean!r}")
+        if not math.isfinite(self.ca50_ref_default_cad):
+            raise ValueError(f"Expected a finite ca50_ref_default_cad, but got {self.ca50_ref_default_cad!r}")
+        if self.ca50_timeout_cycles < 0:
+            raise ValueError(f"Expected ca50_timeout_cycles >= 0, but got {self.ca50_timeout_cycles!r}")
+        if not (math.isfinite(self.sensor_timeout_s) and self.sensor_timeout_s > 0.0):
+            raise ValueError(f"Expected sensor_timeout_s > 0, but got {self.sensor_timeout_s!r}")
+        if not (0 <= self.source_address <= 253):
+            raise ValueError(f"Expected source_address in 0..253, but got {self.source_address!r}")
+
+    @property
+    def limits(self) -> SoiLimits:
+        """The SOI window and rate as :class:`SoiLimits`."""
+        return SoiLimits(self.soi_window_cad[0], self.soi_window_cad[1], self.soi_rate_cad_per_cycle)
+
+
+def _cfg_err(path: Path | str, key: str, msg: str) -> ConfigError:
+    return ConfigError(f"{path}: {key}: {msg}")
+
+
+def _float(path: Path | str, key: str, v: Any) -> float:
+    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+        raise _cfg_err(path, key, f"Expected a finite number, but got {v!r}")
+    return float(v)
+
+
+def _int(path: Path | str, key: str, v: Any) -> int:
+    if isinstance(v, bool) or not isinstance(v, int):
+        raise _cfg_err(path, key, f"Expected an integer, but got {v!r}")
+    return v
+
+
+def load_controller_config(path: str | Path | None = None) -> ControllerConfig:
+    """Load a :class:`ControllerConfig` from YAML; ``None`` returns the defaults.
+
+    Every key is optional (defaults as in :class:`ControllerConfig`); ``pid`` is a mapping with
+    optional ``kp``, ``ki``, ``kd``; ``soi_window_cad`` is ``[min, max]``.
+
+    Raises
+    ------
+    ConfigError
+        File unreadable or not a YAML mapping, unknown key, wrong type or invalid value; the
+        message names the file and the key.
+    """
+    if path is None:
+        return ControllerConfig()
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read controller config: {exc}") from exc
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: invalid YAML: {exc}") from exc
+    if data is None:
+        data = {}
+    if not isinstance(data, Mapping):
+        raise _cfg_err(path, "<top>", f"Expected a mapping, but got {type(data).__name__}")
+    known = ControllerConfig.__dataclass_fields__
+    kw: dict[str, Any] = {}
+    for key, v in data.items():
+        if key not in known:
+            raise _cfg_err(path, str(key), f"Unknown key; expected one of {sorted(known)}")
+        if key == "law":
+            try:
+                kw[key] = LawName(v)
+            except ValueError as exc:
+                allowed = [n.value for n in LawName]
+                raise _cfg_err(path, key, f"Expected one of {allowed}, but got {v!r}") from exc
+        elif key == "soi_window_cad":
+            if not isinstance(v, list | tuple) or len(v) != 2:
+                raise _cfg_err(path, key, f"Expected [min, max], but got {v!r}")
+            kw[key] = (_float(path, f"{key}[0]", v[0]), _float(path, f"{key}[1]", v[1]))
+        elif key == "pid":
+            if not isinstance(v, Mapping):
+                raise _cfg_err(path, key, f"Expected a mapping with kp, ki, kd, but got {v!r}")
+            gains = {}
+            for gk, gv in v.items():
+                if gk not in ("kp", "ki", "kd"):
+                    raise _cfg_err(path, f"pid.{gk}", "Unknown key; expected one of ['kd', 'ki', 'kp']")
+                gains[gk] = _float(path, f"pid.{gk}", gv)
+            try:
+                kw[key] = PidGains(**gains)
+            except ValueError as exc:
+                raise _cfg_err(path, key, str(exc)) from exc
+        elif key in ("ca50_timeout_cycles", "source_address"):
+            kw[key] = _int(path, key, v)
+        elif key == "model_file":
+            if v is not None and not isinstance(v, str):
+                raise _cfg_err(path, key, f"Expected a path string or null, but got {v!r}")
+            kw[key] = None if v is None else str((path.parent / v) if not Path(v).is_absolute() else Path(v))
+        else:
+            kw[key] = _float(path, key, v)
+    try:
+        return ControllerConfig(**kw)
+    except ValueError as exc:
+        raise ConfigError(f"{path}: {exc}") from exc
+
+
+# --------------------------------------------------------------------------------------------- runtime
+
+
+@dataclass(frozen=True)
+class Ca50Input:
+    """CA50 feedback of one cylinder for one cycle, with health flags computed by the caller.
+
+    Parameters
+    ----------
+    feedback : Ca50Feedback, optional
+        Latest CA50 sample and the SOI that produced it; ``None`` = nothing received yet.
+    fresh : bool
+        The sample is within its timeout (caller's message-validity tracking).
+    e2e_ok : bool
+        Counter/checksum of the carrying message valid.
+    """
+
+    feedback: Ca50Feedback | None = None
+    fresh: bool = True
+    e2e_ok: bool = True
+
+
+@dataclass(frozen=True)
+class CylinderCommand:
+    """Command record of one cylinder and cycle.
+
+    Attributes
+    ----------
+    cylinder : int
+        1..6.
+    soi_cad : float
+        Limited SOI command, CAD aTDC.
+    mode : Mode
+        Mode that produced it.
+    faults : Fault
+        Fault bits.
+    x1_hat, x2_hat : float or None
+        Adaptive observer estimates (``None`` if the adaptive law has none).
+    """
+
+    cylinder: int
+    soi_cad: float
+    mode: Mode
+    faults: Fault
+    x1_hat: float | None = None
+    x2_hat: float | None = None
+
+
+class CylinderController:
+    """Mode selection, law execution and limiting for one cylinder (see module docstring).
+
+    Parameters
+    ----------
+    cylinder : int
+        1..6.
+    model : ControlModel
+        Model coefficients for the adaptive and feedforward laws.
+    config : ControllerConfig
+        Configuration.
+    """
+
+    def __init__(self, cylinder: int, model: ControlModel, config: ControllerConfig | None = None) -> None:
+        model.cylinder(cylinder)
+        self.cylinder = cylinder
+        self.config = config if config is not None else ControllerConfig()
+        cfg = self.config
+        lo, hi = cfg.soi_window_cad
+        self.limiter = SoiLimiter(cfg.limits)
+        self.adaptive = AdaptiveLaw(model, cylinder, observer_gain=cfg.observer_gain, x_r_mean=cfg.x_r_mean)
+        self.feedforward = FeedforwardLaw(model, cylinder, x_r_mean=cfg.x_r_mean)
+        self.pid = PidLaw(cfg.pid, base_soi_cad=cfg.base_soi_cad, soi_min_cad=lo, soi_max_cad=hi)
+        self._soi_cad = self.limiter.limits.clip(cfg.base_soi_cad)
+        self._mode = Mode.NONE
+        self._cycles_since_ca50: int | None = None  # None: never received
+        self._last_ca50_cycle: int | None = None
+
+    @property
+    def soi_cad(self) -> float:
+        """Last commanded SOI in CAD aTDC (``base_soi_cad`` before the first command)."""
+        return self._soi_cad
+
+    @property
+    def mode(self) -> Mode:
+        """Mode of the last command."""
+        return self._mode
+
+    def _law(self, mode: Mode) -> Law:
+        if mode is Mode.ADAPTIVE:
+            return self.adaptive
+        if mode is Mode.PID:
+            return self.pid
+        return self.feedforward
+
+    def _ca50_faults(self, ca50: Ca50Input) -> Fault:
+        """Update the no-new-sample counter and return the CA50 fault bits."""
+        fb = ca50.feedback
+        new = (
+            fb is not None
+            and ca50.fresh
+            and ca50.e2e_ok
+            and (fb.cycle is None or fb.cycle != self._last_ca50_cycle)
+        )
+        if new:
+            assert fb is not None
+            self._cycles_since_ca50 = 0
+            self._last_ca50_cycle = fb.cycle
+        elif self._cycles_since_ca50 is not None:
+            self._cycles_since_ca50 += 1
+        faults = Fault.NONE
+        since = self._cycles_since_ca50
+        timed_out = since is None or since > self.config.ca50_timeout_cycles
+        if not ca50.fresh or timed_out:
+            faults |= Fault.CA50_STALE
+        if not ca50.e2e_ok:
+            faults |= Fault.CA50_E2E
+        return faults
+
+    def step(
+        self,
+        law: LawName | str | None,
+        meas: Measurements | None,
+        *,
+        sensors_age_s: float,
+        ca50: Ca50Input | None = None,
+        ca50_ref_cad: float | None = None,
+    ) -> CylinderCommand:
+        """Run one engine cycle of this cylinder.
+
+        Parameters
+        ----------
+        law : LawName, str or None
+            Selected law (``"adaptive"``, ``"feedforward"``, ``"pid"``); ``None`` = off (Mode.NONE).
+        meas : Measurements or None
+            Latest engine measurements; ``None`` = none received.
+        sensors_age_s : float
+            Age of ``meas`` in s (now minus its receive time, computed by the caller).
+        ca50 : Ca50Input, optional
+            CA50 feedback and health of this cylinder (``None`` = no feedback at all).
+        ca50_ref_cad : float, optional
+            CA50 reference in CAD aTDC; ``None`` uses ``ca50_ref_default_cad``.
+
+        Returns
+        -------
+        CylinderCommand
+        """
+        cfg = self.config
+        ca50 = ca50 if ca50 is not None else Ca50Input(feedback=None, fresh=False)
+        ref = cfg.ca50_ref_default_cad if ca50_ref_cad is None else ca50_ref_cad
+        ca50_faults = self._ca50_faults(ca50)
+        name = None if law is None else LawName(law)
+
+        if name is None:
+            return self._finish(Mode.NONE, cfg.base_soi_cad, Fault.NONE)
+
+        closed_loop = name in _CLOSED_LOOP
+        reported_ca50 = ca50_faults if closed_loop else Fault.NONE
+        sensors_ok = (
+            meas is not None
+            and math.isfinite(sensors_age_s)
+            and sensors_age_s <= cfg.sensor_timeout_s
+            and meas.is_valid()
+        )
+        if not sensors_ok:
+            self._mode = Mode.HOLD
+            return self._record(Mode.HOLD, self._soi_cad, Fault.SENSOR_STALE | reported_ca50)
+        assert meas is not None
+
+        mode = Mode.FF_FALLBACK if closed_loop and ca50_faults else _LAW_MODE[name]
+        law_obj = self._law(mode)
+        if mode != self._mode:
+            law_obj.reset(self._soi_cad)
+        feedback = ca50.feedback if not ca50_faults else None
+        try:
+            request = law_obj.command(meas, ref, self._soi_cad, feedback)
+        except (ArithmeticError, ValueError):
+            request = math.nan
+        return self._finish(mode, request, reported_ca50)
+
+    def _finish(self, mode: Mode, request: float, faults: Fault) -> CylinderCommand:
+        limited = self.limiter.apply(request, self._soi_cad)
+        if limited.saturated:
+            faults |= Fault.SATURATED
+        if limited.rate_limited:
+            faults |= Fault.RATE_LIMITED
+        self._soi_cad = limited.soi_cad
+        self._mode = mode
+        return self._record(mode, limited.soi_cad, faults)
+
+    def _record(self, mode: Mode, soi_cad: float, faults: Fault) -> CylinderCommand:
+        return CylinderCommand(
+            cylinder=self.cylinder,
+            soi_cad=soi_cad,
+            mode=mode,
+            faults=faults,
+            x1_hat=self.adaptive.x1_hat,
+            x2_hat=self.adaptive.x2_hat,
+        )
+
+
+class Supervisor:
+    """Six :class:`CylinderController` objects sharing one model and config.
+
+    Parameters
+    ----------
+    model : ControlModel
+        Model coefficients.
+    config : ControllerConfig
+        Configuration.
+    """
+
+    def __init__(self, model: ControlModel, config: ControllerConfig | None = None) -> None:
+        self.config = config if config is not None else ControllerConfig()
+        self.cylinders: tuple[CylinderController, ...] = tuple(
+            CylinderController(n, model, self.config) for n in CYLINDERS
+        )
+
+    def step(
+        self,
+        law: LawName | str | None,
+        meas: Measurements | None,
+        *,
+        sensors_age_s: float,
+        ca50: Sequence[Ca50Input | None] | None = None,
+        ca50_ref_cad: float | Sequence[float] | None = None,
+    ) -> tuple[CylinderCommand, ...]:
+        """Run one engine cycle for all six cylinders.
+
+        Parameters
+        ----------
+        law, meas, sensors_age_s
+            As in :meth:`CylinderController.step`.
+        ca50 : sequence of Ca50Input, length 6, optional
+            Index 0 is cylinder 1; ``None`` = no CA50 feedback for any cylinder.
+        ca50_ref_cad : float, sequence of 6 floats, or None
+            One reference for all cylinders, one per cylinder, or the default.
+
+        Returns
+        -------
+        tuple of CylinderCommand, length 6 (cylinder 1 first)
+        """
+        n = len(self.cylinders)
+        inputs = list(ca50) if ca50 is not None else [None] * n
+        if len(inputs) != n:
+            raise ValueError(f"Expected {n} CA50 inputs, but got {len(inputs)}")
+        if ca50_ref_cad is None or isinstance(ca50_ref_cad, int | float):
+            refs: list[float | None] = [ca50_ref_cad] * n
+        else:
+            refs = list(ca50_ref_cad)
+            if len(refs) != n:
+                raise ValueError(f"Expected {n} CA50 references, but got {len(refs)}")
+        return tuple(
+            c.step(law, meas, sensors_age_s=sensors_age_s, ca50=i, ca50_ref_cad=r)
+            for c, i, r in zip(self.cylinders, inputs, refs, strict=True)
+        )
