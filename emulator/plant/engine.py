@@ -1,0 +1,304 @@
+"""Engine facade: air path + per-cylinder gas exchange + crank-angle combustion, noise and bias."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .airpath import AirPath
+from .config import EngineConfig
+from .cylinder import CylinderModel
+from .errors import PlantInputError, check_range
+
+DIESEL_DENSITY_KG_L = 0.832
+ENVELOPE = {  # name: (lo, hi, unit)
+    "speed_rpm": (500.0, 2000.0, "rpm"),
+    "charge_temp_K": (280.0, 360.0, "K"),
+    "boost_bar": (1.0, 3.2, "bar"),
+    "phi": (0.2, 1.0, "-"),
+    "egr": (0.0, 0.6, "-"),
+    "soi_cad": (-30.0, 10.0, "CAD aTDC"),
+}
+
+
+@dataclass(frozen=True)
+class Targets:
+    """Operating-point targets set by a scenario (validated by :meth:`Engine.set_targets`).
+
+    speed_rpm: imposed engine speed, rpm; charge_temp_K: intake manifold temperature target, K;
+    boost_bar: absolute intake manifold pressure target, bar; phi: requested equivalence ratio, -;
+    egr: EGR mass fraction target, -.
+    """
+
+    speed_rpm: float = 1200.0
+    charge_temp_K: float = 300.0
+    boost_bar: float = 1.5
+    phi: float = 0.7
+    egr: float = 0.25
+
+
+@dataclass(frozen=True)
+class NoiseConfig:
+    """Random variation (all standard deviations; all OFF by default)."""
+
+    ca50_ccv_std: float = 0.0  #: cycle-to-cycle CA50 variation, CAD
+    ca50_meas_std: float = 0.0  #: combustion-analyser measurement noise, CAD
+    pim_kpa_std: float = 0.0
+    tim_K_std: float = 0.0
+    egr_std: float = 0.0  #: on the EGR implied by the O2 sensors, fraction
+    phi_std: float = 0.0
+    xr_std: float = 0.0
+
+
+@dataclass(frozen=True)
+class SensorBias:
+    """Constant sensor offsets (paper Table 11 studies)."""
+
+    pim_bar: float = 0.0
+    tim_K: float = 0.0
+    egr: float = 0.0  #: applied to the intake O2 reading so that Eq. 1's EGR shifts by this fraction
+    phi: float = 0.0
+    xr: float = 0.0
+
+
+@dataclass(frozen=True)
+class Sensors:
+    """Production sensor readings (with bias/noise) plus air-path internals for the proprietary frame."""
+
+    speed_rpm: float
+    p_im_kpa: float
+    t_im_K: float
+    x_o2_im: float
+    x_o2_em: float
+    x_o2_amb: float
+    phi: float
+    w_egr_kg_h: float
+    w_air_kg_h: float
+    fuel_rate_l_h: float
+    boost_kpa_gauge: float
+    x_r: float  #: the ECU's residual-fraction estimate (true mean + bias/noise)
+    p_em_kpa: float
+    turbo_rpm: float
+    u_vgt_pct: float
+    u_egr_pct: float
+    egr_frac: float  #: true mean EGR fraction
+    lambda_o: float
+
+
+@dataclass(frozen=True)
+class CylinderTruth:
+    """True per-cylinder conditions; x1, x2 per paper Eqs. 14, 17, 18 (None when not fired)."""
+
+    egr: float
+    x_r: float
+    p_ivc_bar: float
+    t_ivc_K: float
+    x1: float | None
+    x2: float | None
+    ca50_cad: float | None
+
+
+@dataclass(frozen=True)
+class CombustionResult:
+    """One combustion event. CA50/SOC/burn duration are None for unfired (motored or misfired) cycles."""
+
+    cylinder: int
+    fueled: bool
+    fired: bool
+    soi_cad: float
+    ca50_cad: float | None  #: as the analyser measures it (truth + meas noise)
+    soc_cad: float | None
+    burn_duration_cad: float | None  #: CA10-CA90
+    imep_bar: float
+    p_max_bar: float
+    truth: CylinderTruth
+
+
+class Engine:
+    """Six-cylinder diesel plant on a dynamometer.
+
+    Parameters
+    ----------
+    cfg : EngineConfig
+        Engine configuration (see :func:`load_engine_config`).
+    seed : int
+        Seed of the numpy Generator used for all noise.
+    noise : NoiseConfig, optional
+        Random variation; default all off.
+    bias : SensorBias, optional
+        Sensor offsets; default zero.
+    """
+
+    def __init__(
+        self,
+        cfg: EngineConfig,
+        seed: int = 0,
+        noise: NoiseConfig | None = None,
+        bias: SensorBias | None = None,
+    ) -> None:
+        self.cfg = cfg
+        self.noise = noise or NoiseConfig()
+        self.bias = bias or SensorBias()
+        self.rng = np.random.default_rng(seed)
+        self.air = AirPath(cfg.airpath, cfg.charge_temp, cfg.airpath_control, cfg.geometry.n_cyl)
+        self.cyl = CylinderModel(cfg.geometry, cfg.combustion)
+        self.time_s = 0.0
+        self._fueled = [False] * cfg.geometry.n_cyl
+        self.targets = Targets()
+        self.set_targets(self.targets)
+        self.air.fuel_frac = 0.0
+
+    def set_targets(self, t: Targets) -> None:
+        """Set the operating-point targets (any time).
+
+        Raises
+        ------
+        PlantInputError
+            If a target lies outside the model envelope (message names input and range).
+        """
+        for name in ("speed_rpm", "charge_temp_K", "boost_bar", "phi", "egr"):
+            lo, hi, unit = ENVELOPE[name]
+            check_range(name, getattr(t, name), lo, hi, unit)
+        self.targets = t
+        a = self.air
+        a.n_e, a.T_target, a.boost_Pa, a.phi, a.egr_target = (
+            t.speed_rpm, t.charge_temp_K, t.boost_bar * 1e5, t.phi, t.egr,
+        )
+
+    def advance(self, dt_s: float) -> None:
+        """Integrate the air path by ``dt_s`` seconds (>= 0)."""
+        dt = float(dt_s)
+        if not (dt >= 0.0 and math.isfinite(dt)):
+            raise PlantInputError(f"dt_s: expected a finite value >= 0 s, got {dt_s!r}")
+        self.air.advance(dt)
+        self.time_s += dt
+
+    # ---- true mean quantities ----
+    def _x_r(self) -> float:
+        g, a = self.cfg.gas_exchange, self.air
+        return (
+            g.xr_scale * a.out.x_r * math.exp(-g.xr_egr_exp * a.x_egr) * (a.n_e / 1200.0) ** g.xr_speed_exp
+        )
+
+    def _phi_true(self) -> float:
+        return 1.0 / self.air.out.lambda_o if self.air.fuel_frac > 0.0 else self.targets.phi
+
+    def sensors(self) -> Sensors:
+        """Sensor readings now (bias and, if configured, noise applied)."""
+        a, o, b, nz, p = self.air, self.air.out, self.bias, self.noise, self.cfg.airpath
+        r = self.rng
+
+        def n(std: float) -> float:
+            return float(r.normal(0.0, std)) if std > 0.0 else 0.0
+
+        x_amb = p.X_Oc
+        egr_off = b.egr + n(nz.egr_std)
+        x_o2_im = a.X_Oim - egr_off * (x_amb - a.X_Oem)
+        p_im_kpa = a.p_im * 1e-3 + b.pim_bar * 100.0 + n(nz.pim_kpa_std)
+        p_em = a.p_im * (1.0 + a.ctl.pem_ratio_base + a.ctl.pem_ratio_per_egr * a.x_egr
+                         + a.ctl.pem_ratio_per_bar * (a.p_im - p.p_amb) * 1e-5)
+        return Sensors(
+            speed_rpm=a.n_e,
+            p_im_kpa=p_im_kpa,
+            t_im_K=a.T_im + b.tim_K + n(nz.tim_K_std),
+            x_o2_im=x_o2_im,
+            x_o2_em=a.X_Oem,
+            x_o2_amb=x_amb,
+            phi=self._phi_true() + b.phi + n(nz.phi_std),
+            w_egr_kg_h=o.W_egr * 3600.0,
+            w_air_kg_h=o.W_c * 3600.0,
+            fuel_rate_l_h=o.W_f * 3600.0 / DIESEL_DENSITY_KG_L,
+            boost_kpa_gauge=p_im_kpa - p.p_amb * 1e-3,
+            x_r=self._x_r() + b.xr + n(nz.xr_std),
+            p_em_kpa=p_em * 1e-3,
+            turbo_rpm=o.w_t * 60.0 / (2.0 * math.pi),
+            u_vgt_pct=o.u_vgt_pct,
+            u_egr_pct=o.u_egr_pct,
+            egr_frac=a.x_egr,
+            lambda_o=o.lambda_o,
+        )
+
+    def cylinder_state(self, cylinder: int) -> tuple[float, float, float, float, float, float, float]:
+        """True IVC state of a cylinder now: (egr, x_r, p_ivc_Pa, T_ivc_K, phi, x_o2, x_dil)."""
+        cfg, a = self.cfg, self.air
+        i = cylinder - 1
+        cy, g = cfg.cylinders, cfg.gas_exchange
+        p = cfg.airpath
+        ns = a.n_e / 1500.0
+        egr = min(0.95, a.x_egr * (1.0 + cy.egr_rel_offset[i]))
+        x_r = self._x_r()
+        p_ivc = a.p_im * (1.0 + cy.p_ivc_rel_offset[i]) * (1.0 - g.p_loss_at_1500rpm * ns * ns
+                                                           + g.ram_gain_at_1500rpm * ns)
+        t_res = a.out.T_e - g.residual_cool_frac * (a.out.T_e - cfg.combustion.T_wall_K)
+        t_ivc = (1.0 - x_r) * (a.T_im + g.wall_heating_K + cy.t_ivc_offset_K[i]) + x_r * t_res
+        x_chg = (1.0 - egr) * p.X_Oc + egr * a.X_Oem
+        x_o2 = (1.0 - x_r) * x_chg + x_r * a.out.X_Oe
+        phi = self._phi_true() * (1.0 + cy.fuel_rel_offset[i]) * a.X_Oim / max(1e-6, x_chg)
+        return egr, x_r, p_ivc, t_ivc, phi, x_o2, egr + x_r
+
+    def combust(self, cylinder: int, soi_cad: float, fueled: bool = True) -> CombustionResult:
+        """Run one combustion event of ``cylinder`` (1..n_cyl) now.
+
+        Parameters
+        ----------
+        cylinder : int
+            Cylinder number 1..6.
+        soi_cad : float
+            Start of injection, CAD aTDC (-30..10).
+        fueled : bool
+            False for a motored cycle (e.g. the first cycle or a fuel cut).
+
+        Raises
+        ------
+        PlantInputError
+            If the cylinder number or SOI is out of range.
+        """
+        n_cyl = self.cfg.geometry.n_cyl
+        if not (isinstance(cylinder, int) and 1 <= cylinder <= n_cyl):
+            raise PlantInputError(f"cylinder: expected 1..{n_cyl}, got {cylinder!r}")
+        lo, hi, unit = ENVELOPE["soi_cad"]
+        soi = check_range("soi_cad", soi_cad, lo, hi, unit)
+        self._fueled[cylinder - 1] = bool(fueled)
+        self.air.fuel_frac = sum(self._fueled) / n_cyl
+        egr, x_r, p_ivc, t_ivc, phi, x_o2, x_dil = self.cylinder_state(cylinder)
+        a = self.air
+        m_f = 0.0
+        if fueled:
+            phi_mean = self._phi_true()
+            m_f = (phi_mean * a.out.W_ei * a.X_Oim / (self.cfg.airpath.AFs * self.cfg.airpath.X_Oc)
+                   * 120.0 / (a.n_e * n_cyl)) * (1.0 + self.cfg.cylinders.fuel_rel_offset[cylinder - 1])
+        out = self.cyl.cycle(p_ivc, t_ivc, a.n_e, phi, x_o2, x_dil, soi, m_f)
+        fired = out.ca50_cad is not None
+        x1 = x2 = ca50_t = ca50_m = None
+        if fired:
+            nz = self.noise
+            ccv = float(self.rng.normal(0.0, nz.ca50_ccv_std)) if nz.ca50_ccv_std > 0.0 else 0.0
+            ca50_t = out.ca50_cad + ccv
+            meas = float(self.rng.normal(0.0, nz.ca50_meas_std)) if nz.ca50_meas_std > 0.0 else 0.0
+            ca50_m = ca50_t + meas
+            ts = self.cfg.truth_states
+            phi_g = self._phi_true()
+            x1 = (out.soc_cad - soi) / (a.n_e * phi_g**-ts.c12)
+            x2 = (ca50_t - out.soc_cad) / (phi_g**ts.c17)
+        truth = CylinderTruth(egr, x_r, p_ivc * 1e-5, t_ivc, x1, x2, ca50_t)
+        bd = (out.ca90_cad - out.ca10_cad) if fired else None
+        return CombustionResult(cylinder, bool(fueled), fired, soi, ca50_m, out.soc_cad if fired else None,
+                                bd, out.imep_bar, out.p_max_bar, truth)
+
+    def soi_for_ca50(self, cylinder: int, ca50_cad: float, lo: float = -20.0, hi: float = 5.0) -> float:
+        """SOI (CAD aTDC) giving the true noise-free ``ca50_cad`` now, by bisection (diagnostics/tests)."""
+        saved = self.noise, self._fueled[:], self.air.fuel_frac
+        self.noise = NoiseConfig()
+        try:
+            for _ in range(40):
+                mid = 0.5 * (lo + hi)
+                r = self.combust(cylinder, mid, True)
+                if r.truth.ca50_cad is not None and r.truth.ca50_cad < ca50_cad:
+                    lo = mid
+                else:
+                    hi = mid
+        finally:
+            self.noise, self._fueled, self.air.fuel_frac = saved[0], saved[1], saved[2]
+        return 0.5 * (lo + hi)

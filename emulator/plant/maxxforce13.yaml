@@ -1,0 +1,143 @@
+# Navistar Maxxforce 13 plant configuration (emulator/plant). Units in key names or comments; SI otherwise.
+# Unknown keys are rejected by load_engine_config(); every key is required.
+name: maxxforce13
+
+geometry:                       # paper Table 1 / Table 2
+  bore_m: 0.126
+  stroke_m: 0.166
+  conrod_m: 0.251
+  compression_ratio: 17.0
+  n_cyl: 6
+  ivc_cad: -148.5               # deg aTDC
+  evo_cad: 137.0                # deg aTDC
+  firing_order: [1, 5, 3, 6, 2, 4]
+
+airpath:                        # Wahlstrom & Eriksson (2011), 13 L parameter set (see README)
+  c_pa: 1011.0
+  c_va: 724.0
+  R_a: 287.0
+  gamma_a: 1.3964
+  c_pe: 1332.0
+  R_e: 286.0
+  gamma_e: 1.2734
+  gamma_cyl: 1.35
+  T_amb: 298.46                 # K
+  p_amb: 101111.0               # Pa
+  V_im: 0.022                   # m3
+  V_em: 0.020                   # m3
+  V_d: 0.012419                 # m3, Maxxforce 13 displacement (W-E engine: 0.01274)
+  q_HV: 4.29e+7                  # J/kg
+  AFs: 14.57
+  X_Oc: 0.2314
+  c_vol: [-2.0817e-4, -3.4465e-3, 1.1497]
+  eta_igch: 0.68936
+  c_fric: [0.97272, -0.67688, 0.59819]
+  eta_sc: 1.10153
+  x_cv: 2.337e-14
+  T_w: 298.46
+  h_tot: 96.275
+  d_pipe: 0.1
+  l_pipe: 1.0
+  n_pipe: 2.0
+  R_c: 0.04
+  c_wPsi: [1.0882e-8, -1.73198e-4, 1.028616]
+  c_wPhi: [-1.42978e-8, -1.549881e-3, 29.64617]
+  Q_c: [3.09190, -2.48232, -2.48232, 2.14786]   # row-major 2x2
+  eta_cmax: 0.73636
+  W_copt: 0.27534
+  pi_copt: 1.04552
+  c_pi: 0.27076
+  R_t: 0.04
+  BSR_opt: 0.97552
+  eta_tmmax: 0.81800
+  c_m: [1.35634, 2769.209, 0.0100001]
+  w_tlin: 2796.90
+  c_mlin: 1.40215
+  A_vgtmax: 8.45577e-4
+  K_t: 2.89019
+  c_f1: 1.94796
+  c_f2: -0.77631
+  c_vgt1: 126.872
+  c_vgt2: 117.145
+  J_t: 2.0e-4
+  A_egrmax: 4.0e-4
+  Pi_egropt: 0.65
+  c_egr: [-1.110424e-4, 0.01778061, 0.0]
+  tau_degr: 0.065
+  tau_egr1: 0.050
+  tau_egr2: 0.13
+  K_egr: 1.8
+  tau_dvgt: 0.04
+  tau_vgt: 0.025
+  # --- emulator additions (documented scalings) ---
+  egr_area_scale: 4.0           # x A_egrmax so 50 % EGR is reachable (reference notes: 1.5-2x)
+  vgt_area_scale: 1.6           # x A_vgtmax: extra turbine flow capacity (stands in for the 2-stage turbo bypass) so 1.5 bar is reachable at high phi
+  compressor_flow_scale: 1.0    # x W_c map
+  u_vgt_min_pct: 5.0            # VGT lower limit (W-E: 20 %), widened for the 2-stage turbo's authority
+  psi_c_nominal: 0.9            # compressor head coefficient used to infer turbo speed from p_im
+  w_t_init_rad_s: 3000.0        # turbo speed at start (about 29 krpm, engine from ambient)
+  substep_s: 0.005              # fixed explicit substep of the air path
+
+charge_temp:                    # intercooled charge air + cooled EGR, first-order manifold lag
+  tau_s: 0.8                    # cooler/manifold thermal time constant
+  intercooler_eff: 0.85
+  egr_cooler_eff: 0.90
+  coolant_K: 300.0              # cooler coolant temperature before trim
+  trim_gain_per_s: 0.6          # integral trim of the coolant temperature toward T_im target (test-cell conditioning)
+  trim_limit_K: 60.0
+
+airpath_control:                # closed-loop boost / EGR responses (paper Fig. 11, Case 4) and back pressure
+  boost_wn_rad_s: 2.5           # boost loop natural frequency: first peak ~1.3 s after the start
+  boost_zeta: 0.27              # damping: ~40 % overshoot, settled (<3 %) by ~6 s
+  boost_rate_max_bar_s: 2.0     # turbo-lag limit on dp_im/dt
+  egr_wn_rad_s: 4.5             # EGR loop: 0 -> 50 % reaches 90 % in ~0.7 s (incl. 65 ms valve dead time)
+  egr_zeta: 0.8
+  pem_ratio_base: 0.04          # p_em/p_im - 1 at zero EGR and ambient boost
+  pem_ratio_per_egr: 0.60       # extra back pressure needed to drive EGR (per unit EGR fraction)
+  pem_ratio_per_bar: 0.05       # extra back pressure per bar of boost (turbine work)
+
+gas_exchange:
+  p_loss_at_1500rpm: 0.030      # P_IVC/p_im - 1 loss at 1500 rpm, scales with (N/1500)^2
+  ram_gain_at_1500rpm: 0.012    # inertial ram recovery at 1500 rpm, scales with N/1500
+  wall_heating_K: 14.0          # charge heating by ports/walls
+  xr_scale: 2.8                 # x the W-E residual fraction (W-E x_r ~0.026 vs paper mean 0.064)
+  xr_egr_exp: 1.3               # x exp(-k EGR): calibrated to the paper's Case 4 (0.0721 at 0 % -> 0.0415 at 50 %)
+  xr_speed_exp: -0.5            # x (N/1200)^k
+  residual_cool_frac: 0.25      # residual gas cools this fraction of (T_e - T_wall) before mixing
+
+combustion:
+  grid_cad: 1.0
+  T_wall_K: 450.0
+  gamma_motored: 1.36           # piecewise-constant gamma: unburned charge ...
+  gamma_burned: 1.30            # ... and burning/burned gas after gamma_switch_cad
+  gamma_switch_cad: -5.0
+  woschni_c1: 2.28
+  woschni_c2: 3.24e-3
+  tau_A_ms: 2.4                 # Assanis et al. (2003) ignition delay, tau = A phi^-0.2 p^-1.02 exp(Ea/T) (X_O2/0.232)^-k
+  tau_Ea_K: 2100.0
+  tau_p_exp: 1.02
+  tau_phi_exp: 0.2
+  tau_o2_exp: 0.8
+  premix_frac_max: 0.35         # premixed fraction, grows with the ignition delay
+  premix_frac_delay_gain: 0.08  # per CAD of ignition delay
+  premix_dur_cad: 8.0
+  premix_m: 2.0
+  diff_dur_cad: 36.0
+  diff_m: 0.9
+  dur_dilution_exp: 0.6         # durations x (1 + X_d)^k, X_d = EGR + x_r (in-cylinder burned gas)
+  dur_phi_exp: 0.3              # x (phi/0.7)^k
+  dur_speed_exp: 0.5            # x (N/1200)^k (in CAD: faster engine, more CAD)
+  dur_boost_exp: -0.2           # x (p_ivc/2 bar)^k (density/turbulence)
+  wiebe_a: 6.908
+  comb_eff: 0.98
+  lhv_J_per_kg: 4.29e+7
+
+cylinders:                      # spread, cylinder 1..6 (sum ~0); EGR +-5-15 % of mean, T_IVC +-5-10 K, fuel +-2-3 %
+  egr_rel_offset: [0.08, -0.06, 0.12, -0.10, 0.03, -0.07]
+  t_ivc_offset_K: [-4.0, 6.0, -7.0, 8.0, 2.0, -5.0]
+  fuel_rel_offset: [0.02, -0.015, 0.025, -0.02, 0.0, -0.01]
+  p_ivc_rel_offset: [0.005, -0.003, 0.008, -0.006, 0.001, -0.005]
+
+truth_states:                   # paper Table 5: alpha = N phi^-c12 (Eq. 17), beta = phi^c17 (Eq. 18)
+  c12: 0.0756
+  c17: 0.628

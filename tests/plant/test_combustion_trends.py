@@ -1,0 +1,45 @@
+import numpy as np
+from conftest import settled_engine
+
+
+def test_ca50_rises_monotonically_with_later_soi_over_minus10_to_0_cad():
+    eng = settled_engine(1200, 2.0, 0.7, 0.25)
+    ca50 = [eng.combust(1, soi).ca50_cad for soi in np.linspace(-10.0, 0.0, 41)]
+    assert np.all(np.diff(ca50) > 0.0)
+
+
+def test_ca50_has_no_grid_jitter_below_0p01_cad():
+    eng = settled_engine(1200, 2.0, 0.7, 0.25)
+    soi = np.linspace(-6.0, -5.0, 101)
+    ca50 = np.array([eng.combust(1, s).ca50_cad for s in soi])
+    second = np.diff(ca50, 2)
+    assert np.max(np.abs(second)) < 0.01
+
+
+def test_higher_boost_shortens_ignition_delay_cad():
+    lo = settled_engine(1200, 1.5, 0.7, 0.25).combust(1, -5.0)
+    hi = settled_engine(1200, 2.5, 0.7, 0.25).combust(1, -5.0)
+    assert hi.soc_cad - hi.soi_cad < lo.soc_cad - lo.soi_cad
+
+
+def test_more_egr_lengthens_delay_and_burn_duration_cad():
+    lo = settled_engine(1200, 2.0, 0.7, 0.0).combust(1, -5.0)
+    hi = settled_engine(1200, 2.0, 0.7, 0.5).combust(1, -5.0)
+    assert hi.soc_cad - hi.soi_cad > lo.soc_cad - lo.soi_cad
+    assert hi.burn_duration_cad > lo.burn_duration_cad
+
+
+def test_truth_states_reproduce_ca50_through_the_paper_output_equation():
+    eng = settled_engine(1200, 2.0, 0.7, 0.25)
+    r = eng.combust(3, -4.0)
+    s = eng.sensors()
+    alpha = s.speed_rpm * s.phi**-0.0756
+    beta = s.phi**0.628
+    assert abs(r.soi_cad + alpha * r.truth.x1 + beta * r.truth.x2 - r.truth.ca50_cad) < 1e-9
+
+
+def test_unfueled_event_is_motored_with_none_ca50():
+    eng = settled_engine(1200, 2.0, 0.7, 0.25)
+    r = eng.combust(2, -5.0, fueled=False)
+    assert not r.fired and r.ca50_cad is None and r.soc_cad is None and r.truth.x1 is None
+    assert r.p_max_bar > 30.0
