@@ -1,0 +1,515 @@
+"""Score a recorded HIL run (any python-can log) the way the paper evaluates its controllers.
+
+Loading (:func:`load_run`)
+    Every frame is read with :class:`can.LogReader`. The time axis is ``msg.timestamp`` minus the
+    first frame's timestamp (seconds; simulated time for emulator logs, wall time for a real engine).
+    Frames whose identifier is not in the DBC are counted as ``unknown``; frames the codec cannot
+    decode as ``decode_errors``; error/remote frames as ``non_data``. E2E-protected messages
+    (COMBUSTION, SOI_CMD, BENCH_CMD) are checked with one :class:`dbc.E2EReceiver` per log before
+    decoding; rejected frames are dropped and counted by reason (``crc``, ``counter_repeat``,
+    ``counter_jump``, ``hysteresis``). The engine cycle counter (``Cycle``, modulo 65536) is
+    unwrapped per cylinder.
+
+Reference and phases
+    The reference in force for a combustion event is the ``CA50Ref`` of the latest accepted
+    BENCH_CMD before it in log order, and its phase is that frame's ``Phase``. Events before the
+    first BENCH_CMD (or in a log without any) use ``ref_default`` (8.0 CAD aTDC) and phase 0.
+    A phase therefore starts at the first COMBUSTION after the Phase value changes. All events
+    carrying the same Phase value form one phase; phases are reported in order of appearance.
+
+Definitions (per cylinder and phase; errors ``e = CA50 - ref`` in CAD; unfired events, i.e.
+``CA50Valid = 0``, are ignored everywhere)
+    activation
+        the cylinder's first fired COMBUSTION whose ``SoiSource`` is Commanded (0). Events before
+        it are not "controlled" and never scored. The settling clock of phase 0 starts there (the
+        paper's cycle 3); for a later phase it starts at the cylinder's first event of the phase
+        (or at activation, if that comes later).
+    settle_cycles
+        number of the cylinder's fired cycles from the clock start until ``|e| <= 1 CAD`` holds
+        for every remaining fired cycle of the phase: 0 if it holds from the start, ``None`` (JSON
+        null) if the last cycle of the phase is still outside the band (never settles).
+    ss_err_min, ss_err_max, err_mean, err_std
+        min, max, mean and population standard deviation (ddof 0) of ``e`` over the controlled
+        fired cycles in the last 2.0 s of the phase, the phase ending at its last COMBUSTION
+        event (any cylinder, by ``time_s``). ``None`` when that window holds no such cycle.
+    overshoot
+        max ``|e|`` over the clocked cycles of the phase from the first cycle with ``|e| <= 1 CAD``
+        on (inclusive); 0.0 when that never happens (and then settle_cycles is ``None``).
+    summary
+        per phase: max settle over cylinders (``None`` if any cylinder never settles), min/max of
+        the ss band over cylinders, min/max overshoot, start/end time and the last reference; the
+        frame counts; and ``whole_run_err_std`` per cylinder: the population std of ``e`` over all
+        fired controlled cycles of the whole run (the paper's Table 12 metric).
+
+:func:`write_metrics` writes the document as ``metrics.json`` (indent 2, floats rounded to 4
+decimals, NaN/inf written as null).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import can
+import numpy as np
+
+from dbc import Codec, DecodeError, E2EReceiver, UnknownMessageError
+
+#: Default CA50 reference (CAD aTDC) when a log carries no BENCH_CMD.
+REF_DEFAULT_CAD = 8.0
+#: Settling band half-width (CAD).
+BAND_CAD = 1.0
+#: Length of the steady-state window at the end of each phase (s).
+SS_WINDOW_S = 2.0
+#: Tolerance when comparing |error| with the band (CA50 is quantised to 0.01 CAD on the wire).
+_BAND_EPS = 1e-9
+_CYCLE_MODULO = 65536
+SOI_COMMANDED = 0
+
+
+def _arr(values: list[float], dtype: type = float) -> np.ndarray:
+    return np.asarray(values, dtype=dtype)
+
+
+@dataclass
+class CylinderSeries:
+    """All COMBUSTION events of one cylinder, in log order (unfired events included, ``fired`` False).
+
+    ``time_s`` (s from the first frame), ``cycle`` (unwrapped engine cycle), ``ca50`` (CAD aTDC,
+    NaN when unfired), ``ca50_ref`` (CAD aTDC, reference in force), ``soi`` (applied SOI, CAD aTDC),
+    ``phase`` (BENCH_CMD Phase in force), ``soi_source`` (0 Commanded .. 4 BaseMapStartup).
+    """
+
+    time_s: np.ndarray
+    cycle: np.ndarray
+    ca50: np.ndarray
+    fired: np.ndarray
+    ca50_ref: np.ndarray
+    soi: np.ndarray
+    phase: np.ndarray
+    soi_source: np.ndarray
+
+    @property
+    def error(self) -> np.ndarray:
+        """CA50 - reference (CAD), NaN for unfired events."""
+        return self.ca50 - self.ca50_ref
+
+    def activation_index(self) -> int | None:
+        """Index of the first fired event with SoiSource Commanded, or ``None``."""
+        hits = np.flatnonzero(self.fired & (self.soi_source == SOI_COMMANDED))
+        return int(hits[0]) if hits.size else None
+
+    def controlled(self) -> np.ndarray:
+        """Mask of fired events at or after activation."""
+        act = self.activation_index()
+        mask = np.zeros(self.time_s.shape, dtype=bool)
+        if act is not None:
+            mask[act:] = True
+        return mask & self.fired
+
+
+@dataclass
+class StateSeries:
+    """CTRL_STATUS of one cylinder: ``time_s`` (s), ``mode``, ``x1hat``, ``x2hat``, ``faults``."""
+
+    time_s: np.ndarray
+    mode: np.ndarray
+    x1hat: np.ndarray
+    x2hat: np.ndarray
+    faults: np.ndarray
+
+
+@dataclass
+class TruthSeries:
+    """SIM_TRUTH page 1 of one cylinder: ``time_s`` (s), ``cycle`` (of the preceding COMBUSTION of the
+    cylinder, -1 if none), true ``x1``, ``x2`` and ``ca50`` (CAD aTDC, before analyser noise)."""
+
+    time_s: np.ndarray
+    cycle: np.ndarray
+    x1: np.ndarray
+    x2: np.ndarray
+    ca50: np.ndarray
+
+
+@dataclass
+class CommandSeries:
+    """SOI_CMD of one cylinder: ``time_s`` (s), ``cycle`` (unwrapped), ``soi`` (CAD aTDC), ``mode``."""
+
+    time_s: np.ndarray
+    cycle: np.ndarray
+    soi: np.ndarray
+    mode: np.ndarray
+
+
+@dataclass
+class FrameCounts:
+    """Frames read from a log: accepted per message name, and the skipped/rejected ones."""
+
+    total: int = 0
+    per_message: Counter[str] = field(default_factory=Counter)
+    unknown: int = 0
+    decode_errors: int = 0
+    non_data: int = 0
+    e2e_rejected: Counter[str] = field(default_factory=Counter)
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready form (sorted keys in the sub-dictionaries)."""
+        return {
+            "total": self.total,
+            "per_message": dict(sorted(self.per_message.items())),
+            "unknown": self.unknown,
+            "decode_errors": self.decode_errors,
+            "non_data": self.non_data,
+            "e2e_rejected": dict(sorted(self.e2e_rejected.items())),
+        }
+
+
+@dataclass
+class RunData:
+    """A loaded run: per-cylinder series plus air-path, controller and truth series (time in s)."""
+
+    cylinders: dict[int, CylinderSeries]
+    pim_time_s: np.ndarray
+    pim_kpa: np.ndarray
+    speed_time_s: np.ndarray
+    speed_rpm: np.ndarray
+    bench_time_s: np.ndarray
+    bench_phase: np.ndarray
+    bench_ref: np.ndarray
+    states: dict[int, StateSeries]
+    truth: dict[int, TruthSeries]
+    commands: dict[int, CommandSeries]
+    counts: FrameCounts
+    ref_default: float = REF_DEFAULT_CAD
+    source: str = ""
+
+    @property
+    def pim_bar(self) -> np.ndarray:
+        """Intake manifold absolute pressure (bar)."""
+        return self.pim_kpa / 100.0
+
+    def phases(self) -> list[int]:
+        """Phase values of the combustion events, in order of first appearance."""
+        first: dict[int, float] = {}
+        for series in self.cylinders.values():
+            for phase in np.unique(series.phase):
+                t0 = float(series.time_s[series.phase == phase].min())
+                first[int(phase)] = min(first.get(int(phase), math.inf), t0)
+        return sorted(first, key=lambda p: (first[p], p))
+
+
+class _Unwrapper:
+    """Unwraps a modulo-65536 counter per key."""
+
+    def __init__(self) -> None:
+        self._last: dict[int, int] = {}
+        self._offset: dict[int, int] = {}
+
+    def __call__(self, key: int, raw: int) -> int:
+        last = self._last.get(key)
+        offset = self._offset.get(key, 0)
+        if last is not None and raw - last < -_CYCLE_MODULO // 2:
+            offset += _CYCLE_MODULO
+        elif last is not None and raw - last > _CYCLE_MODULO // 2 and offset >= _CYCLE_MODULO:
+            offset -= _CYCLE_MODULO  # a late frame from before the wrap
+        self._last[key] = raw
+        self._offset[key] = offset
+        return raw + offset
+
+
+def load_run(
+    path: str | Path, *, ref_default: float = REF_DEFAULT_CAD, codec: Codec | None = None
+) -> RunData:
+    """Read a python-can log (.blf .asc .log .csv .trc ...) into tidy per-cylinder arrays.
+
+    :param path: log file.
+    :param ref_default: CA50 reference (CAD aTDC) used before/without any BENCH_CMD.
+    :param codec: decoder (the shipped DBC's when ``None``).
+    """
+    codec = codec or Codec.default()
+    receiver = E2EReceiver()
+    counts = FrameCounts()
+    t0: float | None = None
+    ref, phase = float(ref_default), 0
+    comb: dict[int, dict[str, list[float]]] = {}
+    last_cycle: dict[int, int] = {}
+    cols: dict[str, list[float]] = {k: [] for k in ("pim_t", "pim", "spd_t", "spd", "b_t", "b_ph", "b_ref")}
+    states: dict[int, dict[str, list[float]]] = {}
+    truth: dict[int, dict[str, list[float]]] = {}
+    cmds: dict[int, dict[str, list[float]]] = {}
+    unwrap_comb, unwrap_cmd = _Unwrapper(), _Unwrapper()
+
+    for msg in can.LogReader(str(path)):
+        counts.total += 1
+        if t0 is None:
+            t0 = float(msg.timestamp)
+        if msg.is_error_frame or msg.is_remote_frame:
+            counts.non_data += 1
+            continue
+        name = codec.name_of(msg.arbitration_id) if msg.is_extended_id else None
+        if name is None:
+            counts.unknown += 1
+            continue
+        data_id = codec.spec(name).e2e_data_id
+        if data_id is not None:
+            reason = receiver.check(msg.arbitration_id, bytes(msg.data), data_id)
+            if reason is not None:
+                counts.e2e_rejected[reason] += 1
+                continue
+        try:
+            decoded = codec.decode(msg)
+        except UnknownMessageError:
+            counts.unknown += 1
+            continue
+        except DecodeError:
+            counts.decode_errors += 1
+            continue
+        counts.per_message[name] += 1
+        t = float(msg.timestamp) - t0
+        sig = decoded.signals
+        if name == "BENCH_CMD":
+            ref, phase = float(sig["CA50Ref"]), int(sig["Phase"])
+            cols["b_t"].append(t)
+            cols["b_ph"].append(phase)
+            cols["b_ref"].append(ref)
+        elif name == "COMBUSTION":
+            cyl = int(sig["Cylinder"])
+            cycle = unwrap_comb(cyl, int(sig["Cycle"]))
+            last_cycle[cyl] = cycle
+            fired = int(sig["CA50Valid"]) == 1
+            row = comb.setdefault(cyl, {k: [] for k in ("t", "cy", "ca", "f", "r", "soi", "ph", "src")})
+            row["t"].append(t)
+            row["cy"].append(cycle)
+            row["ca"].append(float(sig["CA50"]) if fired else math.nan)
+            row["f"].append(fired)
+            row["r"].append(ref)
+            row["soi"].append(float(sig["SOI"]))
+            row["ph"].append(phase)
+            row["src"].append(int(sig["SoiSource"]))
+        elif name == "AIRPATH":
+            cols["pim_t"].append(t)
+            cols["pim"].append(float(sig["IntakeManifoldPressure"]))
+        elif name == "EEC1":
+            cols["spd_t"].append(t)
+            cols["spd"].append(float(sig["EngineSpeed"]))
+        elif name == "CTRL_STATUS":
+            row = states.setdefault(int(sig["Cylinder"]), {k: [] for k in ("t", "m", "x1", "x2", "fa")})
+            row["t"].append(t)
+            row["m"].append(int(sig["Mode"]))
+            row["x1"].append(float(sig["X1Hat"]))
+            row["x2"].append(float(sig["X2Hat"]))
+            row["fa"].append(int(sig["Faults"]))
+        elif name == "SIM_TRUTH" and int(sig["Page"]) == 1:
+            cyl = int(sig["Cylinder"])
+            row = truth.setdefault(cyl, {k: [] for k in ("t", "cy", "x1", "x2", "ca")})
+            row["t"].append(t)
+            row["cy"].append(last_cycle.get(cyl, -1))
+            row["x1"].append(float(sig["X1"]))
+            row["x2"].append(float(sig["X2"]))
+            row["ca"].append(float(sig["CA50"]))
+        elif name == "SOI_CMD":
+            cyl = int(sig["Cylinder"])
+            row = cmds.setdefault(cyl, {k: [] for k in ("t", "cy", "soi", "m")})
+            row["t"].append(t)
+            row["cy"].append(unwrap_cmd(cyl, int(sig["Cycle"])))
+            row["soi"].append(float(sig["SOI"]))
+            row["m"].append(int(sig["Mode"]))
+
+    cylinders = {
+        cyl: CylinderSeries(
+            time_s=_arr(r["t"]),
+            cycle=_arr(r["cy"], np.int64),
+            ca50=_arr(r["ca"]),
+            fired=_arr(r["f"], bool),
+            ca50_ref=_arr(r["r"]),
+            soi=_arr(r["soi"]),
+            phase=_arr(r["ph"], np.int64),
+            soi_source=_arr(r["src"], np.int64),
+        )
+        for cyl, r in sorted(comb.items())
+    }
+    return RunData(
+        cylinders=cylinders,
+        pim_time_s=_arr(cols["pim_t"]),
+        pim_kpa=_arr(cols["pim"]),
+        speed_time_s=_arr(cols["spd_t"]),
+        speed_rpm=_arr(cols["spd"]),
+        bench_time_s=_arr(cols["b_t"]),
+        bench_phase=_arr(cols["b_ph"], np.int64),
+        bench_ref=_arr(cols["b_ref"]),
+        states={
+            c: StateSeries(
+                _arr(r["t"]), _arr(r["m"], np.int64), _arr(r["x1"]), _arr(r["x2"]), _arr(r["fa"], np.int64)
+            )
+            for c, r in sorted(states.items())
+        },
+        truth={
+            c: TruthSeries(_arr(r["t"]), _arr(r["cy"], np.int64), _arr(r["x1"]), _arr(r["x2"]), _arr(r["ca"]))
+            for c, r in sorted(truth.items())
+        },
+        commands={
+            c: CommandSeries(_arr(r["t"]), _arr(r["cy"], np.int64), _arr(r["soi"]), _arr(r["m"], np.int64))
+            for c, r in sorted(cmds.items())
+        },
+        counts=counts,
+        ref_default=float(ref_default),
+        source=str(path),
+    )
+
+
+def _opt(value: float) -> float | None:
+    """A float, or ``None`` for NaN/inf."""
+    return float(value) if math.isfinite(value) else None
+
+
+def settle_index(err: np.ndarray, band: float = BAND_CAD) -> int | None:
+    """Cycles until ``|err| <= band`` holds to the end: 0 if always, ``None`` if the last one is out.
+
+    :param err: CA50 errors (CAD) of consecutive fired cycles from the clock start.
+    """
+    bad = np.flatnonzero(np.abs(err) > band + _BAND_EPS)
+    if bad.size == 0:
+        return 0
+    if bad[-1] == err.size - 1:
+        return None
+    return int(bad[-1]) + 1
+
+
+def overshoot_of(err: np.ndarray, band: float = BAND_CAD) -> float:
+    """Max ``|err|`` (CAD) from the first cycle inside the band on; 0.0 if it never enters the band."""
+    inside = np.flatnonzero(np.abs(err) <= band + _BAND_EPS)
+    if inside.size == 0:
+        return 0.0
+    return float(np.max(np.abs(err[inside[0] :])))
+
+
+def _score_cylinder(
+    series: CylinderSeries, phase: int, t_end: float, band: float, window_s: float
+) -> dict[str, Any] | None:
+    in_phase = series.phase == phase
+    if not in_phase.any():
+        return None
+    clocked = in_phase & series.controlled()
+    err = series.error[clocked]
+    times = series.time_s[clocked]
+    window = err[times >= t_end - window_s - 1e-9]
+    ss = window.size > 0
+    return {
+        "phase": int(phase),
+        "cylinder": 0,
+        "settle_cycles": settle_index(err, band) if err.size else None,
+        "ss_err_min": _opt(float(window.min())) if ss else None,
+        "ss_err_max": _opt(float(window.max())) if ss else None,
+        "overshoot": overshoot_of(err, band) if err.size else 0.0,
+        "err_mean": _opt(float(window.mean())) if ss else None,
+        "err_std": _opt(float(window.std())) if ss else None,
+    }
+
+
+def _phase_summary(phase: int, rows: list[dict[str, Any]], run: RunData) -> dict[str, Any]:
+    settles = [r["settle_cycles"] for r in rows]
+    mins = [r["ss_err_min"] for r in rows if r["ss_err_min"] is not None]
+    maxs = [r["ss_err_max"] for r in rows if r["ss_err_max"] is not None]
+    overs = [r["overshoot"] for r in rows]
+    times = [s.time_s[s.phase == phase] for s in run.cylinders.values()]
+    times = [t for t in times if t.size]
+    refs = [
+        (s.time_s[s.phase == phase][-1], s.ca50_ref[s.phase == phase][-1])
+        for s in run.cylinders.values()
+        if (s.phase == phase).any()
+    ]
+    return {
+        "phase": int(phase),
+        "settle_cycles_max": None if (not settles or None in settles) else int(max(settles)),
+        "ss_err_min": float(min(mins)) if mins else None,
+        "ss_err_max": float(max(maxs)) if maxs else None,
+        "overshoot_min": float(min(overs)) if overs else None,
+        "overshoot_max": float(max(overs)) if overs else None,
+        "start_s": float(min(t[0] for t in times)),
+        "end_s": float(max(t[-1] for t in times)),
+        "ca50_ref": float(max(refs)[1]),
+    }
+
+
+def whole_run_err_std(run: RunData) -> dict[str, float | None]:
+    """Population std (CAD) of CA50 - ref over all fired controlled cycles, per cylinder ("1".."6")."""
+    out: dict[str, float | None] = {}
+    for cyl, series in run.cylinders.items():
+        err = series.error[series.controlled()]
+        out[str(cyl)] = _opt(float(err.std())) if err.size else None
+    return out
+
+
+def score(
+    run: RunData,
+    scenario: str,
+    law: str,
+    *,
+    band_cad: float = BAND_CAD,
+    ss_window_s: float = SS_WINDOW_S,
+) -> dict[str, Any]:
+    """The metrics document of a run (see the module docstring for every definition).
+
+    :param scenario: scenario name (e.g. ``"case1"``), copied into the document.
+    :param law: control law (``"adaptive"``, ``"feedforward"``, ``"pid"``), copied into the document.
+    :param band_cad: settling band half-width (CAD).
+    :param ss_window_s: steady-state window at the end of each phase (s).
+    """
+    rows: list[dict[str, Any]] = []
+    phases_summary: list[dict[str, Any]] = []
+    for phase in run.phases():
+        t_end = max(
+            float(s.time_s[s.phase == phase].max())
+            for s in run.cylinders.values()
+            if (s.phase == phase).any()
+        )
+        phase_rows = []
+        for cyl, series in run.cylinders.items():
+            row = _score_cylinder(series, phase, t_end, band_cad, ss_window_s)
+            if row is not None:
+                row["cylinder"] = int(cyl)
+                phase_rows.append(row)
+        rows.extend(phase_rows)
+        phases_summary.append(_phase_summary(phase, phase_rows, run))
+    return {
+        "scenario": str(scenario),
+        "law": str(law),
+        "rows": rows,
+        "summary": {
+            "phases": phases_summary,
+            "whole_run_err_std": whole_run_err_std(run),
+            "frames": run.counts.as_dict(),
+            "ref_default": run.ref_default,
+            "band_cad": float(band_cad),
+            "ss_window_s": float(ss_window_s),
+        },
+    }
+
+
+def clean_json(value: Any, digits: int = 4) -> Any:
+    """Round floats to ``digits`` decimals and replace NaN/inf by ``None``, recursively."""
+    if isinstance(value, bool) or value is None or isinstance(value, str):
+        return value
+    if isinstance(value, (float, np.floating)):
+        f = float(value)
+        return round(f, digits) if math.isfinite(f) else None
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, dict):
+        return {str(k): clean_json(v, digits) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [clean_json(v, digits) for v in value]
+    return value
+
+
+def write_metrics(doc: dict[str, Any], out_dir: str | Path) -> Path:
+    """Write ``out_dir/metrics.json`` (indent 2, floats to 4 decimals, no NaN) and return its path."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "metrics.json"
+    path.write_text(json.dumps(clean_json(doc), indent=2, allow_nan=False) + "\n")
+    return path
