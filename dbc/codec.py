@@ -26,6 +26,7 @@ import cantools.database
 from cantools.database.can import Message as DbcMessage
 
 from . import e2e, j1939
+from .packer import CompiledMessage
 from .errors import DbcError, DecodeError, EncodeError, UnknownMessageError
 
 DEFAULT_DBC = "maxxforce13.dbc"
@@ -111,11 +112,21 @@ class Codec:
         self._by_group: dict[int, DbcMessage] = {}
         self._specs: dict[str, MessageSpec] = {}
         self._tx_counters: dict[int, int] = {}
+        self._ranges: dict[str, dict[str, tuple[float, float]]] = {}
+        self._compiled: dict[str, CompiledMessage] = {}
         for message in self.database.messages:
             spec = self._make_spec(message)
             self._by_name[message.name] = message
             self._by_group[j1939.group_key(message.frame_id)] = message
             self._specs[message.name] = spec
+            self._compiled[message.name] = CompiledMessage(message)
+            self._ranges[message.name] = {
+                sig.name: (
+                    sig.minimum if sig.minimum is not None else float("-inf"),
+                    sig.maximum if sig.maximum is not None else float("inf"),
+                )
+                for sig in message.signals
+            }
 
     def _make_spec(self, message: DbcMessage) -> MessageSpec:
         cycle_ms = message.cycle_time
@@ -190,6 +201,25 @@ class Codec:
             ) from None
 
     # -- encode --------------------------------------------------------------------------------
+    def saturate(self, name: str, values: Mapping[str, float]) -> dict[str, float]:
+        """Clip scaled values into each signal's DBC range (a sensor frame saturates, it does not fail).
+
+        :raises UnknownMessageError: no such message; KeyError-free for unknown signals is not
+            promised: an unknown signal raises :class:`EncodeError`.
+        """
+        ranges = self._ranges.get(name)
+        if ranges is None:
+            self._message(name)
+        assert ranges is not None
+        out = {}
+        for key, value in values.items():
+            try:
+                lo, hi = ranges[key]
+            except KeyError:
+                raise EncodeError(f"{name}: Expected a signal of {sorted(ranges)}, but got '{key}'") from None
+            out[key] = min(max(value, lo), hi)
+        return out
+
     def encode(
         self,
         name: str,
@@ -230,8 +260,10 @@ class Codec:
             values["CRC"] = 0
             values["Counter"] = counter
         try:
-            data = bytearray(message.encode(values, scaling=True, padding=True, strict=strict))
-        except (cantools.database.EncodeError, KeyError, ValueError, TypeError) as exc:
+            data = bytearray(self._compiled[name].encode(values, strict=strict))
+        except EncodeError as exc:
+            raise EncodeError(f"{name}: {exc}") from None
+        except (TypeError, ValueError) as exc:
             raise EncodeError(f"{name}: {exc}") from exc
         if spec.is_protected:
             assert spec.e2e_data_id is not None
@@ -253,16 +285,10 @@ class Codec:
         name = self.name_of(msg.arbitration_id) if msg.is_extended_id else None
         if name is None:
             raise UnknownMessageError(f"Expected a frame of the DBC, but got id 0x{msg.arbitration_id:X}")
-        message = self._by_name[name]
-        if len(msg.data) != message.length:
-            raise DecodeError(f"{name}: expected {message.length} data bytes, but got {len(msg.data)}")
-        try:
-            values = message.decode(bytes(msg.data), decode_choices=False, scaling=True)
-        except (cantools.database.DecodeError, KeyError, ValueError) as exc:
-            raise DecodeError(f"{name}: {exc}") from exc
+        values = self._compiled[name].decode(bytes(msg.data))
         return Decoded(
             name=name,
-            signals=dict(values),  # type: ignore[arg-type]
+            signals=values,
             source_address=msg.arbitration_id & 0xFF,
             timestamp=msg.timestamp,
         )

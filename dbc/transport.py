@@ -116,3 +116,95 @@ def vcan_available(channel: str = "vcan0") -> bool:
         return False
     bus.shutdown()
     return True
+
+
+class ResilientBus:
+    """A bus that survives its interface going down and coming back.
+
+    ``send`` and ``recv`` never raise for transport faults: a failed send is counted and the frame
+    dropped (as a CAN controller in bus-off drops it), a broken connection is re-opened at most every
+    ``retry_s`` seconds. Counters: :attr:`send_errors`, :attr:`recv_errors`, :attr:`reopens`.
+
+    :param config: python-can configuration (see :func:`resolve_config`).
+    :param clock: monotonic clock in seconds (injected for tests).
+    """
+
+    def __init__(self, config: dict[str, Any], *, retry_s: float = 0.5, clock: Any = time.monotonic) -> None:
+        self.config = dict(config)
+        self.retry_s = retry_s
+        self._clock = clock
+        self.send_errors = 0
+        self.recv_errors = 0
+        self.reopens = 0
+        self.last_error = ""
+        self._bus: can.BusABC | None = open_bus(self.config)
+        self._next_try = 0.0
+
+    @property
+    def is_open(self) -> bool:
+        return self._bus is not None
+
+    def _fail(self, exc: BaseException) -> None:
+        self.last_error = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        if self.config.get("interface") == "socketcand" and self._bus is not None:
+            # a TCP connection does not heal itself: drop it and reconnect later
+            try:
+                self._bus.shutdown()
+            except Exception:  # noqa: BLE001 - already broken
+                pass
+            self._bus = None
+            self._next_try = self._clock() + self.retry_s
+
+    def _ensure(self) -> can.BusABC | None:
+        if self._bus is None and self._clock() >= self._next_try:
+            try:
+                self._bus = open_bus(self.config, connect_timeout_s=0.2)
+                self.reopens += 1
+            except TransportError as exc:
+                self.last_error = str(exc)
+                self._next_try = self._clock() + self.retry_s
+        return self._bus
+
+    def send(self, msg: can.Message) -> bool:
+        """Send a frame; ``False`` (and counted) when the transport refused it."""
+        bus = self._ensure()
+        if bus is None:
+            self.send_errors += 1
+            return False
+        try:
+            bus.send(msg)
+            return True
+        except (can.CanError, OSError) as exc:
+            self.send_errors += 1
+            self._fail(exc)
+            return False
+
+    def recv(self, timeout: float | None) -> can.Message | None:
+        """Receive one frame or ``None`` after ``timeout`` seconds (also while the transport is down)."""
+        bus = self._ensure()
+        if bus is None:
+            if timeout:
+                time.sleep(min(timeout, self.retry_s))
+            return None
+        try:
+            return bus.recv(timeout)
+        except (can.CanError, OSError) as exc:
+            self.recv_errors += 1
+            self._fail(exc)
+            if timeout:
+                time.sleep(min(timeout, 0.05))  # a downed interface must not become a busy loop
+            return None
+
+    def shutdown(self) -> None:
+        """Close the bus (idempotent)."""
+        if self._bus is not None:
+            try:
+                self._bus.shutdown()
+            finally:
+                self._bus = None
+
+    def __enter__(self) -> ResilientBus:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.shutdown()

@@ -132,3 +132,43 @@ def test_decode_of_a_short_frame_is_a_decode_error(codec: Codec) -> None:
 def test_invalid_source_address_is_refused(codec: Codec) -> None:
     with pytest.raises(EncodeError, match="source address: expected 0..253, but got 255"):
         codec.encode("SOI_CMD", {"Cylinder": 1, "Cycle": 1, "SOI": 0.0, "Mode": 1}, source_address=0xFF)
+
+
+def _random_values(codec: Codec, name: str, rng) -> dict[str, float]:
+    message = codec.database.get_message_by_name(name)
+    mux = next((s for s in message.signals if s.is_multiplexer), None)
+    page = None
+    if mux is not None:
+        ids = sorted({i for s in message.signals for i in (s.multiplexer_ids or [])})
+        page = ids[int(rng.integers(len(ids)))]
+    values: dict[str, float] = {}
+    for signal in message.signals:
+        if signal.is_multiplexer:
+            values[signal.name] = page
+        elif signal.multiplexer_ids and page not in signal.multiplexer_ids:
+            continue
+        else:
+            raw = int(rng.integers(0, 1 << signal.length))
+            if signal.is_signed and raw >= 1 << (signal.length - 1):
+                raw -= 1 << signal.length
+            value = raw * signal.scale + signal.offset
+            values[signal.name] = min(max(value, signal.minimum), signal.maximum)
+    return values
+
+
+@pytest.mark.parametrize("name", sorted(Codec.default().specs))
+def test_compiled_packer_matches_cantools_bit_for_bit(codec: Codec, name: str) -> None:
+    import numpy as np
+
+    rng = np.random.default_rng(7)
+    message = codec.database.get_message_by_name(name)
+    packer = codec._compiled[name]
+    for _ in range(300):
+        values = _random_values(codec, name, rng)
+        ours = packer.encode(values)
+        assert ours == message.encode(values, padding=True, strict=True)
+        decoded = packer.decode(ours)
+        reference = message.decode(ours, decode_choices=False)
+        assert decoded.keys() == reference.keys()
+        for key, value in reference.items():
+            assert decoded[key] == pytest.approx(value, rel=1e-12, abs=1e-12)
