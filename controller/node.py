@@ -1,0 +1,322 @@
+"""The controller CAN node: reads what a production engine (plus a combustion analyser) sends,
+runs the selected law per cylinder, and sends one SOI_CMD (and CTRL_STATUS) per cylinder per cycle.
+
+Inputs, and only these: EEC1, AIRPATH (or IC1 + AT1IG1 + EGF1 + LFE1 when AIRPATH is stale),
+COMBUSTION and BENCH_CMD. SIM_TRUTH is never decoded (it is counted and dropped unread).
+
+Timing is crank-synchronous: every valid COMBUSTION frame (cylinder ``c``, cycle ``k``) moves the
+controller's notion of engine position to that firing slot; each cylinder whose latest firing slot
+is at or before it and whose next cycle has no command yet gets one, addressed to that next cycle.
+Normally that is cylinder ``c`` for cycle ``k+1``; if ``c``'s own frame was lost, the next frame
+of another cylinder triggers it (with feedforward, since its CA50 is missing). Commands start with
+cycle 3 (cycle 1 is unfuelled and cycle 2 runs the engine's base map, as in the paper).
+
+Ages are measured in engine time (firing slots times the slot duration at the measured speed), so
+realtime and lockstep runs behave the same. Equivalence ratio: the AIRPATH signal; when AIRPATH
+is stale, phi = (A/F)_s * fuel mass flow (LFE1) / fresh air flow (EGF1), and intake O2 follows
+from the EGR fraction W_egr / (W_egr + W_air) (EGF1) and the exhaust O2 (AT1IG1).
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from collections import Counter
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import can
+
+from dbc import Codec, CodecError, E2EReceiver
+from dbc.stats import percentiles_ms
+
+from .laws import Ca50Feedback, Measurements
+from .model import ControlModel
+from .supervisor import Ca50Input, ControllerConfig, CylinderCommand, CylinderController, LawName
+
+FIRING_ORDER = (1, 5, 3, 6, 2, 4)
+POSITION = {c: i for i, c in enumerate(FIRING_ORDER)}
+X_O2_AMB = 0.2314  #: O2 mass fraction of ambient air
+AFR_STOICH = 14.57  #: stoichiometric air/fuel mass ratio of diesel
+DIESEL_DENSITY_KG_L = 0.832
+P_AMB_KPA = 101.3
+_O2_VOLUME_TO_MASS = 32.0 / 28.9
+INPUTS = frozenset({"EEC1", "AIRPATH", "IC1", "AT1IG1", "EGF1", "LFE1", "COMBUSTION", "BENCH_CMD"})
+FIRST_COMMANDED_CYCLE = 3
+ENGINE_SILENT_S = 1.0
+
+
+def slot_of(cylinder: int, cycle: int) -> int:
+    return 6 * (cycle - 1) + POSITION[cylinder]
+
+
+@dataclass
+class _Latest:
+    signals: dict[str, float]
+    slot: int
+
+
+@dataclass
+class ControllerStats:
+    received: Counter[str] = field(default_factory=Counter)
+    ignored: Counter[str] = field(default_factory=Counter)
+    e2e_rejected: Counter[str] = field(default_factory=Counter)
+    commands: Counter[str] = field(default_factory=Counter)
+    faults: Counter[str] = field(default_factory=Counter)
+    processing_s: list[float] = field(default_factory=list)
+    engine_silent_events: int = 0
+    send_failures: int = 0
+
+
+class ControllerNode:
+    """Crank-synchronous controller on a bus (see module docstring).
+
+    :param bus: any object with python-can's ``send``/``recv`` (e.g. :class:`dbc.transport.ResilientBus`).
+    :param listener: optional log writer that sees every frame received and sent.
+    """
+
+    def __init__(
+        self,
+        bus: Any,
+        codec: Codec,
+        model: ControlModel,
+        config: ControllerConfig,
+        law: LawName,
+        *,
+        listener: can.Listener | None = None,
+        stop: threading.Event | None = None,
+        clock: Callable[[], float] = time.perf_counter,
+    ) -> None:
+        self.bus = bus
+        self.codec = codec
+        self.config = config
+        self.law = law
+        self.listener = listener
+        self.stop = stop or threading.Event()
+        self.clock = clock
+        self.cylinders = {c: CylinderController(c, model, config) for c in FIRING_ORDER}
+        self.stats = ControllerStats()
+        self._e2e = E2EReceiver()
+        self._latest: dict[str, _Latest] = {}
+        self._slot = -1
+        self._feedback: dict[int, Ca50Feedback] = {}
+        self._feedback_slot: dict[int, int] = {}
+        self._e2e_bad: dict[int, bool] = {c: False for c in FIRING_ORDER}
+        self._applied_soi: dict[int, float] = {}
+        self._commanded_cycle: dict[int, int] = {c: FIRST_COMMANDED_CYCLE - 1 for c in FIRING_ORDER}
+        self._ref: float | None = None
+        self._ref_slot = -1
+        self._last_combustion_wall: float | None = None
+        self._silent = False
+        self.last_commands: dict[int, CylinderCommand] = {}
+
+    # -- loop ------------------------------------------------------------------------------------
+    def run(self) -> dict[str, Any]:
+        """Serve until :attr:`stop` is set; returns the summary."""
+        start = self.clock()
+        while not self.stop.is_set():
+            msg = self.bus.recv(0.1)
+            if msg is None:
+                self._watchdog()
+                continue
+            self.on_frame(msg)
+        return self.summary(self.clock() - start)
+
+    def _watchdog(self) -> None:
+        last = self._last_combustion_wall
+        if last is not None and not self._silent and self.clock() - last > ENGINE_SILENT_S:
+            self._silent = True
+            self.stats.engine_silent_events += 1
+
+    # -- frames in -------------------------------------------------------------------------------
+    def on_frame(self, msg: can.Message) -> None:
+        """Handle one received frame (public for replay tests)."""
+        t0 = self.clock()
+        if self.listener is not None:
+            self.listener.on_message_received(msg)
+        name = (
+            self.codec.name_of(msg.arbitration_id) if msg.is_extended_id and not msg.is_error_frame else None
+        )
+        if name is None or name not in INPUTS:
+            self.stats.ignored[name or "foreign"] += 1
+            return
+        spec = self.codec.spec(name)
+        if spec.is_protected:
+            reason = self._e2e.check(msg.arbitration_id, bytes(msg.data), spec.e2e_data_id)  # type: ignore[arg-type]
+            if reason is not None:
+                self.stats.e2e_rejected[f"{name}.{reason}"] += 1
+                if name == "COMBUSTION":
+                    self._e2e_bad[self._expected_next_cylinder()] = True
+                return
+        try:
+            signals = self.codec.decode(msg).signals
+        except CodecError:
+            self.stats.ignored[f"{name}.decode"] += 1
+            return
+        self.stats.received[name] += 1
+        if name == "COMBUSTION":
+            self._on_combustion(signals)
+            self.stats.processing_s.append(self.clock() - t0)
+        elif name == "BENCH_CMD":
+            self._ref = float(signals["CA50Ref"])
+            self._ref_slot = self._slot
+        else:
+            self._latest[name] = _Latest(signals, self._slot)
+
+    def _expected_next_cylinder(self) -> int:
+        position = (self._slot + 1) % 6 if self._slot >= 0 else 0
+        return FIRING_ORDER[position]
+
+    def _on_combustion(self, signals: dict[str, float]) -> None:
+        cylinder = int(signals["Cylinder"])
+        if cylinder not in POSITION:
+            self.stats.ignored["COMBUSTION.cylinder"] += 1
+            return
+        self._last_combustion_wall = self.clock()
+        self._silent = False
+        cycle = self._unwrap(int(signals["Cycle"]), cylinder)
+        slot = slot_of(cylinder, cycle)
+        if slot <= self._slot - 6:
+            self.stats.ignored["COMBUSTION.old"] += 1
+            return
+        self._slot = max(self._slot, slot)
+        self._e2e_bad[cylinder] = False
+        self._applied_soi[cylinder] = float(signals["SOI"])
+        if int(signals["CA50Valid"]) == 1:
+            self._feedback[cylinder] = Ca50Feedback(float(signals["CA50"]), float(signals["SOI"]), cycle)
+            self._feedback_slot[cylinder] = slot
+        for other in FIRING_ORDER:
+            latest_cycle = self._latest_cycle(other)
+            target = latest_cycle + 1
+            if target >= FIRST_COMMANDED_CYCLE and self._commanded_cycle[other] < target:
+                self._command(other, target)
+
+    def _latest_cycle(self, cylinder: int) -> int:
+        """Engine cycle of ``cylinder``'s most recent firing slot at or before the current slot."""
+        cycle = self._slot // 6 + 1
+        return cycle if POSITION[cylinder] <= self._slot % 6 else cycle - 1
+
+    def _unwrap(self, field_value: int, cylinder: int) -> int:
+        if self._slot < 0:
+            return field_value if field_value > 0 else 65536
+        near = self._slot // 6 + 1
+        base = near - (near % 65536)
+        candidates = (base - 65536 + field_value, base + field_value, base + 65536 + field_value)
+        return min(candidates, key=lambda c: abs(c - near))
+
+    # -- control ---------------------------------------------------------------------------------
+    def measurements(self) -> tuple[Measurements | None, float]:
+        """Latest measurements and their age in seconds of engine time (``inf`` when missing)."""
+        eec1 = self._latest.get("EEC1")
+        if eec1 is None:
+            return None, math.inf
+        speed = float(eec1.signals["EngineSpeed"])
+        if speed <= 0:
+            return None, math.inf
+        slot_s = 20.0 / speed  # 120 CAD at ``speed`` rpm
+        air = self._latest.get("AIRPATH")
+        timeout = self.config.sensor_timeout_s
+        if air is not None and (self._slot - air.slot) * slot_s <= timeout:
+            s = air.signals
+            meas = Measurements(
+                speed_rpm=speed,
+                p_im_bar=float(s["IntakeManifoldPressure"]) / 100.0,
+                t_im_K=float(s["IntakeManifoldTemp"]),
+                x_o2_amb=X_O2_AMB,
+                x_o2_int=float(s["IntakeO2Fraction"]),
+                x_o2_exh=float(s["ExhaustO2Fraction"]),
+                phi=float(s["EquivalenceRatio"]),
+            )
+            oldest = min(air.slot, eec1.slot)
+        else:
+            parts = [self._latest.get(n) for n in ("IC1", "AT1IG1", "EGF1", "LFE1")]
+            if any(p is None for p in parts):
+                return None, math.inf
+            ic1, at1, egf1, lfe1 = parts  # type: ignore[misc]
+            w_air = float(egf1.signals["EngIntakeAirMassFlowRate"])
+            w_egr = float(egf1.signals["EngEGR1MassFlowRate"])
+            fuel_kg_h = float(lfe1.signals["EngFuelRate"]) * DIESEL_DENSITY_KG_L
+            if w_air <= 0:
+                return None, math.inf
+            x_exh = float(at1.signals["Aftrtrtmnt1IntakePercentOxygen"]) / 100.0 * _O2_VOLUME_TO_MASS
+            egr = w_egr / (w_egr + w_air)
+            meas = Measurements(
+                speed_rpm=speed,
+                p_im_bar=(float(ic1.signals["EngIntakeManifold1Press"]) + P_AMB_KPA) / 100.0,
+                t_im_K=float(ic1.signals["EngIntakeManifold1Temp"]) + 273.15,
+                x_o2_amb=X_O2_AMB,
+                x_o2_int=X_O2_AMB - egr * (X_O2_AMB - x_exh),
+                x_o2_exh=x_exh,
+                phi=AFR_STOICH * fuel_kg_h / w_air,
+            )
+            oldest = min(p.slot for p in parts + [eec1])  # type: ignore[union-attr]
+        return meas, max(0, self._slot - oldest) * slot_s
+
+    def _ca50_input(self, cylinder: int) -> Ca50Input:
+        feedback = self._feedback.get(cylinder)
+        fresh = feedback is not None and self._feedback_slot.get(cylinder, -99) > self._slot - 6
+        return Ca50Input(feedback=feedback, fresh=fresh, e2e_ok=not self._e2e_bad[cylinder])
+
+    def _command(self, cylinder: int, cycle: int) -> None:
+        meas, age_s = self.measurements()
+        controller = self.cylinders[cylinder]
+        ref = self._ref
+        command = controller.step(
+            self.law,
+            meas,
+            sensors_age_s=age_s,
+            ca50=self._ca50_input(cylinder),
+            ca50_ref_cad=ref,
+        )
+        self._commanded_cycle[cylinder] = cycle
+        self.last_commands[cylinder] = command
+        self.stats.commands[command.mode.name] += 1
+        for bit in type(command.faults):
+            if bit and bit in command.faults:
+                self.stats.faults[bit.name or str(int(bit))] += 1
+        self._send(
+            "SOI_CMD",
+            {"Cylinder": cylinder, "Cycle": cycle % 65536, "SOI": command.soi_cad, "Mode": int(command.mode)},
+        )
+        self._send(
+            "CTRL_STATUS",
+            self.codec.saturate(
+                "CTRL_STATUS",
+                {
+                    "Cylinder": cylinder,
+                    "Mode": int(command.mode),
+                    "X1Hat": command.x1_hat if command.x1_hat is not None else 0.0,
+                    "X2Hat": command.x2_hat if command.x2_hat is not None else 0.0,
+                    "Faults": int(command.faults) & 0xFF,
+                    "Counter": self.stats.commands.total() % 16,
+                },
+            ),
+        )
+
+    def _send(self, name: str, values: dict[str, float]) -> None:
+        msg = self.codec.encode(name, values, source_address=self.config.source_address)
+        ok = self.bus.send(msg)
+        if ok is False:
+            self.stats.send_failures += 1
+        if self.listener is not None:
+            msg.timestamp = time.time()
+            self.listener.on_message_received(msg)
+
+    # -- summary ---------------------------------------------------------------------------------
+    def summary(self, wall_s: float) -> dict[str, Any]:
+        stats = self.stats
+        return {
+            "law": str(self.law),
+            "wall_time_s": round(wall_s, 3),
+            "frames_received": dict(sorted(stats.received.items())),
+            "frames_ignored": dict(sorted(stats.ignored.items())),
+            "e2e_rejected": dict(sorted(stats.e2e_rejected.items())),
+            "commands_by_mode": dict(sorted(stats.commands.items())),
+            "fault_bits_raised": dict(sorted(stats.faults.items())),
+            "processing_ms": percentiles_ms(stats.processing_s),
+            "engine_silent_events": stats.engine_silent_events,
+            "engine_silent_now": self._silent,
+            "send_failures": stats.send_failures,
+        }

@@ -1,0 +1,150 @@
+"""Frame builders: plant readings -> DBC signal values (opendbc's ``create_<x>`` style).
+
+Each builder returns the scaled signal dict of one message; the codec does the packing. Values are
+clipped into the DBC's range so a sensor reading past a frame's limit saturates as a real sensor
+frame does instead of failing the encode.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from dbc import Codec
+
+from .plant import CombustionResult, Sensors
+
+#: Molar mass ratio exhaust/O2, to turn an O2 mass fraction into the volume percent of SPN 3217.
+_O2_MASS_TO_VOLUME = 28.9 / 32.0
+#: Maxxforce 13 reference torque for the percent-torque SPNs (about 1700 lb-ft), N m.
+REFERENCE_TORQUE_NM = 2300.0
+_DISPLACEMENT_M3 = 0.01242
+
+SoiSource = int  # DBC value table of COMBUSTION.SoiSource
+COMMANDED, BASE_MAP_TIMEOUT, HELD_LAST_VALID, UNFUELLED, BASE_MAP_STARTUP = 0, 1, 2, 3, 4
+
+
+class FrameBuilder:
+    """Builds the engine's frames; knows the DBC ranges to clip against."""
+
+    def __init__(self, codec: Codec) -> None:
+        self.codec = codec
+        self._clip = codec.saturate
+
+    def cyclic(self, name: str, sensors: Sensors, extra: dict[str, float]) -> dict[str, float]:
+        """Signal values of cyclic message ``name`` (``extra`` carries node state, e.g. BENCH_CMD)."""
+        return self._clip(name, _CYCLIC[name](sensors, extra))
+
+    def combustion(self, result: CombustionResult, cycle: int, source: SoiSource) -> dict[str, float]:
+        fired = result.ca50_cad is not None
+        return self._clip(
+            "COMBUSTION",
+            {
+                "Cylinder": result.cylinder,
+                "Cycle": cycle % 65536,
+                "CA50": result.ca50_cad if fired else 455.35,
+                "SOI": result.soi_cad,
+                "CA50Valid": 1 if fired else 0,
+                "SoiSource": source,
+            },
+        )
+
+    def truth_pages(self, result: CombustionResult) -> tuple[dict[str, float], dict[str, float]]:
+        t = result.truth
+        page0 = {
+            "Page": 0,
+            "Cylinder": result.cylinder,
+            "EGR": t.egr,
+            "ResidualFraction": t.x_r,
+            "PIVC": t.p_ivc_bar,
+            "TIVC": t.t_ivc_K,
+        }
+        page1 = {
+            "Page": 1,
+            "Cylinder": result.cylinder,
+            "X1": t.x1 if t.x1 is not None else 0.0,
+            "X2": t.x2 if t.x2 is not None else 0.0,
+            "CA50": t.ca50_cad if t.ca50_cad is not None else 455.35,
+        }
+        return self._clip("SIM_TRUTH", page0), self._clip("SIM_TRUTH", page1)
+
+
+def _eec1(s: Sensors, extra: dict[str, float]) -> dict[str, float]:
+    torque_nm = extra.get("imep_bar", 0.0) * 1e5 * _DISPLACEMENT_M3 / (4.0 * 3.141592653589793)
+    percent = 100.0 * torque_nm / REFERENCE_TORQUE_NM
+    return {
+        "EngineTorqueMode": 0,
+        "DriversDemandEngPercentTorque": percent,
+        "ActualEngPercentTorque": percent,
+        "EngineSpeed": s.speed_rpm,
+        "SrcAddrssOfCtrllngDvcFrEngCtrl": 0xF9,
+    }
+
+
+def _ic1(s: Sensors, extra: dict[str, float]) -> dict[str, float]:
+    return {
+        "EngIntakeManifold1Press": max(0.0, s.boost_kpa_gauge),
+        "EngIntakeManifold1Temp": s.t_im_K - 273.15,
+        "EngAirInletPress": 101.1,
+        "EngExhaustGasTemp": extra.get("t_em_K", 273.15) - 273.15,
+    }
+
+
+def _at1ig1(s: Sensors, extra: dict[str, float]) -> dict[str, float]:
+    return {
+        "Aftertreatment1IntakeNOx": 3012.75,  # no NOx model: the top of the range, documented as such
+        "Aftrtrtmnt1IntakePercentOxygen": 100.0 * s.x_o2_em * _O2_MASS_TO_VOLUME,
+    }
+
+
+def _egf1(s: Sensors, extra: dict[str, float]) -> dict[str, float]:
+    return {"EngEGR1MassFlowRate": s.w_egr_kg_h, "EngIntakeAirMassFlowRate": s.w_air_kg_h}
+
+
+def _lfe1(s: Sensors, extra: dict[str, float]) -> dict[str, float]:
+    return {"EngFuelRate": s.fuel_rate_l_h}
+
+
+def _airpath(s: Sensors, extra: dict[str, float]) -> dict[str, float]:
+    return {
+        "IntakeManifoldPressure": s.p_im_kpa,
+        "IntakeManifoldTemp": s.t_im_K,
+        "IntakeO2Fraction": s.x_o2_im,
+        "ExhaustO2Fraction": s.x_o2_em,
+        "EquivalenceRatio": s.phi,
+    }
+
+
+def _engine_status(s: Sensors, extra: dict[str, float]) -> dict[str, float]:
+    return {
+        "EngineCycle": int(extra["cycle"]) % 65536,
+        "BaseMapFallbackMask": int(extra["fallback_mask"]),
+        "RejectedCommands": int(extra["rejected"]) % 65536,
+        "MissedCommands": int(extra["missed"]) % 65536,
+        "SimMode": int(extra["sim_mode"]),
+        "RunState": int(extra["run_state"]),
+    }
+
+
+def _bench_cmd(s: Sensors, extra: dict[str, float]) -> dict[str, float]:
+    return {
+        "RunState": 1,
+        "Phase": int(extra["phase"]) % 256,
+        "CA50Ref": extra["ca50_ref"],
+        "BoostTarget": extra["boost_bar"],
+        "EgrTarget": extra["egr"],
+    }
+
+
+_CYCLIC: dict[str, Callable[[Sensors, dict[str, float]], dict[str, float]]] = {
+    "EEC1": _eec1,
+    "IC1": _ic1,
+    "AT1IG1": _at1ig1,
+    "EGF1": _egf1,
+    "LFE1": _lfe1,
+    "AIRPATH": _airpath,
+    "ENGINE_STATUS": _engine_status,
+    "BENCH_CMD": _bench_cmd,
+}
+
+#: The cyclic messages the engine process sends (their periods come from the DBC).
+CYCLIC_MESSAGES = tuple(_CYCLIC)

@@ -1,0 +1,396 @@
+"""The engine CAN node: one scheduler for every frame, SOI command intake, realtime and lockstep.
+
+Simulated time ``t`` (s) is the plant's clock. In *realtime* mode the node sleeps (receiving) until
+the wall-clock instant of each event, ``wall0 + t / time_scale``. In *lockstep* mode it never
+sleeps, except before a cylinder's injection is latched, where it waits (bounded by
+``EcuConfig.lockstep_wait_s``) for that cylinder's SOI_CMD of that cycle; a miss is treated exactly
+as in realtime. Lockstep results depend only on the seed.
+
+Events are the DBC cycle times of the cyclic messages (absolute deadlines, no drift, staggered by
+1 ms per message) and, per firing slot, the SOI latch, the combustion at TDC and the COMBUSTION
+report at EVO (:mod:`emulator.crank`). The crank angle advances with the imposed engine speed.
+
+Why not the kernel broadcast manager: every cyclic frame's content changes from period to period
+(plant values, counters) and lockstep needs simulated time, so one user-space deadline scheduler
+serves both modes; realtime lateness is measured and reported instead.
+"""
+
+from __future__ import annotations
+
+import enum
+import threading
+import time
+from collections import Counter
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import can
+
+from dbc import Codec
+from dbc.stats import percentiles_ms
+from dbc.transport import ResilientBus
+
+from . import crank
+from .ecu import EcuConfig
+from .frames import (
+    BASE_MAP_STARTUP,
+    BASE_MAP_TIMEOUT,
+    COMMANDED,
+    CYCLIC_MESSAGES,
+    HELD_LAST_VALID,
+    UNFUELLED,
+    FrameBuilder,
+)
+from .intake import SoiIntake
+from .plant import CombustionResult, Engine, Targets
+from .scenario import Scenario
+
+N_CYL = 6
+TX_BATCH = 64  #: lockstep: frames queued before a flush (a wait for a command always flushes first)
+
+
+class SimMode(enum.IntEnum):
+    REALTIME = 0
+    LOCKSTEP = 1
+
+
+@dataclass
+class _Latched:
+    soi_cad: float
+    source: int
+    fueled: bool
+    result: CombustionResult | None = None
+
+
+@dataclass
+class NodeStats:
+    sent: Counter[str] = field(default_factory=Counter)
+    received: Counter[str] = field(default_factory=Counter)
+    foreign_frames: int = 0
+    missed_commands: Counter[int] = field(default_factory=Counter)
+    lateness_cyclic_s: list[float] = field(default_factory=list)
+    lateness_combustion_s: list[float] = field(default_factory=list)
+    loop_latency_s: list[float] = field(default_factory=list)
+    lockstep_wait_s: float = 0.0
+
+
+class EngineNode:
+    """Runs a scenario on the plant and the bus.
+
+    :param bus: the transport (faults of the interface are absorbed by :class:`ResilientBus`).
+    :param listener: optional python-can listener (a log writer) that sees every frame sent and
+        received, stamped with simulated time.
+    :param stop: set it to stop the run early (signal handlers do).
+    """
+
+    def __init__(
+        self,
+        bus: ResilientBus,
+        codec: Codec,
+        engine: Engine,
+        scenario: Scenario,
+        ecu: EcuConfig,
+        *,
+        mode: SimMode = SimMode.LOCKSTEP,
+        time_scale: float = 1.0,
+        duration_s: float | None = None,
+        listener: can.Listener | None = None,
+        stop: threading.Event | None = None,
+        clock: Callable[[], float] = time.perf_counter,
+        progress: Callable[[float, float], None] | None = None,
+    ) -> None:
+        self.bus = bus
+        self.codec = codec
+        self.engine = engine
+        self.scenario = scenario
+        self.ecu = ecu
+        self.mode = mode
+        self.time_scale = time_scale
+        self.duration_s = scenario.duration_s if duration_s is None else duration_s
+        self.listener = listener
+        self.stop = stop or threading.Event()
+        self.clock = clock
+        self.progress = progress
+        self.frames = FrameBuilder(codec)
+        self.intake = SoiIntake(codec, ecu)
+        self.stats = NodeStats()
+        self.t = 0.0
+        self._theta = 0.0
+        self._wall0 = 0.0
+        self._schedule = crank.CrankSchedule(ecu.latch_advance_cad)
+        self._latched: dict[int, _Latched] = {}
+        self._next_cycle = {c: 1 for c in range(1, N_CYL + 1)}
+        self._misses_in_row = {c: 0 for c in range(1, N_CYL + 1)}
+        self._last_valid: dict[int, float] = {}
+        self._last_applied: dict[int, float] = {}
+        self._imep = {c: 0.0 for c in range(1, N_CYL + 1)}
+        self._report_sent_wall: dict[tuple[int, int], float] = {}
+        self._cycle = 0
+        self._targets: dict[str, float] = {}
+        self._txq: list[tuple[str, can.Message]] = []
+        self._run_state = 0
+        periods = {name: codec.spec(name).cycle_time_s for name in CYCLIC_MESSAGES}
+        for name, period in periods.items():
+            if not period:
+                raise ValueError(f"{name}: the DBC gives no GenMsgCycleTime for a cyclic message")
+        self._periods: dict[str, float] = periods  # type: ignore[assignment]
+        self._due = {name: 0.001 * i for i, name in enumerate(CYCLIC_MESSAGES)}
+
+    # -- public ---------------------------------------------------------------------------------
+    def run(self) -> dict[str, Any]:
+        """Run until the scenario's duration, or until :attr:`stop` is set; returns the summary."""
+        self._wall0 = self.clock()
+        self._apply_targets(0.0)
+        last_progress = -1.0
+        while not self.stop.is_set():
+            speed_rpm = self._targets["speed_rpm"]
+            deg_per_s = 6.0 * speed_rpm
+            event = self._schedule.peek()
+            t_crank = self.t + (event.angle_cad - self._theta) / deg_per_s
+            name = min(self._due, key=self._due.__getitem__)
+            t_next = min(t_crank, self._due[name])
+            if t_next > self.duration_s:
+                break
+            self._wait_until(t_next)
+            if self.stop.is_set():
+                break
+            self._advance_to(t_next, deg_per_s)
+            if t_crank <= self._due[name]:
+                self._schedule.pop()
+                self._on_crank(event)
+            else:
+                self._send_cyclic(name)
+                self._due[name] += self._periods[name]
+            if self.progress is not None and self.t - last_progress >= 1.0:
+                last_progress = self.t
+                self.progress(self.t, self.duration_s)
+        self._run_state = 2
+        self._flush()
+        self._drain()
+        return self.summary()
+
+    def summary(self) -> dict[str, Any]:
+        wall = self.clock() - self._wall0
+        stats = self.stats
+        return {
+            "mode": self.mode.name.lower(),
+            "sim_time_s": round(self.t, 6),
+            "wall_time_s": round(wall, 3),
+            "speedup": round(self.t / wall, 2) if wall > 0 else None,
+            "engine_cycles": self._cycle,
+            "frames_sent": dict(sorted(stats.sent.items())),
+            "frames_received": dict(sorted(stats.received.items())),
+            "foreign_frames": stats.foreign_frames,
+            "commands_accepted": self.intake.accepted,
+            "commands_rejected": dict(sorted(self.intake.rejections.items())),
+            "command_adjustments": dict(sorted(self.intake.adjustments.items())),
+            "missed_commands": {str(k): v for k, v in sorted(stats.missed_commands.items())},
+            "base_map_cylinders": [c for c in range(1, N_CYL + 1) if self._on_base_map(c)],
+            "lateness_ms": {
+                "cyclic": percentiles_ms(stats.lateness_cyclic_s),
+                "combustion": percentiles_ms(stats.lateness_combustion_s),
+            },
+            "loop_latency_ms": percentiles_ms(stats.loop_latency_s),
+            "lockstep_wait_s": round(stats.lockstep_wait_s, 3),
+            "transport": {
+                "send_errors": self.bus.send_errors,
+                "recv_errors": self.bus.recv_errors,
+                "reopens": self.bus.reopens,
+                "last_error": self.bus.last_error,
+            },
+        }
+
+    # -- time ------------------------------------------------------------------------------------
+    def _wall_deadline(self, t_sim: float) -> float:
+        return self._wall0 + t_sim / self.time_scale
+
+    def _wait_until(self, t_sim: float) -> None:
+        if self.mode is SimMode.LOCKSTEP:
+            self._drain()
+            return
+        deadline = self._wall_deadline(t_sim)
+        while not self.stop.is_set():
+            remaining = deadline - self.clock()
+            if remaining <= 0:
+                break
+            msg = self.bus.recv(min(remaining, 0.05))
+            if msg is not None:
+                self._on_frame(msg)
+        self._drain()
+
+    def _drain(self) -> None:
+        while (msg := self.bus.recv(0.0)) is not None:
+            self._on_frame(msg)
+
+    def _advance_to(self, t_next: float, deg_per_s: float) -> None:
+        dt = t_next - self.t
+        if dt > 0:
+            self.engine.advance(dt)
+            self._theta += deg_per_s * dt
+            self.t = t_next
+        self._apply_targets(self.t)
+
+    def _apply_targets(self, t_s: float) -> None:
+        targets = self.scenario.targets_at(t_s)
+        if targets != self._targets:
+            self._targets = targets
+            self.engine.set_targets(
+                Targets(
+                    speed_rpm=targets["speed_rpm"],
+                    charge_temp_K=targets["charge_temp_K"],
+                    boost_bar=targets["boost_bar"],
+                    phi=targets["phi"],
+                    egr=targets["egr"],
+                )
+            )
+
+    # -- frames out -------------------------------------------------------------------------------
+    def _send(self, name: str, values: dict[str, float]) -> can.Message:
+        msg = self.codec.encode(name, values, timestamp=self.t)
+        if self.mode is SimMode.LOCKSTEP:
+            # Lockstep batches frames (order kept) and flushes before every wait: a burst of sends
+            # costs a fraction of the same sends spread out (each would wake the receiver).
+            self._txq.append((name, msg))
+            if len(self._txq) >= TX_BATCH:
+                self._flush()
+        elif self.bus.send(msg):
+            self.stats.sent[name] += 1
+        if self.listener is not None:
+            msg.is_rx = False
+            self.listener.on_message_received(msg)
+        return msg
+
+    def _flush(self) -> None:
+        for name, msg in self._txq:
+            if self.bus.send(msg):
+                self.stats.sent[name] += 1
+        self._txq.clear()
+
+    def _lateness(self) -> float:
+        return self.clock() - self._wall_deadline(self.t)
+
+    def _send_cyclic(self, name: str) -> None:
+        sensors = self.engine.sensors()
+        extra = self._extra(name, sensors)
+        self._send(name, self.frames.cyclic(name, sensors, extra))
+        if self.mode is SimMode.REALTIME:
+            self.stats.lateness_cyclic_s.append(self._lateness())
+
+    def _extra(self, name: str, sensors: Any) -> dict[str, float]:
+        if name == "EEC1":
+            return {"imep_bar": sum(self._imep.values()) / N_CYL}
+        if name == "IC1":
+            return {"t_em_K": float(getattr(getattr(self.engine, "air", None), "out", None).T_em)}
+        if name == "BENCH_CMD":
+            return {
+                "phase": self.scenario.phase_at(self.t),
+                "ca50_ref": self._targets["ca50_ref"],
+                "boost_bar": self._targets["boost_bar"],
+                "egr": self._targets["egr"],
+            }
+        if name == "ENGINE_STATUS":
+            mask = sum(1 << (c - 1) for c in range(1, N_CYL + 1) if self._on_base_map(c))
+            return {
+                "cycle": self._cycle,
+                "fallback_mask": mask,
+                "rejected": self.intake.total_rejected,
+                "missed": sum(self.stats.missed_commands.values()),
+                "sim_mode": int(self.mode),
+                "run_state": self._run_state,
+            }
+        return {}
+
+    def _on_base_map(self, cylinder: int) -> bool:
+        return self._misses_in_row[cylinder] >= self.ecu.cmd_timeout_cycles
+
+    # -- crank events ----------------------------------------------------------------------------
+    def _on_crank(self, event: crank.CrankEvent) -> None:
+        if event.kind is crank.Kind.LATCH:
+            self._latch(event.slot, event.cylinder, event.cycle)
+        elif event.kind is crank.Kind.TDC:
+            latched = self._latched[event.slot]
+            latched.result = self.engine.combust(event.cylinder, latched.soi_cad, latched.fueled)
+            self._last_applied[event.cylinder] = latched.soi_cad
+            self._imep[event.cylinder] = latched.result.imep_bar
+            self._cycle = max(self._cycle, event.cycle)
+            if event.cycle >= 2:
+                self._run_state = 1
+        else:
+            self._report(event.slot, event.cylinder, event.cycle)
+
+    def _base_soi(self) -> float:
+        sensors = self.engine.sensors()
+        return self.ecu.base_soi_at(sensors.speed_rpm, sensors.p_im_kpa / 100.0)
+
+    def _latch(self, slot: int, cylinder: int, cycle: int) -> None:
+        self._next_cycle[cylinder] = cycle  # commands for this cycle are still accepted until now
+        if cycle == 1:
+            latched = _Latched(self._base_soi(), UNFUELLED, fueled=False)
+        elif cycle == 2:
+            latched = _Latched(self._base_soi(), BASE_MAP_STARTUP, fueled=True)
+        else:
+            if self.mode is SimMode.LOCKSTEP and not self.intake.has(cylinder, cycle):
+                self._wait_for_command(cylinder, cycle)
+            command = self.intake.take(cylinder, cycle)
+            if command is not None:
+                soi = self.intake.apply_limits(command.soi_cad, self._last_applied.get(cylinder))
+                self._misses_in_row[cylinder] = 0
+                self._last_valid[cylinder] = soi
+                latched = _Latched(soi, COMMANDED, fueled=True)
+            else:
+                self.stats.missed_commands[cylinder] += 1
+                self._misses_in_row[cylinder] += 1
+                if self._on_base_map(cylinder) or cylinder not in self._last_valid:
+                    latched = _Latched(self._base_soi(), BASE_MAP_TIMEOUT, fueled=True)
+                else:
+                    latched = _Latched(self._last_valid[cylinder], HELD_LAST_VALID, fueled=True)
+        self._latched[slot] = latched
+        self._latched.pop(slot - 12, None)
+        self._next_cycle[cylinder] = cycle + 1
+
+    def _wait_for_command(self, cylinder: int, cycle: int) -> None:
+        self._flush()
+        start = self.clock()
+        deadline = start + self.ecu.lockstep_wait_s
+        while not self.intake.has(cylinder, cycle) and not self.stop.is_set():
+            remaining = deadline - self.clock()
+            if remaining <= 0:
+                break
+            msg = self.bus.recv(min(remaining, 0.05))
+            if msg is not None:
+                self._on_frame(msg)
+        self.stats.lockstep_wait_s += self.clock() - start
+
+    def _report(self, slot: int, cylinder: int, cycle: int) -> None:
+        latched = self._latched[slot]
+        assert latched.result is not None
+        self._send("COMBUSTION", self.frames.combustion(latched.result, cycle, latched.source))
+        self._report_sent_wall[(cylinder, cycle)] = self.clock()
+        if len(self._report_sent_wall) > 64:
+            self._report_sent_wall.pop(next(iter(self._report_sent_wall)))
+        if self.mode is SimMode.REALTIME:
+            self.stats.lateness_combustion_s.append(self._lateness())
+        for page in self.frames.truth_pages(latched.result):
+            self._send("SIM_TRUTH", page)
+
+    # -- frames in -------------------------------------------------------------------------------
+    def _on_frame(self, msg: can.Message) -> None:
+        wall = self.clock()
+        msg.timestamp = self.t
+        if self.listener is not None:
+            msg.is_rx = True
+            self.listener.on_message_received(msg)
+        name = (
+            self.codec.name_of(msg.arbitration_id) if msg.is_extended_id and not msg.is_error_frame else None
+        )
+        if name is None:
+            self.stats.foreign_frames += 1
+            return
+        self.stats.received[name] += 1
+        if name == "SOI_CMD" and self.intake.offer(msg, self._next_cycle) is None:
+            command = self.intake.last_accepted
+            assert command is not None
+            sent = self._report_sent_wall.pop((command.cylinder, command.cycle - 1), None)
+            if sent is not None:
+                self.stats.loop_latency_s.append(wall - sent)
