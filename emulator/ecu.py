@@ -32,6 +32,8 @@ class EcuConfig:
     lockstep_wait_s : in lockstep, the longest wall-clock wait for a cylinder's command (1.0 s).
     base_soi_cad : the base SOI map: one value, or a table over speed and boost (see base_soi_at).
     base_map_speed_rpm / base_map_boost_bar : the table's axes when ``base_soi_cad`` is a table.
+    soi_override_cad : calibration-tool override: from cycle 2 on every cylinder injects at this SOI
+        and SOI commands are ignored (not waited for in lockstep); ``None`` (default) = off.
     """
 
     controller_address: int = 0x27
@@ -44,6 +46,7 @@ class EcuConfig:
     base_soi_cad: float | tuple[tuple[float, ...], ...] = -6.0
     base_map_speed_rpm: tuple[float, ...] = ()
     base_map_boost_bar: tuple[float, ...] = ()
+    soi_override_cad: float | None = None
 
     def clamp(self, soi_cad: float) -> float:
         lo, hi = self.soi_window_cad
@@ -116,6 +119,7 @@ def parse_ecu_config(raw: Any, source: str = "<engine>") -> EcuConfig:
             )
         out["soi_window_cad"] = (float(window[0]), float(window[1]))
     for key, lo, hi in (
+        ("soi_override_cad", -30.0, 10.9),
         ("soi_rate_cad_per_cycle", 0.01, 40.0),
         ("latch_advance_cad", 1.0, 100.0),
         ("lockstep_wait_s", 0.001, 60.0),

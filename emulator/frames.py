@@ -20,7 +20,7 @@ REFERENCE_TORQUE_NM = 2300.0
 _DISPLACEMENT_M3 = 0.01242
 
 SoiSource = int  # DBC value table of COMBUSTION.SoiSource
-COMMANDED, BASE_MAP_TIMEOUT, HELD_LAST_VALID, UNFUELLED, BASE_MAP_STARTUP = 0, 1, 2, 3, 4
+COMMANDED, BASE_MAP_TIMEOUT, HELD_LAST_VALID, UNFUELLED, BASE_MAP_STARTUP, OVERRIDE = 0, 1, 2, 3, 4, 5
 
 
 class FrameBuilder:
@@ -45,6 +45,20 @@ class FrameBuilder:
                 "SOI": result.soi_cad,
                 "CA50Valid": 1 if fired else 0,
                 "SoiSource": source,
+            },
+        )
+
+    def detail(self, result: CombustionResult, cycle: int) -> dict[str, float]:
+        fired = result.ca50_cad is not None
+        return self._clip(
+            "COMBUSTION_DETAIL",
+            {
+                "Cylinder": result.cylinder,
+                "SOC": result.soc_cad if fired and result.soc_cad is not None else 0.0,
+                "BurnDuration": result.burn_duration_cad if fired and result.burn_duration_cad else 0.0,
+                "IMEP": result.imep_bar,
+                "PMax": result.p_max_bar,
+                "CycleLow": cycle % 4096,
             },
         )
 

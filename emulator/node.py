@@ -39,6 +39,7 @@ from .frames import (
     COMMANDED,
     CYCLIC_MESSAGES,
     HELD_LAST_VALID,
+    OVERRIDE,
     UNFUELLED,
     FrameBuilder,
 )
@@ -327,6 +328,8 @@ class EngineNode:
         self._next_cycle[cylinder] = cycle  # commands for this cycle are still accepted until now
         if cycle == 1:
             latched = _Latched(self._base_soi(), UNFUELLED, fueled=False)
+        elif self.ecu.soi_override_cad is not None:
+            latched = _Latched(self.ecu.clamp(self.ecu.soi_override_cad), OVERRIDE, fueled=True)
         elif cycle == 2:
             latched = _Latched(self._base_soi(), BASE_MAP_STARTUP, fueled=True)
         else:
@@ -371,6 +374,7 @@ class EngineNode:
             self._report_sent_wall.pop(next(iter(self._report_sent_wall)))
         if self.mode is SimMode.REALTIME:
             self.stats.lateness_combustion_s.append(self._lateness())
+        self._send("COMBUSTION_DETAIL", self.frames.detail(latched.result, cycle))
         for page in self.frames.truth_pages(latched.result):
             self._send("SIM_TRUTH", page)
 

@@ -72,7 +72,7 @@ def test_soi_cmd_is_addressed_to_the_engine(codec: Codec) -> None:
 
 
 @pytest.mark.parametrize(
-    "name", ["AIRPATH", "COMBUSTION", "SIM_TRUTH", "ENGINE_STATUS", "CTRL_STATUS", "BENCH_CMD"]
+    "name", ["AIRPATH", "COMBUSTION", "COMBUSTION_DETAIL", "SIM_TRUTH", "ENGINE_STATUS", "CTRL_STATUS", "BENCH_CMD"]
 )
 def test_proprietary_broadcasts_use_proprietary_b(codec: Codec, name: str) -> None:
     assert 0xFF00 <= codec.spec(name).pgn <= 0xFFFF
@@ -118,7 +118,7 @@ def test_cyclic_messages_carry_gen_msg_cycle_time(codec: Codec) -> None:
     assert cyclic["EEC1"] == 0.020 and cyclic["IC1"] == 0.5
 
 
-@pytest.mark.parametrize("name", ["COMBUSTION", "SOI_CMD", "CTRL_STATUS", "SIM_TRUTH"])
+@pytest.mark.parametrize("name", ["COMBUSTION", "COMBUSTION_DETAIL", "SOI_CMD", "CTRL_STATUS", "SIM_TRUTH"])
 def test_per_event_frames_say_so(codec: Codec, name: str) -> None:
     message = codec.database.get_message_by_name(name)
     assert message.cycle_time is None
