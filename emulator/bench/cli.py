@@ -1,0 +1,185 @@
+"""``hil``: the bench command line (run, score, paper, sweep, calibrate, hub).
+
+Errors are one line ``error: ...`` (exit 2 for usage and input errors, otherwise the failing
+process's exit code); ``--debug`` shows the traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import can
+
+from dbc.transport import TransportError, add_bus_arguments, open_bus, resolve_config
+
+from ..scenario import ScenarioError, load_scenario
+from .run import RunError, format_table, run_scenario, score_log
+
+LAWS = ("adaptive", "feedforward", "pid")
+
+
+class UsageError(Exception):
+    """Bad input; exit code 2."""
+
+
+def _user_bus(args: argparse.Namespace) -> dict | None:
+    """The bus the user configured (CLI, environment, ~/.canrc), or None for the bench's default."""
+    given = any(getattr(args, key, None) is not None for key in ("interface", "channel", "bitrate"))
+    try:
+        config = resolve_config(args)
+    except can.CanInterfaceNotImplementedError as exc:
+        raise UsageError(f"bus configuration: {exc}") from None
+    if not given and config.get("interface") == "socketcand" and config.get("channel") == "hil0":
+        return None  # nothing configured anywhere: vcan0 if present, else an embedded hub
+    try:
+        open_bus(config, connect_timeout_s=2.0).shutdown()
+    except TransportError as exc:
+        raise RunError(str(exc), 1) from None
+    return config
+
+
+def _do_run(args: argparse.Namespace) -> int:
+    load_scenario(args.scenario)  # validate before any process or bus
+    result = run_scenario(
+        args.scenario,
+        args.law,
+        args.out,
+        mode=args.mode,
+        bus=_user_bus(args),
+        engine_file=args.engine,
+        model_file=args.model,
+        controller_config=args.controller_config,
+        seed=args.seed,
+        duration_s=args.duration,
+        progress=sys.stderr,
+    )
+    sys.stdout.write(format_table(result.metrics) + "\n")
+    sys.stdout.write(f"log: {result.log}\nmetrics: {result.out_dir / 'metrics.json'}\n")
+    sys.stdout.write("plots: " + ", ".join(str(p) for p in result.plots) + "\n")
+    return 0
+
+
+def _do_score(args: argparse.Namespace) -> int:
+    log = Path(args.log)
+    if not log.is_file():
+        raise UsageError(f"{log}: no such log file")
+    meta_path = log.parent / "run.json"
+    meta = json.loads(meta_path.read_text(encoding="utf-8")) if meta_path.is_file() else {}
+    scenario = args.scenario or meta.get("scenario", log.stem)
+    law = args.law or meta.get("law", "unknown")
+    out = Path(args.out) if args.out else log.parent
+    out.mkdir(parents=True, exist_ok=True)
+    doc, plots = score_log(log, out, scenario=scenario, law=law)
+    sys.stdout.write(format_table(doc) + "\n")
+    sys.stdout.write(f"metrics: {out / 'metrics.json'}\nplots: " + ", ".join(str(p) for p in plots) + "\n")
+    return 0
+
+
+def _do_paper(args: argparse.Namespace) -> int:
+    from .paper import run_paper
+
+    run_paper(args.out, mode=args.mode, bus=_user_bus(args), model_file=args.model, progress=sys.stderr)
+    sys.stdout.write((Path(args.out) / "paper.md").read_text(encoding="utf-8"))
+    sys.stdout.write(f"\npaper.json and paper.md in {args.out}\n")
+    return 0
+
+
+def _do_calibrate(args: argparse.Namespace) -> int:
+    command = [sys.executable, "-m", "controller.calibrate", args.sweep_dir, "--out", args.out_model]
+    command += ["--seed", str(args.seed), "--holdout", str(args.holdout)]
+    return subprocess.call(command)
+
+
+def _do_sweep(args: argparse.Namespace) -> int:
+    from . import sweep
+
+    return sweep.main(args.sweep_argv)
+
+
+def _do_hub(args: argparse.Namespace) -> int:
+    from dbc import hub
+
+    return hub.main(["--port", str(args.port)])
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="hil", description="CAN-bus HIL bench for combustion-phasing control."
+    )
+    parser.add_argument("--debug", action="store_true", help="show tracebacks")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    run = sub.add_parser("run", help="run a scenario: emulator + controller on one bus, record, score, plot")
+    run.add_argument("scenario", help="scenario YAML")
+    run.add_argument("--law", choices=LAWS, required=True)
+    run.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    run.add_argument("--out", required=True, metavar="DIR")
+    run.add_argument("--engine", metavar="FILE", help="engine configuration YAML")
+    run.add_argument("--model", metavar="FILE", help="controller model YAML")
+    run.add_argument("--controller-config", metavar="FILE", help="controller configuration YAML")
+    run.add_argument("--seed", type=int)
+    run.add_argument("--duration", type=float, metavar="S")
+    add_bus_arguments(run)
+    run.set_defaults(func=_do_run)
+
+    score = sub.add_parser("score", help="score a bus log (any python-can format) and draw the plots")
+    score.add_argument("log")
+    score.add_argument("--out", metavar="DIR", help="default: the log's directory")
+    score.add_argument("--scenario", help="scenario name for the report (default: run.json or the file name)")
+    score.add_argument("--law", help="law name for the report (default: run.json or 'unknown')")
+    score.set_defaults(func=_do_score)
+
+    paper = sub.add_parser("paper", help="the paper's four cases (adaptive, feedforward; PID on case 1)")
+    paper.add_argument("--out", required=True, metavar="DIR")
+    paper.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    paper.add_argument("--model", metavar="FILE", help="controller model YAML")
+    add_bus_arguments(paper)
+    paper.set_defaults(func=_do_paper)
+
+    sweep = sub.add_parser(
+        "sweep", help="calibration sweep over Table 2 (see `hil sweep --help`)", add_help=False
+    )
+    sweep.add_argument("sweep_argv", nargs=argparse.REMAINDER)
+    sweep.set_defaults(func=_do_sweep)
+
+    cal = sub.add_parser("calibrate", help="fit the controller model to a sweep")
+    cal.add_argument("sweep_dir")
+    cal.add_argument("--out", dest="out_model", required=True, metavar="MODEL.yaml")
+    cal.add_argument("--seed", type=int, default=0)
+    cal.add_argument("--holdout", type=float, default=0.2)
+    cal.set_defaults(func=_do_calibrate)
+
+    hub = sub.add_parser("hub", help="serve the embedded CAN hub (socketcand rawmode on 127.0.0.1)")
+    hub.add_argument("--port", type=int, default=29536)
+    hub.set_defaults(func=_do_hub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    func: Callable[[argparse.Namespace], int] = args.func
+    try:
+        return func(args)
+    except (UsageError, ScenarioError) as exc:
+        sys.stderr.write(f"error: {exc}\n")
+        if args.debug:
+            raise
+        return 2
+    except RunError as exc:
+        sys.stderr.write(f"error: {exc}\n")
+        if args.debug:
+            raise
+        return exc.exit_code
+    except KeyboardInterrupt:
+        sys.stderr.write("error: interrupted\n")
+        return 130
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

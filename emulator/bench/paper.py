@@ -1,0 +1,54 @@
+"""``hil paper``: the paper's four cases with the adaptive and feedforward laws, plus PID on Case 1."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, TextIO
+
+from .report import write_paper
+from .run import run_scenario
+
+SCENARIO_DIR = Path(__file__).resolve().parents[2] / "scenarios"
+
+#: (scenario file, law) of every paper run, in the paper's order.
+PAPER_RUNS: tuple[tuple[str, str], ...] = (
+    ("case1.yaml", "adaptive"),
+    ("case1.yaml", "feedforward"),
+    ("case1.yaml", "pid"),
+    ("case2.yaml", "adaptive"),
+    ("case2.yaml", "feedforward"),
+    ("case3.yaml", "adaptive"),
+    ("case3.yaml", "feedforward"),
+    ("case4.yaml", "adaptive"),
+    ("case4.yaml", "feedforward"),
+)
+
+
+def run_paper(
+    out_dir: str | Path,
+    *,
+    mode: str = "lockstep",
+    bus: dict[str, Any] | None = None,
+    scenario_dir: str | Path | None = None,
+    model_file: str | None = None,
+    progress: TextIO | None = None,
+) -> list[dict[str, Any]]:
+    """Run every paper case; write ``paper.json`` and ``paper.md`` into ``out_dir``."""
+    out = Path(out_dir)
+    scenarios = Path(scenario_dir) if scenario_dir is not None else SCENARIO_DIR
+    docs = []
+    for index, (scenario, law) in enumerate(PAPER_RUNS, 1):
+        if progress is not None:
+            progress.write(f"hil paper: [{index}/{len(PAPER_RUNS)}] {scenario} {law}\n")
+        result = run_scenario(
+            scenarios / scenario,
+            law,
+            out / f"{Path(scenario).stem}-{law}",
+            mode=mode,
+            bus=bus,
+            model_file=model_file,
+            progress=progress,
+        )
+        docs.append(result.metrics)
+    write_paper(docs, out)
+    return docs
