@@ -26,8 +26,8 @@ import cantools.database
 from cantools.database.can import Message as DbcMessage
 
 from . import e2e, j1939
+from .errors import DbcError, EncodeError, UnknownMessageError
 from .packer import CompiledMessage
-from .errors import DbcError, DecodeError, EncodeError, UnknownMessageError
 
 DEFAULT_DBC = "maxxforce13.dbc"
 

@@ -42,7 +42,9 @@ class CompiledMessage:
         self.mux: _Field | None = None
         for signal in message.signals:
             if signal.byte_order != "little_endian":
-                raise DbcError(f"{message.name}.{signal.name}: only Intel (little-endian) signals are supported")
+                raise DbcError(
+                    f"{message.name}.{signal.name}: only Intel (little-endian) signals are supported"
+                )
             if signal.is_float:
                 raise DbcError(f"{message.name}.{signal.name}: float signals are not supported")
             scale, offset = signal.scale, signal.offset
