@@ -1,0 +1,149 @@
+"""``python -m emulator`` command line: usage errors, SIGINT during a realtime run, and lockstep
+determinism of an emulator and a controller process over the embedded hub."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import can
+import pytest
+
+import emulator.__main__ as emulator_cli
+from dbc import Codec
+
+REPO = Path(__file__).resolve().parents[2]
+SCENARIO = str(REPO / "scenarios" / "case1.yaml")
+
+
+def _bus_args(hub_config: dict) -> list[str]:
+    return [
+        "-i", "socketcand", "-c", hub_config["channel"],
+        "--bus-kwargs", f"host={hub_config['host']}", f"port={hub_config['port']}",
+    ]  # fmt: skip
+
+
+def _spawn(module: str, args: list[str]) -> subprocess.Popen:
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    return subprocess.Popen(
+        [sys.executable, "-m", module, *args],
+        cwd=REPO,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+def _wait_for_line(proc: subprocess.Popen, prefix: str, timeout_s: float = 30.0) -> str:
+    deadline = time.monotonic() + timeout_s
+    assert proc.stderr is not None
+    while time.monotonic() < deadline:
+        line = proc.stderr.readline()
+        if not line:
+            break
+        if line.startswith(prefix):
+            return line
+    raise AssertionError(f"no line starting with {prefix!r} from {proc.args}")
+
+
+def test_time_scale_with_lockstep_is_a_usage_error_exit_2(capsys, monkeypatch) -> None:
+    monkeypatch.setattr(emulator_cli, "ResilientBus", lambda config: pytest.fail("bus opened"))
+    assert emulator_cli.main(["--scenario", SCENARIO, "--mode", "lockstep", "--time-scale", "2"]) == 2
+    assert "--time-scale" in capsys.readouterr().err
+
+
+def test_log_file_with_an_unknown_extension_is_a_usage_error_exit_2(
+    tmp_path: Path, capsys, monkeypatch
+) -> None:
+    monkeypatch.setattr(emulator_cli, "ResilientBus", lambda config: pytest.fail("bus opened"))
+    assert emulator_cli.main(["--scenario", SCENARIO, "--log", str(tmp_path / "run.xyz")]) == 2
+    err = capsys.readouterr().err
+    assert "--log" in err and ".blf" in err and ".asc" in err
+
+
+def test_log_file_in_a_missing_directory_is_a_usage_error_exit_2(tmp_path: Path, capsys) -> None:
+    assert emulator_cli.main(["--scenario", SCENARIO, "--log", str(tmp_path / "no" / "run.asc")]) == 2
+    assert "does not exist" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("extension", [".asc", ".blf"])
+def test_sigint_during_a_realtime_run_stops_cleanly_flushes_the_log_and_prints_the_summary(
+    hub_config: dict, tmp_path: Path, extension: str
+) -> None:
+    log = tmp_path / f"run{extension}"
+    proc = _spawn(
+        "emulator", ["--scenario", SCENARIO, "--mode", "realtime", "--log", str(log)] + _bus_args(hub_config)
+    )
+    try:
+        _wait_for_line(proc, "emulator: case1")
+        time.sleep(1.0)  # some simulated time on the bus
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 0, err
+    assert "Traceback" not in err
+    assert "emulator: realtime" in err and "engine cycles" in err
+    with can.LogReader(str(log)) as reader:
+        frames = list(reader)
+    assert len(frames) > 50  # about 1 s of cyclic traffic at least
+    names = {Codec.default().name_of(m.arbitration_id) for m in frames}
+    assert {"EEC1", "COMBUSTION"} <= names
+
+
+def _lockstep_run(hub_config: dict, tmp_path: Path, tag: str) -> list[tuple[int, int, float, float]]:
+    log = tmp_path / f"{tag}.asc"
+    controller = _spawn("controller", _bus_args(hub_config))
+    try:
+        _wait_for_line(controller, "controller: law")
+        emulator = _spawn(
+            "emulator",
+            [
+                "--scenario",
+                SCENARIO,
+                "--mode",
+                "lockstep",
+                "--duration",
+                "2",
+                "--seed",
+                "7",
+                "--log",
+                str(log),
+            ]
+            + _bus_args(hub_config),
+        )
+        _, err = emulator.communicate(timeout=60)
+        assert emulator.returncode == 0, err
+    finally:
+        controller.send_signal(signal.SIGINT)
+        try:
+            controller.communicate(timeout=15)
+        except subprocess.TimeoutExpired:
+            controller.kill()
+            controller.wait()
+    codec = Codec.default()
+    rows = []
+    with can.LogReader(str(log)) as reader:
+        for msg in reader:
+            if codec.name_of(msg.arbitration_id) == "COMBUSTION":
+                s = codec.decode(msg).signals
+                rows.append((int(s["Cylinder"]), int(s["Cycle"]), float(s["CA50"]), float(s["SOI"])))
+    return rows
+
+
+def test_two_lockstep_runs_with_the_same_seed_give_identical_combustion_values(
+    hub_config: dict, tmp_path: Path
+) -> None:
+    first = _lockstep_run(hub_config, tmp_path, "a")
+    second = _lockstep_run(hub_config, tmp_path, "b")
+    assert len(first) >= 6 * 15
+    commanded_soi = {soi for cyl, cycle, _, soi in first if cycle >= 3}
+    assert len(commanded_soi) > 1, "the controller did not act (constant SOI)"
+    assert first == second
