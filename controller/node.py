@@ -102,7 +102,6 @@ class ControllerNode:
         self._latest: dict[str, _Latest] = {}
         self._slot = -1
         self._feedback: dict[int, Ca50Feedback] = {}
-        self._feedback_slot: dict[int, int] = {}
         self._e2e_bad: dict[int, bool] = {c: False for c in FIRING_ORDER}
         self._applied_soi: dict[int, float] = {}
         self._commanded_cycle: dict[int, int] = {c: FIRST_COMMANDED_CYCLE - 1 for c in FIRING_ORDER}
@@ -186,7 +185,6 @@ class ControllerNode:
         self._applied_soi[cylinder] = float(signals["SOI"])
         if int(signals["CA50Valid"]) == 1:
             self._feedback[cylinder] = Ca50Feedback(float(signals["CA50"]), float(signals["SOI"]), cycle)
-            self._feedback_slot[cylinder] = slot
         for other in FIRING_ORDER:
             latest_cycle = self._latest_cycle(other)
             target = latest_cycle + 1
@@ -255,9 +253,10 @@ class ControllerNode:
         return meas, max(0, self._slot - oldest) * slot_s
 
     def _ca50_input(self, cylinder: int) -> Ca50Input:
+        """The latest CA50 sample of a cylinder; how old it may be is the supervisor's
+        ``ca50_timeout_cycles`` (a repeated sample is counted as "no new sample")."""
         feedback = self._feedback.get(cylinder)
-        fresh = feedback is not None and self._feedback_slot.get(cylinder, -99) > self._slot - 6
-        return Ca50Input(feedback=feedback, fresh=fresh, e2e_ok=not self._e2e_bad[cylinder])
+        return Ca50Input(feedback=feedback, fresh=feedback is not None, e2e_ok=not self._e2e_bad[cylinder])
 
     def _command(self, cylinder: int, cycle: int) -> None:
         meas, age_s = self.measurements()

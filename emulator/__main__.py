@@ -19,6 +19,7 @@ from dbc import Codec
 from dbc.transport import ResilientBus, TransportError, add_bus_arguments, describe, resolve_config
 
 from .config import EngineFileError, load_engine_file
+from .faults import FaultError, FaultInjector, parse_cli_fault
 from .node import EngineNode, SimMode
 from .plant import Engine, NoiseConfig, SensorBias
 from .plant.errors import PlantInputError
@@ -44,6 +45,13 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--summary", metavar="FILE", help="write the exit summary as JSON")
     parser.add_argument(
         "--progress", action="store_true", help="print simulated time to stderr once a second"
+    )
+    parser.add_argument(
+        "--fault",
+        action="append",
+        default=[],
+        metavar="SPEC",
+        help="inject a fault, KIND:MESSAGE[:SIGNAL][:key=value...] (repeatable; see emulator/faults.py)",
     )
     add_bus_arguments(parser)
     return parser
@@ -91,8 +99,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         engine = Engine(plant_cfg, seed=seed, noise=noise, bias=bias)
         if args.log:
             _check_log_path(args.log)
+        codec = Codec.default()
+        faults = list(scenario.faults) + [parse_cli_fault(text, codec) for text in args.fault]
+        injector = FaultInjector(codec, tuple(faults), seed=seed) if faults else None
         config = resolve_config(args)
-    except (ScenarioError, EngineFileError, UsageError, PlantInputError) as exc:
+    except (ScenarioError, EngineFileError, UsageError, PlantInputError, FaultError) as exc:
         _stderr(f"error: {exc}")
         return 2
     except can.CanInterfaceNotImplementedError as exc:
@@ -111,7 +122,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     progress = (lambda t, d: _stderr(f"emulator: t = {t:6.1f} / {d:.1f} s")) if args.progress else None
     node = EngineNode(
         bus,
-        Codec.default(),
+        codec,
         engine,
         scenario,
         ecu,
@@ -121,6 +132,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         listener=listener,
         stop=stop,
         progress=progress,
+        faults=injector,
     )
     _stderr(f"emulator: {scenario.name} on {describe(config)}, {args.mode}, seed {seed}")
     try:

@@ -33,6 +33,7 @@ from dbc.transport import ResilientBus
 
 from . import crank
 from .ecu import EcuConfig
+from .faults import FaultInjector
 from .frames import (
     BASE_MAP_STARTUP,
     BASE_MAP_TIMEOUT,
@@ -100,6 +101,7 @@ class EngineNode:
         stop: threading.Event | None = None,
         clock: Callable[[], float] = time.perf_counter,
         progress: Callable[[float, float], None] | None = None,
+        faults: FaultInjector | None = None,
     ) -> None:
         self.bus = bus
         self.codec = codec
@@ -113,6 +115,7 @@ class EngineNode:
         self.stop = stop or threading.Event()
         self.clock = clock
         self.progress = progress
+        self.faults = faults
         self.frames = FrameBuilder(codec)
         self.intake = SoiIntake(codec, ecu)
         self.stats = NodeStats()
@@ -157,6 +160,9 @@ class EngineNode:
             if self.stop.is_set():
                 break
             self._advance_to(t_next, deg_per_s)
+            if self.faults is not None:
+                for delayed_name, delayed in self.faults.due(self.t):
+                    self._transmit(delayed_name, delayed, None)
             if t_crank <= self._due[name]:
                 self._schedule.pop()
                 self._on_crank(event)
@@ -194,6 +200,7 @@ class EngineNode:
             },
             "loop_latency_ms": percentiles_ms(stats.loop_latency_s),
             "lockstep_wait_s": round(stats.lockstep_wait_s, 3),
+            "faults_applied": dict(sorted(self.faults.applied.items())) if self.faults is not None else {},
             "transport": {
                 "send_errors": self.bus.send_errors,
                 "recv_errors": self.bus.recv_errors,
@@ -247,25 +254,42 @@ class EngineNode:
             )
 
     # -- frames out -------------------------------------------------------------------------------
-    def _send(self, name: str, values: dict[str, float]) -> can.Message:
+    def _send(self, name: str, values: dict[str, float], key: tuple[int, int] | None = None) -> None:
+        """Encode and send (lockstep: queue) one frame; ``key`` = (cylinder, cycle) of a COMBUSTION
+        frame, whose actual send time starts the loop-latency clock."""
+        if self.faults is not None:
+            values = self.faults.signals(name, values, self.t)
         msg = self.codec.encode(name, values, timestamp=self.t)
+        if self.faults is not None:
+            msg = self.faults.frame(name, msg, self.t)
+            if msg is None:
+                return
+        self._transmit(name, msg, key)
+
+    def _transmit(self, name: str, msg: can.Message, key: tuple[int, int] | None) -> None:
         if self.mode is SimMode.LOCKSTEP:
             # Lockstep batches frames (order kept) and flushes before every wait: a burst of sends
             # costs a fraction of the same sends spread out (each would wake the receiver).
-            self._txq.append((name, msg))
+            self._txq.append((name, msg, key))
             if len(self._txq) >= TX_BATCH:
                 self._flush()
-        elif self.bus.send(msg):
-            self.stats.sent[name] += 1
+        else:
+            self._put(name, msg, key)
         if self.listener is not None:
             msg.is_rx = False
             self.listener.on_message_received(msg)
-        return msg
+
+    def _put(self, name: str, msg: can.Message, key: tuple[int, int] | None) -> None:
+        if self.bus.send(msg):
+            self.stats.sent[name] += 1
+            if key is not None:
+                self._report_sent_wall[key] = self.clock()
+                if len(self._report_sent_wall) > 64:
+                    self._report_sent_wall.pop(next(iter(self._report_sent_wall)))
 
     def _flush(self) -> None:
-        for name, msg in self._txq:
-            if self.bus.send(msg):
-                self.stats.sent[name] += 1
+        for name, msg, key in self._txq:
+            self._put(name, msg, key)
         self._txq.clear()
 
     def _lateness(self) -> float:
@@ -334,7 +358,10 @@ class EngineNode:
             latched = _Latched(self._base_soi(), BASE_MAP_STARTUP, fueled=True)
         else:
             if self.mode is SimMode.LOCKSTEP and not self.intake.has(cylinder, cycle):
-                self._wait_for_command(cylinder, cycle)
+                if self._on_base_map(cylinder):
+                    self._drain()  # timed out already: do not stall the simulation for it again
+                else:
+                    self._wait_for_command(cylinder, cycle)
             command = self.intake.take(cylinder, cycle)
             if command is not None:
                 soi = self.intake.apply_limits(command.soi_cad, self._last_applied.get(cylinder))
@@ -368,10 +395,9 @@ class EngineNode:
     def _report(self, slot: int, cylinder: int, cycle: int) -> None:
         latched = self._latched[slot]
         assert latched.result is not None
-        self._send("COMBUSTION", self.frames.combustion(latched.result, cycle, latched.source))
-        self._report_sent_wall[(cylinder, cycle)] = self.clock()
-        if len(self._report_sent_wall) > 64:
-            self._report_sent_wall.pop(next(iter(self._report_sent_wall)))
+        self._send(
+            "COMBUSTION", self.frames.combustion(latched.result, cycle, latched.source), (cylinder, cycle)
+        )
         if self.mode is SimMode.REALTIME:
             self.stats.lateness_combustion_s.append(self._lateness())
         self._send("COMBUSTION_DETAIL", self.frames.detail(latched.result, cycle))

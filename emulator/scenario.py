@@ -21,9 +21,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 import yaml
+
+from dbc import Codec
+
+from .faults import Fault, FaultError, parse_fault
 
 #: Setpoint keys, their allowed range and unit. The envelope is the paper's Table 2 widened a little
 #: (the plant's own limits are wider still; see emulator/plant/README.md).
@@ -70,7 +73,7 @@ class Scenario:
     seed: int | None = None
     noise: dict[str, float] = field(default_factory=dict)
     bias: dict[str, float] = field(default_factory=dict)
-    faults: tuple[dict[str, Any], ...] = ()
+    faults: tuple[Fault, ...] = ()
     source: str = "<scenario>"
 
     def targets_at(self, t_s: float) -> dict[str, float]:
@@ -188,9 +191,13 @@ def parse_scenario(data: object, source: str = "<scenario>") -> Scenario:
         elif not values:
             raise ScenarioError(f"{source}: {where}: names no setpoint key ({', '.join(SETPOINT_KEYS)})")
         points.append(Setpoint(t_s, ramp, values))
-    faults = data.get("faults") or []
-    if not isinstance(faults, list):
-        raise ScenarioError(f"{source}: faults: expected a list, but got {faults!r}")
+    raw_faults = data.get("faults") or []
+    if not isinstance(raw_faults, list):
+        raise ScenarioError(f"{source}: faults: expected a list, but got {raw_faults!r}")
+    try:
+        faults = [parse_fault(raw, f"faults[{i}]", Codec.default()) for i, raw in enumerate(raw_faults)]
+    except FaultError as exc:
+        raise ScenarioError(f"{source}: {exc}") from None
     scenario = Scenario(
         name=name,
         duration_s=duration,

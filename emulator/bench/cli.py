@@ -101,6 +101,18 @@ def _do_sweep(args: argparse.Namespace) -> int:
     return sweep.main(args.sweep_argv)
 
 
+def _do_bench(args: argparse.Namespace) -> int:
+    from .perf import run_bench
+
+    transports = ["hub", "vcan"] if args.transport == "all" else [args.transport]
+    doc = run_bench(transports, progress=sys.stderr)
+    text = json.dumps(doc, indent=2) + "\n"
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.out).write_text(text, encoding="utf-8")
+    sys.stdout.write(text)
+    return 0
+
+
 def _do_hub(args: argparse.Namespace) -> int:
     from dbc import hub
 
@@ -153,6 +165,11 @@ def build_parser() -> argparse.ArgumentParser:
     cal.add_argument("--seed", type=int, default=0)
     cal.add_argument("--holdout", type=float, default=0.2)
     cal.set_defaults(func=_do_calibrate)
+
+    bench = sub.add_parser("bench", help="latency, lateness, throughput and bus load figures as JSON")
+    bench.add_argument("--transport", choices=("hub", "vcan", "all"), default="all")
+    bench.add_argument("--out", required=True, metavar="FILE.json")
+    bench.set_defaults(func=_do_bench)
 
     hub = sub.add_parser("hub", help="serve the embedded CAN hub (socketcand rawmode on 127.0.0.1)")
     hub.add_argument("--port", type=int, default=29536)
