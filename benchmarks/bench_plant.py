@@ -1,6 +1,10 @@
-"""Plant-only speed figure: N simulated seconds at 1200 rpm, 6 cylinders in firing order, air path between.
+"""Plant-only speed figures: N simulated seconds at 1200 rpm, 6 cylinders in firing order, air path between.
 
-Usage: python benchmarks/bench_plant.py --seconds 20
+Reports the simulated seconds per wall second, engine cycles per wall second, the per-call median/p99 of
+``Engine.combust()`` in microseconds, the air path cost per simulated second (ms wall per simulated s),
+and a micro-benchmark of ``combust()`` / ``CylinderModel.cycle()`` at a frozen operating point.
+
+Usage: python benchmarks/bench_plant.py --seconds 20 [--micro 5000]
 """
 
 from __future__ import annotations
@@ -8,28 +12,116 @@ from __future__ import annotations
 import argparse
 import time
 
+import numpy as np
+
 from emulator.plant import Engine, Targets, load_engine_config
 
 
-def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--seconds", type=float, default=20.0)
-    ap.add_argument("--rpm", type=float, default=1200.0)
-    a = ap.parse_args(argv)
+def _pct(us: np.ndarray) -> str:
+    """Median / p99 of per-call times in microseconds, formatted."""
+    return f"median {np.median(us):7.1f} us, p99 {np.percentile(us, 99):7.1f} us"
+
+
+def run_sim(seconds: float, rpm: float) -> None:
+    """Closed simulation: air path advanced between combustion events, 6 cylinders in firing order.
+
+    Parameters
+    ----------
+    seconds : float
+        Simulated time, s.
+    rpm : float
+        Engine speed, rpm.
+    """
     cfg = load_engine_config()
     eng = Engine(cfg, seed=0)
-    eng.set_targets(Targets(speed_rpm=a.rpm, charge_temp_K=300, boost_bar=2.0, phi=0.7, egr=0.25))
-    dt = 120.0 / a.rpm / 6.0  # 120 CAD between events
-    n_events = int(a.seconds / dt)
+    eng.set_targets(Targets(speed_rpm=rpm, charge_temp_K=300, boost_bar=2.0, phi=0.7, egr=0.25))
+    n_cyl = cfg.geometry.n_cyl
+    dt = 720.0 / n_cyl / (6.0 * rpm)  # s between events (720 CAD / n_cyl)
+    n_events = int(round(seconds / dt))
     order = cfg.geometry.firing_order
-    t0 = time.perf_counter()
+    t_air = np.empty(n_events)
+    t_comb = np.empty(n_events)
+    pc = time.perf_counter
+    t0 = pc()
     for k in range(n_events):
+        a = pc()
         eng.advance(dt)
-        eng.combust(order[k % 6], -5.0, fueled=k >= 6)
-    wall = time.perf_counter() - t0
-    cycles = n_events / 6
-    print(f"simulated {eng.time_s:.2f} s ({cycles:.0f} cycles, {n_events} events) in {wall:.3f} s wall")
-    print(f"{eng.time_s / wall:.1f} simulated-s per wall-s; {cycles / wall:.0f} engine cycles per wall-s")
+        b = pc()
+        eng.combust(order[k % n_cyl], -5.0, fueled=k >= n_cyl)
+        t_comb[k] = pc() - b
+        t_air[k] = b - a
+    wall = pc() - t0
+    cycles = n_events / n_cyl
+    fired = t_comb[n_cyl:] * 1e6
+    air_ms_per_s = t_air.sum() / eng.time_s * 1e3
+    comb_ms_per_s = t_comb.sum() / eng.time_s * 1e3
+    print(f"simulated {eng.time_s:.2f} s at {rpm:.0f} rpm ({cycles:.0f} cycles, {n_events} events) "
+          f"in {wall:.3f} s wall")
+    print(f"  {eng.time_s / wall:8.1f} simulated-s per wall-s")
+    print(f"  {cycles / wall:8.0f} engine cycles per wall-s")
+    print(f"  combust() per call (fired): {_pct(fired)}")
+    print(f"  combust() cost per simulated s: {comb_ms_per_s:7.2f} ms "
+          f"({n_events / eng.time_s:.0f} events/s)")
+    print(f"  air path (advance) cost per simulated s: {air_ms_per_s:7.2f} ms")
+    budget = 1e3 / 100.0
+    print(f"  total {comb_ms_per_s + air_ms_per_s:.2f} ms per simulated s "
+          f"(100x real time needs <= {budget:.0f} ms)")
+    ev_per_s = n_events / eng.time_s
+    med_ms = (np.median(t_comb[n_cyl:]) + np.median(t_air)) * ev_per_s * 1e3
+    print(f"  from per-call medians (robust to scheduler spikes): {med_ms:.2f} ms per simulated s "
+          f"-> {1e3 / med_ms:.0f}x real time")
+
+
+def run_micro(n_calls: int, rpm: float) -> None:
+    """Repeated combust() / cycle() at one frozen, settled operating point (no air-path advance).
+
+    Parameters
+    ----------
+    n_calls : int
+        Timed calls per measurement (after 10 % warm-up).
+    rpm : float
+        Engine speed, rpm.
+    """
+    cfg = load_engine_config()
+    eng = Engine(cfg, seed=0)
+    eng.set_targets(Targets(speed_rpm=rpm, charge_temp_K=300, boost_bar=2.0, phi=0.7, egr=0.25))
+    for c in range(1, cfg.geometry.n_cyl + 1):
+        eng.combust(c, -5.0, True)
+    eng.advance(8.0)
+    pc = time.perf_counter
+    warm = max(1, n_calls // 10)
+    socs = np.linspace(-10.0, 0.0, 97)
+
+    ts = np.empty(n_calls + warm)
+    for i in range(ts.size):
+        s = float(socs[i % socs.size])
+        a = pc()
+        eng.combust(1 + i % 6, s, True)
+        ts[i] = pc() - a
+    print(f"micro combust() (fired, SOI -10..0): {_pct(ts[warm:] * 1e6)}")
+
+    cyl = eng.cyl
+    p_ivc, t_ivc, n, phi, x_o2, x_dil = 2.0e5, 337.6, rpm, 0.728, 0.1766, 0.324
+    m_f = 1.784e-4
+    for label, mf in (("fired", m_f), ("motored", 0.0)):
+        for i in range(ts.size):
+            s = float(socs[i % socs.size])
+            a = pc()
+            cyl.cycle(p_ivc, t_ivc, n, phi, x_o2, x_dil, s, mf)
+            ts[i] = pc() - a
+        print(f"micro CylinderModel.cycle() ({label}): {_pct(ts[warm:] * 1e6)}")
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Command-line entry point."""
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--seconds", type=float, default=20.0, help="simulated seconds (default 20)")
+    ap.add_argument("--rpm", type=float, default=1200.0, help="engine speed, rpm (default 1200)")
+    ap.add_argument("--micro", type=int, default=5000, help="micro-benchmark calls (0 = skip)")
+    a = ap.parse_args(argv)
+    run_sim(a.seconds, a.rpm)
+    if a.micro > 0:
+        run_micro(a.micro, a.rpm)
 
 
 if __name__ == "__main__":

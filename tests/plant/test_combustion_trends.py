@@ -16,6 +16,16 @@ def test_ca50_has_no_grid_jitter_below_0p01_cad():
     assert np.max(np.abs(second)) < 0.01
 
 
+def test_ca50_is_monotonic_and_smooth_at_0p01_cad_soi_steps_over_minus10_to_0():
+    """Controllers differentiate CA50(SOI): 0.01 CAD SOI steps must give a monotonic, smooth response."""
+    eng = settled_engine(1200, 2.0, 0.7, 0.25)
+    soi = np.round(np.arange(-10.0, 0.005, 0.01), 10)
+    ca50 = np.array([eng.combust(1, float(s)).ca50_cad for s in soi])
+    d1 = np.diff(ca50)
+    assert np.all(d1 > 0.0)
+    assert np.max(np.abs(np.diff(ca50, 2))) < 1e-3  # CAD; the grid-cell kinks of the knock integral ~1e-4
+
+
 def test_higher_boost_shortens_ignition_delay_cad():
     lo = settled_engine(1200, 1.5, 0.7, 0.25).combust(1, -5.0)
     hi = settled_engine(1200, 2.5, 0.7, 0.25).combust(1, -5.0)
