@@ -80,9 +80,14 @@ def bench(law: LawName, n_frames: int) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=6000, help="COMBUSTION frames per law (>= 5000)")
+    parser.add_argument("--json", action="store_true", help="one JSON line with every law")
     args = parser.parse_args()
-    for law in LawName:
-        print(json.dumps(bench(law, args.frames)))
+    results = [bench(law, args.frames) for law in LawName]
+    if args.json:
+        print(json.dumps({r["law"]: r for r in results}))
+        return
+    for result in results:
+        print(json.dumps(result))
 
 
 if __name__ == "__main__":

@@ -10,6 +10,7 @@ Usage: python benchmarks/bench_plant.py --seconds 20 [--micro 5000]
 from __future__ import annotations
 
 import argparse
+import json
 import time
 
 import numpy as np
@@ -22,7 +23,7 @@ def _pct(us: np.ndarray) -> str:
     return f"median {np.median(us):7.1f} us, p99 {np.percentile(us, 99):7.1f} us"
 
 
-def run_sim(seconds: float, rpm: float) -> None:
+def run_sim(seconds: float, rpm: float, quiet: bool = False) -> dict:
     """Closed simulation: air path advanced between combustion events, 6 cylinders in firing order.
 
     Parameters
@@ -55,6 +56,24 @@ def run_sim(seconds: float, rpm: float) -> None:
     fired = t_comb[n_cyl:] * 1e6
     air_ms_per_s = t_air.sum() / eng.time_s * 1e3
     comb_ms_per_s = t_comb.sum() / eng.time_s * 1e3
+    ev_per_s = n_events / eng.time_s
+    med_ms = (np.median(t_comb[n_cyl:]) + np.median(t_air)) * ev_per_s * 1e3
+    figures = {
+        "bench": "plant_only",
+        "speed_rpm": rpm,
+        "sim_s": round(eng.time_s, 3),
+        "wall_s": round(wall, 3),
+        "speedup": round(eng.time_s / wall, 1),
+        "engine_cycles_per_s": round(cycles / wall, 1),
+        "combust_us_median": round(float(np.median(fired)), 1),
+        "combust_us_p99": round(float(np.percentile(fired, 99)), 1),
+        "combustion_ms_per_sim_s": round(comb_ms_per_s, 2),
+        "airpath_ms_per_sim_s": round(air_ms_per_s, 2),
+        "speedup_from_medians": round(1e3 / med_ms, 1),
+        "goal_speedup": 100.0,
+    }
+    if quiet:
+        return figures
     print(f"simulated {eng.time_s:.2f} s at {rpm:.0f} rpm ({cycles:.0f} cycles, {n_events} events) "
           f"in {wall:.3f} s wall")
     print(f"  {eng.time_s / wall:8.1f} simulated-s per wall-s")
@@ -66,10 +85,9 @@ def run_sim(seconds: float, rpm: float) -> None:
     budget = 1e3 / 100.0
     print(f"  total {comb_ms_per_s + air_ms_per_s:.2f} ms per simulated s "
           f"(100x real time needs <= {budget:.0f} ms)")
-    ev_per_s = n_events / eng.time_s
-    med_ms = (np.median(t_comb[n_cyl:]) + np.median(t_air)) * ev_per_s * 1e3
     print(f"  from per-call medians (robust to scheduler spikes): {med_ms:.2f} ms per simulated s "
           f"-> {1e3 / med_ms:.0f}x real time")
+    return figures
 
 
 def run_micro(n_calls: int, rpm: float) -> None:
@@ -118,8 +136,12 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--seconds", type=float, default=20.0, help="simulated seconds (default 20)")
     ap.add_argument("--rpm", type=float, default=1200.0, help="engine speed, rpm (default 1200)")
     ap.add_argument("--micro", type=int, default=5000, help="micro-benchmark calls (0 = skip)")
+    ap.add_argument("--json", action="store_true", help="print only one JSON line of figures")
     a = ap.parse_args(argv)
-    run_sim(a.seconds, a.rpm)
+    figures = run_sim(a.seconds, a.rpm, quiet=a.json)
+    if a.json:
+        print(json.dumps(figures))
+        return
     if a.micro > 0:
         run_micro(a.micro, a.rpm)
 
