@@ -1,5 +1,7 @@
 """Fault injection on the engine's transmit path, per scenario (``faults:``) or command line (``--fault``).
 
+Faults act on the frames the engine sends and on the frames it receives (naming SOI_CMD or
+CTRL_STATUS injects on the receive side: a lost, delayed or corrupted controller command).
 Every fault has an active window ``[start_s, end_s)`` in simulated time (``end_s`` omitted = to the
 end) and names the message it acts on. Kinds:
 

@@ -162,7 +162,10 @@ class EngineNode:
             self._advance_to(t_next, deg_per_s)
             if self.faults is not None:
                 for delayed_name, delayed in self.faults.due(self.t):
-                    self._transmit(delayed_name, delayed, None)
+                    if delayed.is_rx:  # a received frame held back: hand it to the engine now
+                        self._receive(delayed_name, delayed, self.clock())
+                    else:
+                        self._transmit(delayed_name, delayed, None)
             if t_crank <= self._due[name]:
                 self._schedule.pop()
                 self._on_crank(event)
@@ -260,6 +263,7 @@ class EngineNode:
         if self.faults is not None:
             values = self.faults.signals(name, values, self.t)
         msg = self.codec.encode(name, values, timestamp=self.t)
+        msg.is_rx = False
         if self.faults is not None:
             msg = self.faults.frame(name, msg, self.t)
             if msg is None:
@@ -276,7 +280,6 @@ class EngineNode:
         else:
             self._put(name, msg, key)
         if self.listener is not None:
-            msg.is_rx = False
             self.listener.on_message_received(msg)
 
     def _put(self, name: str, msg: can.Message, key: tuple[int, int] | None) -> None:
@@ -408,8 +411,8 @@ class EngineNode:
     def _on_frame(self, msg: can.Message) -> None:
         wall = self.clock()
         msg.timestamp = self.t
+        msg.is_rx = True
         if self.listener is not None:
-            msg.is_rx = True
             self.listener.on_message_received(msg)
         name = (
             self.codec.name_of(msg.arbitration_id) if msg.is_extended_id and not msg.is_error_frame else None
@@ -417,6 +420,13 @@ class EngineNode:
         if name is None:
             self.stats.foreign_frames += 1
             return
+        if self.faults is not None:  # faults on frames the engine receives (e.g. SOI_CMD lost)
+            msg = self.faults.frame(name, msg, self.t)
+            if msg is None:
+                return
+        self._receive(name, msg, wall)
+
+    def _receive(self, name: str, msg: can.Message, wall: float) -> None:
         self.stats.received[name] += 1
         if name == "SOI_CMD" and self.intake.offer(msg, self._next_cycle) is None:
             command = self.intake.last_accepted
