@@ -218,8 +218,7 @@ class EngineNode:
 
     def _wait_until(self, t_sim: float) -> None:
         if self.mode is SimMode.LOCKSTEP:
-            self._drain()
-            return
+            return  # lockstep reads the bus at each latch (the only place a received frame matters)
         deadline = self._wall_deadline(t_sim)
         while not self.stop.is_set():
             remaining = deadline - self.clock()
@@ -353,6 +352,9 @@ class EngineNode:
 
     def _latch(self, slot: int, cylinder: int, cycle: int) -> None:
         self._next_cycle[cylinder] = cycle  # commands for this cycle are still accepted until now
+        if self.mode is SimMode.LOCKSTEP:
+            self._flush()
+            self._drain()
         if cycle == 1:
             latched = _Latched(self._base_soi(), UNFUELLED, fueled=False)
         elif self.ecu.soi_override_cad is not None:
@@ -361,9 +363,7 @@ class EngineNode:
             latched = _Latched(self._base_soi(), BASE_MAP_STARTUP, fueled=True)
         else:
             if self.mode is SimMode.LOCKSTEP and not self.intake.has(cylinder, cycle):
-                if self._on_base_map(cylinder):
-                    self._drain()  # timed out already: do not stall the simulation for it again
-                else:
+                if not self._on_base_map(cylinder):  # timed out already: do not stall for it again
                     self._wait_for_command(cylinder, cycle)
             command = self.intake.take(cylinder, cycle)
             if command is not None:
