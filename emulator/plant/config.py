@@ -93,39 +93,47 @@ class AirPathParams:
     K_egr: float
     tau_dvgt: float
     tau_vgt: float
-    egr_area_scale: float
-    vgt_area_scale: float
-    compressor_flow_scale: float
-    u_vgt_min_pct: float
-    psi_c_nominal: float
-    w_t_init_rad_s: float
-    substep_s: float
+    egr_area_scale: float  #: x A_egrmax (emulator scaling so 50 % EGR is reachable), -
+    vgt_area_scale: float  #: x A_vgtmax (turbine flow capacity scaling), -
+    u_vgt_min_pct: float  #: VGT lower limit, % open (W-E: 20)
+    w_t_init_rad_s: float  #: turbo speed at start, rad/s
+    substep_s: float  #: fixed explicit substep of the air-path integrator, s
 
 
 @dataclass(frozen=True)
 class ChargeTemp:
     """Charge-air / EGR cooler model driving the intake manifold temperature toward the target."""
 
-    tau_s: float
-    intercooler_eff: float
-    egr_cooler_eff: float
-    coolant_K: float
-    trim_gain_per_s: float
-    trim_limit_K: float
+    tau_s: float  #: cooler/manifold thermal time constant, s
+    intercooler_eff: float  #: charge-air cooler effectiveness, -
+    egr_cooler_eff: float  #: EGR cooler effectiveness, -
+    coolant_K: float  #: coolant temperature before trim, K
+    trim_gain_per_s: float  #: integral trim gain of the coolant temperature, K per (K s)
+    trim_limit_K: float  #: |trim| limit, K
 
 
 @dataclass(frozen=True)
 class AirPathControl:
-    """Closed-loop air-path response (boost and EGR loops) and the exhaust back-pressure map."""
+    """Air-path controller: static W-E feedforward plus decoupled PI feedback with anti-windup.
 
-    boost_wn_rad_s: float
-    boost_zeta: float
-    boost_rate_max_bar_s: float
-    egr_wn_rad_s: float
-    egr_zeta: float
-    pem_ratio_base: float
-    pem_ratio_per_egr: float
-    pem_ratio_per_bar: float
+    The boost (p_im) loop and the EGR-fraction loop produce target offsets (Pa, -) that the inverse Jacobian
+    of the static model maps to ln(VGT area) and EGR valve area (see ``airpath_control``).
+    """
+
+    boost_kp: float  #: boost loop proportional gain (target offset per unit error), -
+    boost_ki_per_s: float  #: boost loop integral gain, 1/s
+    boost_int_limit_bar: float  #: |boost integrator| limit, bar
+    boost_sched_pr: float  #: boost gains x (boost_sched_pr / (p_em/p_im))^boost_sched_exp above this ...
+    boost_sched_exp: float  #: ... steady-state exhaust/intake pressure ratio (turbine near its power limit)
+    egr_kp: float  #: EGR loop proportional gain, -
+    egr_ki_per_s: float  #: EGR loop integral gain, 1/s
+    egr_int_limit: float  #: |EGR integrator| limit, EGR fraction
+    pem_limit_ratio: float  #: exhaust-pressure limiter: the boost integrator stops closing the VGT above
+    #: this multiple of the feedforward (steady-state) p_em, -
+    u_egr_max_pct: float  #: EGR valve command upper limit, % (the W-E f_egr peaks at 80.06 %)
+    ff_filter_s: float  #: first-order prefilter of both targets and both feedforwards, s (0: none)
+    vgt_ff_lag_s: float  #: extra first-order lag of the VGT feedforward behind the EGR one, s (0: none)
+    boost_lag_s: float  #: extra first-order lag of the boost setpoint (expected turbo response), s (0: none)
 
 
 @dataclass(frozen=True)
@@ -255,8 +263,47 @@ def _validate(cfg: EngineConfig) -> None:
             raise PlantConfigError(f"cylinders.{fld.name}: expected {n} values, got {len(vals)}")
     if sorted(cfg.geometry.firing_order) != list(range(1, n + 1)):
         raise PlantConfigError(f"geometry.firing_order: expected a permutation of 1..{n}")
-    if not 0.0 < cfg.airpath.substep_s <= 0.005:
+    _validate_airpath(cfg)
+
+
+def _validate_airpath(cfg: EngineConfig) -> None:
+    """Range checks of the air-path, charge-temperature and air-path-control sections."""
+    a, c, t = cfg.airpath, cfg.airpath_control, cfg.charge_temp
+    if not 0.0 < a.substep_s <= 0.005:
         raise PlantConfigError("airpath.substep_s: expected 0..0.005 s")
+    positive = ("p_amb", "T_amb", "V_im", "V_em", "V_d", "J_t", "A_egrmax", "A_vgtmax", "R_c", "R_t",
+                "tau_egr1", "tau_egr2", "tau_vgt", "egr_area_scale", "vgt_area_scale", "w_t_init_rad_s")
+    for name in positive:
+        if not getattr(a, name) > 0.0:
+            raise PlantConfigError(f"airpath.{name}: expected > 0, got {getattr(a, name)!r}")
+    for name in ("tau_degr", "tau_dvgt"):
+        if not 0.0 <= getattr(a, name) <= 1.0:
+            raise PlantConfigError(f"airpath.{name}: expected 0..1 s, got {getattr(a, name)!r}")
+    if not 0.0 < a.Pi_egropt < 1.0:
+        raise PlantConfigError("airpath.Pi_egropt: expected 0..1")
+    if not 0.0 <= a.u_vgt_min_pct < 100.0:
+        raise PlantConfigError("airpath.u_vgt_min_pct: expected 0..100 %")
+    for name, n in (("c_vol", 3), ("c_fric", 3), ("c_wPsi", 3), ("c_wPhi", 3), ("Q_c", 4), ("c_m", 3),
+                    ("c_egr", 3)):
+        if len(getattr(a, name)) != n:
+            raise PlantConfigError(f"airpath.{name}: expected {n} values")
+    if not a.c_egr[0] < 0.0:
+        raise PlantConfigError("airpath.c_egr[0]: expected < 0 (f_egr is a downward parabola)")
+    if not c.boost_sched_pr > 0.0:
+        raise PlantConfigError("airpath_control.boost_sched_pr: expected > 0")
+    if not c.pem_limit_ratio > 1.0:
+        raise PlantConfigError("airpath_control.pem_limit_ratio: expected > 1")
+    if not 0.0 < c.u_egr_max_pct <= 100.0:
+        raise PlantConfigError("airpath_control.u_egr_max_pct: expected 0..100 %")
+    for name in ("ff_filter_s", "vgt_ff_lag_s", "boost_lag_s", "boost_kp", "boost_ki_per_s",
+                 "boost_int_limit_bar", "egr_kp", "egr_ki_per_s", "egr_int_limit"):
+        if not getattr(c, name) >= 0.0:
+            raise PlantConfigError(f"airpath_control.{name}: expected >= 0, got {getattr(c, name)!r}")
+    if not t.tau_s > 0.0:
+        raise PlantConfigError("charge_temp.tau_s: expected > 0 s")
+    for name in ("intercooler_eff", "egr_cooler_eff"):
+        if not 0.0 <= getattr(t, name) <= 1.0:
+            raise PlantConfigError(f"charge_temp.{name}: expected 0..1")
 
 
 def parse_engine_config(data: Any) -> EngineConfig:

@@ -197,8 +197,7 @@ class Engine:
         egr_off = b.egr + n(nz.egr_std)
         x_o2_im = a.X_Oim - egr_off * (x_amb - a.X_Oem)
         p_im_kpa = a.p_im * 1e-3 + b.pim_bar * 100.0 + n(nz.pim_kpa_std)
-        p_em = a.p_im * (1.0 + a.ctl.pem_ratio_base + a.ctl.pem_ratio_per_egr * a.x_egr
-                         + a.ctl.pem_ratio_per_bar * (a.p_im - p.p_amb) * 1e-5)
+        p_em = a.p_em
         return Sensors(
             speed_rpm=a.n_e,
             p_im_kpa=p_im_kpa,
@@ -213,7 +212,7 @@ class Engine:
             boost_kpa_gauge=p_im_kpa - p.p_amb * 1e-3,
             x_r=self._x_r() + b.xr + n(nz.xr_std),
             p_em_kpa=p_em * 1e-3,
-            turbo_rpm=o.w_t * 60.0 / (2.0 * math.pi),
+            turbo_rpm=a.w_t * 60.0 / (2.0 * math.pi),
             u_vgt_pct=o.u_vgt_pct,
             u_egr_pct=o.u_egr_pct,
             egr_frac=a.x_egr,

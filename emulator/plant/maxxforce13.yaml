@@ -47,9 +47,9 @@ airpath:                        # Wahlstrom & Eriksson (2011), 13 L parameter se
   W_copt: 0.27534
   pi_copt: 1.04552
   c_pi: 0.27076
-  R_t: 0.04
+  R_t: 0.12                     # W-E 0.04; x3 in the BSR only: turbine matched to higher expansion ratios (see README)
   BSR_opt: 0.97552
-  eta_tmmax: 0.81800
+  eta_tmmax: 0.60               # W-E 0.818; two-stage turbocharger's lower effective efficiency (see README)
   c_m: [1.35634, 2769.209, 0.0100001]
   w_tlin: 2796.90
   c_mlin: 1.40215
@@ -70,15 +70,13 @@ airpath:                        # Wahlstrom & Eriksson (2011), 13 L parameter se
   tau_dvgt: 0.04
   tau_vgt: 0.025
   # --- emulator additions (documented scalings) ---
-  egr_area_scale: 4.0           # x A_egrmax so 50 % EGR is reachable (reference notes: 1.5-2x)
-  vgt_area_scale: 1.6           # x A_vgtmax: extra turbine flow capacity (stands in for the 2-stage turbo bypass) so 1.5 bar is reachable at high phi
-  compressor_flow_scale: 1.0    # x W_c map
-  u_vgt_min_pct: 5.0            # VGT lower limit (W-E: 20 %), widened for the 2-stage turbo's authority
-  psi_c_nominal: 0.9            # compressor head coefficient used to infer turbo speed from p_im
-  w_t_init_rad_s: 3000.0        # turbo speed at start (about 29 krpm, engine from ambient)
+  egr_area_scale: 2.0           # x A_egrmax so 50 % EGR is reachable (reference notes: 1.5-2x)
+  vgt_area_scale: 1.15          # x A_vgtmax: 1.5 bar reachable at 1500 rpm, phi 0.9, no EGR with the VGT open
+  u_vgt_min_pct: 5.0            # VGT lower limit, % open (W-E: 20 %): 2.5 bar with 50 % EGR at phi 0.5
+  w_t_init_rad_s: 5236.0        # turbo speed at start (W-E initial value, 50 krpm)
   substep_s: 0.005              # fixed explicit substep of the air path
 
-charge_temp:                    # intercooled charge air + cooled EGR, first-order manifold lag
+charge_temp:                    # intercooled charge air + cooled EGR, first-order manifold lag; coolant = static inverse + trim
   tau_s: 0.8                    # cooler/manifold thermal time constant
   intercooler_eff: 0.85
   egr_cooler_eff: 0.90
@@ -86,22 +84,27 @@ charge_temp:                    # intercooled charge air + cooled EGR, first-ord
   trim_gain_per_s: 0.6          # integral trim of the coolant temperature toward T_im target (test-cell conditioning)
   trim_limit_K: 60.0
 
-airpath_control:                # closed-loop boost / EGR responses (paper Fig. 11, Case 4) and back pressure
-  boost_wn_rad_s: 2.5           # boost loop natural frequency: first peak ~1.3 s after the start
-  boost_zeta: 0.27              # damping: ~40 % overshoot, settled (<3 %) by ~6 s
-  boost_rate_max_bar_s: 2.0     # turbo-lag limit on dp_im/dt
-  egr_wn_rad_s: 4.5             # EGR loop: 0 -> 50 % reaches 90 % in ~0.7 s (incl. 65 ms valve dead time)
-  egr_zeta: 0.8
-  pem_ratio_base: 0.04          # p_em/p_im - 1 at zero EGR and ambient boost
-  pem_ratio_per_egr: 0.60       # extra back pressure needed to drive EGR (per unit EGR fraction)
-  pem_ratio_per_bar: 0.05       # extra back pressure per bar of boost (turbine work)
+airpath_control:                # VGT / EGR-valve PI loops around the static W-E feedforward (see README)
+  boost_kp: 1.0                 # decoupled PI: loops act on target offsets mapped by the inverse static Jacobian
+  boost_ki_per_s: 5.0
+  boost_int_limit_bar: 1.0
+  boost_sched_pr: 1.5           # boost gains x (1.5 / (p_em/p_im))^8 where the steady state needs p_em/p_im > 1.5
+  boost_sched_exp: 8.0
+  egr_kp: 0.0
+  egr_ki_per_s: 1.0
+  egr_int_limit: 0.3
+  pem_limit_ratio: 1.12         # exhaust-pressure limiter: p_em above 1.12 x its steady-state value stops VGT closing
+  u_egr_max_pct: 80.0           # W-E f_egr peaks at 80.06 %: commands beyond add no area
+  ff_filter_s: 0.35             # targets + feedforward prefilter (at switch-on the ff leaves VGT open / EGR shut)
+  vgt_ff_lag_s: 0.4             # VGT feedforward lags the EGR one (EGR valve dead time + lag, EGR filling)
+  boost_lag_s: 1.0              # boost setpoint also through the expected turbo lag (2-DOF: little windup on steps)
 
 gas_exchange:
   p_loss_at_1500rpm: 0.030      # P_IVC/p_im - 1 loss at 1500 rpm, scales with (N/1500)^2
   ram_gain_at_1500rpm: 0.012    # inertial ram recovery at 1500 rpm, scales with N/1500
   wall_heating_K: 14.0          # charge heating by ports/walls
-  xr_scale: 2.8                 # x the W-E residual fraction (W-E x_r ~0.026 vs paper mean 0.064)
-  xr_egr_exp: 1.3               # x exp(-k EGR): calibrated to the paper's Case 4 (0.0721 at 0 % -> 0.0415 at 50 %)
+  xr_scale: 2.23                # x the W-E residual fraction (W-E x_r ~0.03 with the W-E p_em vs paper mean 0.064)
+  xr_egr_exp: 0.83              # x exp(-k EGR): calibrated to the paper's Case 4 (0.0721 at 0 % -> 0.0415 at 50 %)
   xr_speed_exp: -0.5            # x (N/1200)^k
   residual_cool_frac: 0.25      # residual gas cools this fraction of (T_e - T_wall) before mixing
 
