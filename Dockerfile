@@ -1,0 +1,10 @@
+# Image for docker-compose.yml: the emulator, the controller and python-can's logger.
+FROM python:3.11-slim
+WORKDIR /work
+COPY pyproject.toml README.md ./
+COPY dbc ./dbc
+COPY emulator ./emulator
+COPY controller ./controller
+COPY scenarios ./scenarios
+RUN pip install --no-cache-dir .
+CMD ["hil", "--help"]
