@@ -40,7 +40,17 @@ def test_the_shared_codec_imports_neither_node(path: Path) -> None:
     assert not {n for n in _imports(path) if n.split(".")[0] in {"emulator", "controller"}}
 
 
-FORBIDDEN_IN_PLANT = {"can", "cantools", "time", "logging", "socket", "threading", "dbc", "asyncio", "subprocess"}
+FORBIDDEN_IN_PLANT = {
+    "can",
+    "cantools",
+    "time",
+    "logging",
+    "socket",
+    "threading",
+    "dbc",
+    "asyncio",
+    "subprocess",
+}
 
 
 @pytest.mark.parametrize("path", _modules("emulator/plant"), ids=lambda p: str(p.relative_to(ROOT)))
@@ -50,4 +60,4 @@ def test_plant_is_pure_computation(path: Path) -> None:
 
 def test_controller_never_reads_sim_truth() -> None:
     source = (ROOT / "controller" / "node.py").read_text(encoding="utf-8")
-    assert "SIM_TRUTH" not in source.split('INPUTS = frozenset(')[1].split(")")[0]
+    assert "SIM_TRUTH" not in source.split("INPUTS = frozenset(")[1].split(")")[0]

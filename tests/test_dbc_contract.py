@@ -72,7 +72,8 @@ def test_soi_cmd_is_addressed_to_the_engine(codec: Codec) -> None:
 
 
 @pytest.mark.parametrize(
-    "name", ["AIRPATH", "COMBUSTION", "COMBUSTION_DETAIL", "SIM_TRUTH", "ENGINE_STATUS", "CTRL_STATUS", "BENCH_CMD"]
+    "name",
+    ["AIRPATH", "COMBUSTION", "COMBUSTION_DETAIL", "SIM_TRUTH", "ENGINE_STATUS", "CTRL_STATUS", "BENCH_CMD"],
 )
 def test_proprietary_broadcasts_use_proprietary_b(codec: Codec, name: str) -> None:
     assert 0xFF00 <= codec.spec(name).pgn <= 0xFFFF
