@@ -41,6 +41,10 @@ __all__ = [
 ]
 
 
+#: Largest negative Eq. (1) EGR fraction that is taken as sensor noise around 0 (fraction).
+EGR_SENSOR_TOLERANCE = 0.02
+
+
 @dataclass(frozen=True)
 class Measurements:
     """Engine-level measurements of one cycle (shared by all cylinders).
@@ -69,8 +73,13 @@ class Measurements:
 
     @property
     def egr(self) -> float:
-        """EGR fraction (0..1) from Eq. (1); raises ValueError if not computable."""
-        return egr_from_o2(self.x_o2_amb, self.x_o2_int, self.x_o2_exh)
+        """EGR fraction (0..1) from Eq. (1); raises ValueError if not computable.
+
+        Without EGR the intake O2 reads the ambient value, and sensor resolution or noise can put it
+        a hair above: Eq. (1) values down to ``-EGR_SENSOR_TOLERANCE`` are read as 0, lower ones are
+        kept (and make :meth:`is_valid` false)."""
+        egr = egr_from_o2(self.x_o2_amb, self.x_o2_int, self.x_o2_exh)
+        return 0.0 if -EGR_SENSOR_TOLERANCE <= egr < 0.0 else egr
 
     def is_valid(self) -> bool:
         """True if every value is finite and physical (positive speed, pressure, temperature, phi)

@@ -306,3 +306,17 @@ def test_limiter_first_command_only_window() -> None:
 def test_limits_reject_invalid(kwargs: dict) -> None:
     with pytest.raises(ValueError):
         SoiLimits(**kwargs)
+
+
+def test_egr_a_hair_below_zero_from_intake_o2_quantisation_reads_as_zero() -> None:
+    from controller.laws import Measurements
+
+    meas = Measurements(1200.0, 2.0, 300.0, 0.2314, 0.23140000000000002, 0.12, 0.5)
+    assert meas.egr == 0.0 and meas.is_valid()
+
+
+def test_egr_clearly_negative_makes_the_measurements_invalid() -> None:
+    from controller.laws import Measurements
+
+    meas = Measurements(1200.0, 2.0, 300.0, 0.2314, 0.2314 + 0.005, 0.12, 0.5)  # Eq. (1) gives -0.045
+    assert not meas.is_valid()
