@@ -46,6 +46,7 @@ _O2_VOLUME_TO_MASS = 32.0 / 28.9
 INPUTS = frozenset({"EEC1", "AIRPATH", "IC1", "AT1IG1", "EGF1", "LFE1", "COMBUSTION", "BENCH_CMD"})
 FIRST_COMMANDED_CYCLE = 3
 ENGINE_SILENT_S = 1.0
+RESYNC_SLOTS = 6 * 50  #: a COMBUSTION frame further ahead than this must be confirmed by the next one
 
 
 def slot_of(cylinder: int, cycle: int) -> int:
@@ -68,6 +69,7 @@ class ControllerStats:
     processing_s: list[float] = field(default_factory=list)
     engine_silent_events: int = 0
     send_failures: int = 0
+    reference_stale_commands: int = 0
 
 
 class ControllerNode:
@@ -103,6 +105,8 @@ class ControllerNode:
         self._slot = -1
         self._feedback: dict[int, Ca50Feedback] = {}
         self._e2e_bad: dict[int, bool] = {c: False for c in FIRING_ORDER}
+        self._bad_since_valid = 0  #: COMBUSTION frames rejected since the last valid one
+        self._resync_slot: int | None = None  #: an unconfirmed far jump ahead of the engine position
         self._applied_soi: dict[int, float] = {}
         self._commanded_cycle: dict[int, int] = {c: FIRST_COMMANDED_CYCLE - 1 for c in FIRING_ORDER}
         self._ref: float | None = None
@@ -148,6 +152,7 @@ class ControllerNode:
                 self.stats.e2e_rejected[f"{name}.{reason}"] += 1
                 if name == "COMBUSTION":
                     self._e2e_bad[self._expected_next_cylinder()] = True
+                    self._bad_since_valid += 1
                 return
         try:
             signals = self.codec.decode(msg).signals
@@ -165,7 +170,9 @@ class ControllerNode:
             self._latest[name] = _Latest(signals, self._slot)
 
     def _expected_next_cylinder(self) -> int:
-        position = (self._slot + 1) % 6 if self._slot >= 0 else 0
+        """The cylinder a rejected COMBUSTION frame most likely belonged to: the next firing slot
+        after the last valid frame and the frames rejected since."""
+        position = (self._slot + 1 + self._bad_since_valid) % 6 if self._slot >= 0 else 0
         return FIRING_ORDER[position]
 
     def _on_combustion(self, signals: dict[str, float]) -> None:
@@ -180,7 +187,17 @@ class ControllerNode:
         if slot <= self._slot - 6:
             self.stats.ignored["COMBUSTION.old"] += 1
             return
+        if self._slot >= 0 and slot > self._slot + RESYNC_SLOTS:
+            # Far ahead: a long outage, or a forged frame that passed CRC and counter by chance
+            # (1 in ~1400 random payloads); one such frame must not move the engine position
+            # away for good. Accept the jump once the next frame confirms it.
+            pending, self._resync_slot = self._resync_slot, slot
+            if pending is None or not 0 < slot - pending <= 6:
+                self.stats.ignored["COMBUSTION.ahead"] += 1
+                return
+        self._resync_slot = None
         self._slot = max(self._slot, slot)
+        self._bad_since_valid = 0
         self._e2e_bad[cylinder] = False
         self._applied_soi[cylinder] = float(signals["SOI"])
         if int(signals["CA50Valid"]) == 1:
@@ -261,7 +278,7 @@ class ControllerNode:
     def _command(self, cylinder: int, cycle: int) -> None:
         meas, age_s = self.measurements()
         controller = self.cylinders[cylinder]
-        ref = self._ref
+        ref = self._reference()
         command = controller.step(
             self.law,
             meas,
@@ -294,6 +311,18 @@ class ControllerNode:
             ),
         )
 
+    def _reference(self) -> float | None:
+        """The bench's CA50 reference, or ``None`` (the configured default) when no BENCH_CMD was
+        received within ``sensor_timeout_s`` of engine time (the bench stopped requesting)."""
+        if self._ref is None:
+            return None
+        eec1 = self._latest.get("EEC1")
+        speed = float(eec1.signals["EngineSpeed"]) if eec1 is not None else 0.0
+        if speed > 0 and (self._slot - self._ref_slot) * 20.0 / speed > self.config.sensor_timeout_s:
+            self.stats.reference_stale_commands += 1
+            return None
+        return self._ref
+
     def _send(self, name: str, values: dict[str, float]) -> None:
         msg = self.codec.encode(name, values, source_address=self.config.source_address)
         ok = self.bus.send(msg)
@@ -318,4 +347,5 @@ class ControllerNode:
             "engine_silent_events": stats.engine_silent_events,
             "engine_silent_now": self._silent,
             "send_failures": stats.send_failures,
+            "reference_stale_commands": stats.reference_stale_commands,
         }

@@ -111,6 +111,11 @@ def parse_fault(raw: Any, where: str, codec: Codec) -> Fault:
             raise FaultError(f"{where}.mode: expected repeat or jump, but got {mode!r}")
         fault = _replace(fault, mode=mode)
     if kind == "signal":
+        if spec.sender == "CONTROLLER":  # received by the engine, never encoded by it
+            raise FaultError(
+                f"{where}: a signal fault acts on frames the engine sends, before encoding; {message} is "
+                f"sent by {spec.sender} (use drop, delay, freeze, corrupt_crc or corrupt_counter on it)"
+            )
         signal = raw.get("signal")
         if signal not in spec.signal_names:
             raise FaultError(

@@ -1,0 +1,279 @@
+"""Bus-level faults on a real SocketCAN vcan0: a cangen flood during a lockstep ``hil run``, spoofed
+SOI commands from cansend, and the interface going down and up during a realtime run."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import can
+import pytest
+
+from dbc import Codec
+from dbc.e2e import counter_of, protect
+
+CHANNEL = "vcan0"
+REPO = Path(__file__).resolve().parents[2]
+BUS = ["--interface", "socketcan", "--channel", CHANNEL]
+OWN_IDS = ("0CFF2000", "0CEF0027", "18FF40F9")  # COMBUSTION, SOI_CMD, BENCH_CMD
+SPOOF_SOI = 4.75
+ENV = {**os.environ, "PYTHONUNBUFFERED": "1"}
+
+needs_can_utils = pytest.mark.skipif(
+    shutil.which("cangen") is None or shutil.which("cansend") is None, reason="can-utils not installed"
+)
+
+
+def _frames(path: Path, codec: Codec, names: set[str]) -> list[tuple[float, bool, str, dict]]:
+    out = []
+    with can.LogReader(str(path)) as reader:
+        for msg in reader:
+            name = (
+                codec.name_of(msg.arbitration_id) if msg.is_extended_id and not msg.is_error_frame else None
+            )
+            if name in names and len(msg.data) == 8:
+                out.append((msg.timestamp, msg.is_rx, name, codec.decode(msg).signals))
+    return out
+
+
+def _spawn(module: str, args: list[str]) -> subprocess.Popen:
+    return subprocess.Popen(
+        [sys.executable, "-m", module, *args],
+        cwd=REPO,
+        env=ENV,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+def _wait_for_line(proc: subprocess.Popen, prefix: str, timeout_s: float = 120.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    assert proc.stderr is not None
+    while time.monotonic() < deadline:
+        line = proc.stderr.readline()
+        if not line:
+            break
+        if line.startswith(prefix):
+            threading.Thread(target=proc.stderr.read, daemon=True).start()
+            return
+    raise AssertionError(f"no line starting with {prefix!r} from {proc.args}")
+
+
+def _stop(proc: subprocess.Popen, sig: int = signal.SIGINT) -> int:
+    if proc.poll() is None:
+        proc.send_signal(sig)
+        try:
+            proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+    return proc.returncode
+
+
+def _assert_applied_soi_in_window(log: Path, codec: Codec) -> list[dict]:
+    from emulator.ecu import EcuConfig
+
+    lo, hi = EcuConfig().soi_window_cad
+    rows = [s for _, rx, n, s in _frames(log, codec, {"COMBUSTION"}) if not rx]
+    applied = [s["SOI"] for s in rows if int(s["SoiSource"]) == 0]
+    assert applied and all(lo <= v <= hi for v in applied)
+    assert SPOOF_SOI not in {round(v, 2) for v in applied}
+    return rows
+
+
+@needs_can_utils
+def test_cangen_flood_during_a_lockstep_run(tmp_path: Path) -> None:
+    """Random IDs/DLCs/payloads plus random payloads on our own IDs, during `hil run`."""
+    floods = [subprocess.Popen(["cangen", CHANNEL, "-g", "2", "-e", "-I", "r", "-L", "r", "-D", "r"])]
+    floods += [
+        subprocess.Popen(["cangen", CHANNEL, "-g", "40", "-e", "-I", can_id, "-L", "r", "-D", "r"])
+        for can_id in OWN_IDS
+    ]
+    out = tmp_path / "run"
+    try:
+        proc = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "emulator.bench.cli",
+                "run",
+                "scenarios/case2.yaml",
+                "--law",
+                "feedforward",
+                "--duration",
+                "3",
+                "--out",
+                str(out),
+                *BUS,
+            ],
+            cwd=REPO,
+            env=ENV,
+            capture_output=True,
+            text=True,
+            timeout=150,
+        )
+    finally:
+        for flood in floods:
+            flood.terminate()
+            flood.wait(10)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    emulator = json.loads((out / "emulator.json").read_text())
+    controller = json.loads((out / "controller.json").read_text())
+    # the engine: foreign frames and every rejected SOI_CMD counted, only window-valid SOIs applied
+    assert emulator["foreign_frames"] > 100
+    rejected = emulator["commands_rejected"]
+    assert sum(rejected.values()) > 5, rejected
+    assert set(rejected) <= {
+        "source_address",
+        "decode",
+        "crc",
+        "counter_repeat",
+        "counter_jump",
+        "hysteresis",
+        "cylinder",
+        "cycle_past",
+        "cycle_ahead",
+    }
+    assert emulator["commands_accepted"] > 100
+    codec = Codec()
+    rows = _assert_applied_soi_in_window(out / "bus.blf", codec)
+    assert {int(s["Cylinder"]) for s in rows} == set(range(1, 7))
+    # the controller: E2E rejections and ignored frames counted
+    assert sum(v for k, v in controller["e2e_rejected"].items() if k.startswith("COMBUSTION.")) > 5
+    assert sum(controller["frames_ignored"].values()) > 100
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert {r["cylinder"] for r in metrics["rows"]} == set(range(1, 7))
+    if (REPO / "controller" / "models" / "default.yaml").exists():
+        assert all(r["settle_cycles"] is not None for r in metrics["rows"]), metrics["rows"]
+
+
+@needs_can_utils
+def test_spoofed_soi_commands_from_cansend_are_not_applied_and_counted(tmp_path: Path) -> None:
+    log, summary = tmp_path / "engine.log", tmp_path / "engine.json"
+    codec = Codec()
+    spec = codec.spec("SOI_CMD")
+    controller = _spawn("controller", BUS)
+    try:
+        _wait_for_line(controller, "controller: law")
+        with can.Bus(interface="socketcan", channel=CHANNEL) as watch:
+            emulator = _spawn(
+                "emulator",
+                [
+                    "--scenario",
+                    "scenarios/case1.yaml",
+                    "--mode",
+                    "realtime",
+                    "--duration",
+                    "4",
+                    "--log",
+                    str(log),
+                    "--summary",
+                    str(summary),
+                    *BUS,
+                ],
+            )
+            real: list[can.Message] = []
+            deadline = time.monotonic() + 120
+            while len(real) < 30 and time.monotonic() < deadline:
+                msg = watch.recv(0.5)
+                if msg is not None and codec.name_of(msg.arbitration_id) == "SOI_CMD":
+                    real.append(msg)
+            assert len(real) >= 30, "no SOI_CMD stream"
+            replay = real[-20]
+            latest = real[-1]
+            sig = codec.decode(latest).signals
+            forged = codec.encode(
+                "SOI_CMD",
+                {
+                    "Cylinder": sig["Cylinder"],
+                    "Cycle": (int(sig["Cycle"]) + 1) % 65536,
+                    "SOI": SPOOF_SOI,
+                    "Mode": 1,
+                },
+                source_address=0x27,
+            )
+            bad_crc = protect(bytearray(forged.data), spec.e2e_data_id, (counter_of(latest.data) + 1) % 16)
+            bad_crc[0] ^= 0x5A
+            frames = {
+                "source_address": ("0CEF0033", bytes(protect(bytearray(forged.data), spec.e2e_data_id, 0))),
+                "crc": ("0CEF0027", bytes(bad_crc)),
+                "replay": ("0CEF0027", bytes(replay.data)),
+            }
+            for can_id, data in frames.values():
+                subprocess.run(["cansend", CHANNEL, f"{can_id}#{data.hex().upper()}"], check=True, timeout=30)
+                time.sleep(0.1)
+        _, err = emulator.communicate(timeout=120)
+        assert emulator.returncode == 0, err
+    finally:
+        _stop(controller)
+    rejected = json.loads(summary.read_text())["commands_rejected"]
+    assert rejected.get("source_address", 0) == 1, rejected
+    assert rejected.get("crc", 0) == 1, rejected
+    assert sum(rejected.get(r, 0) for r in ("counter_repeat", "counter_jump", "cycle_past")) >= 1, rejected
+    _assert_applied_soi_in_window(log, codec)
+
+
+def _ip(*args: str) -> None:
+    subprocess.run(["ip", "link", "set", CHANNEL, *args], check=True, timeout=30)
+
+
+def test_interface_down_and_up_both_processes_survive_and_resume(tmp_path: Path) -> None:
+    if os.geteuid() != 0:
+        pytest.skip("needs root to take vcan0 down (runs as root under .ci/vcan/with-vcan)")
+    elog, esum = tmp_path / "engine.log", tmp_path / "engine.json"
+    clog, csum = tmp_path / "controller.log", tmp_path / "controller.json"
+    controller = _spawn("controller", ["--log", str(clog), "--summary", str(csum), *BUS])
+    try:
+        _wait_for_line(controller, "controller: law")
+        emulator = _spawn(
+            "emulator",
+            [
+                "--scenario",
+                "scenarios/case1.yaml",
+                "--mode",
+                "realtime",
+                "--duration",
+                "3.5",
+                "--progress",
+                "--log",
+                str(elog),
+                "--summary",
+                str(esum),
+                *BUS,
+            ],
+        )
+        _wait_for_line(emulator, "emulator: t =    1.0")
+        try:
+            _ip("down")
+            down_at = time.time()
+            time.sleep(0.5)
+        finally:
+            _ip("up")
+        up_at = time.time()
+        _, err = emulator.communicate(timeout=120)
+        assert emulator.returncode == 0, err
+        time.sleep(0.3)
+    finally:
+        rc = _stop(controller)
+    assert rc == 0
+    emulator_summary = json.loads(esum.read_text())
+    assert emulator_summary["transport"]["send_errors"] > 0
+    assert not emulator_summary["stopped_early"]
+    codec = Codec()
+    engine = _frames(elog, codec, {"COMBUSTION", "SOI_CMD"})
+    # the engine's log is in simulated time: frames continue to the end of the 3.5 s run
+    assert max(t for t, rx, n, _ in engine if n == "COMBUSTION" and not rx) > 3.0
+    assert [t for t, rx, n, _ in engine if n == "SOI_CMD" and rx and t > 3.0]
+    ctl = _frames(clog, codec, {"SOI_CMD", "COMBUSTION"})
+    assert [t for t, _, n, _ in ctl if n == "SOI_CMD" and t > up_at + 0.2], "controller did not resume"
+    assert [t for t, _, n, _ in ctl if n == "COMBUSTION" and t > up_at + 0.2]
+    assert not [t for t, _, n, _ in ctl if n == "COMBUSTION" and down_at + 0.05 < t < up_at - 0.05]
+    _assert_applied_soi_in_window(elog, codec)
