@@ -27,10 +27,13 @@ Procedure
    (kc, c14) with linear least squares of the KIM part on the measured SOC, then a log-linear fit of
    the burn term on CA50 - SOC; finish: Levenberg-Marquardt on the CA50 residuals stacked with
    ``soc_weight`` times the SOC residuals (measured SOC vs. the KIM part ``SOI + alpha x1``) of all
-   training rows, kc bounded to :data:`KC_RANGE`. With ``soc_weight = 0`` (CA50 alone) the CA50 RMSE
-   is about 0.1 CAD lower but the ignition/burn split becomes unphysical (SOC errors of 2-4 CAD,
-   kc < 1 if unbounded); the default 1 keeps both. The paper used batch gradient descent on the
-   RMSE; LM reaches a lower RMSE in far fewer iterations.
+   training rows, kc bounded to :data:`KC_RANGE`. On the 288-point emulator sweep (held out):
+   ``soc_weight = 0`` (CA50 alone, the paper's Eq. 13 criterion) gives CA50 RMSE 0.31 CAD but an
+   unphysical ignition/burn split (SOC errors up to 3.9 CAD); 1 gives SOC RMSE 0.23 but CA50 RMSE
+   0.43; the default :data:`SOC_WEIGHT` = 0.2 gives CA50 0.35 and SOC 0.51 CAD, both close to the
+   paper's Table 6 (CA50 std 0.45-0.48, SOC std 0.43-0.44), and the feedforward law, which inherits
+   the CA50 error as its steady-state error, needs the CA50 accuracy. The paper used batch gradient
+   descent on the RMSE; LM reaches a lower RMSE in far fewer iterations.
 5. Units of the written file: EGR as a fraction, pressure in bar. With EGR in percent the factor
    ``(1 + EGR)^c6`` spans 1..51 and has the wrong shape: on the 288-point emulator sweep the
    T_IVC RMSE is 1.6 K with percent against 0.35 K with a fraction (``1 + EGR`` is then the dilution
@@ -404,6 +407,8 @@ class _Inputs13:
 #: Physical range of the polytropic exponent IVC -> SOI; kc is nearly unidentifiable from CA50 alone
 #: (c13, c14 compensate), so it is bounded (kc = mid + half tanh(u)) instead of drifting below 1.
 KC_RANGE: tuple[float, float] = (1.20, 1.40)
+#: Weight of the SOC residuals next to the CA50 residuals in the Eq. (13) fit (see step 4).
+SOC_WEIGHT = 0.2
 _KC_MID, _KC_HALF = (KC_RANGE[0] + KC_RANGE[1]) / 2.0, (KC_RANGE[1] - KC_RANGE[0]) / 2.0
 
 
@@ -599,7 +604,7 @@ def calibrate(
     *,
     holdout: float = 0.2,
     seed: int = 0,
-    soc_weight: float = 1.0,
+    soc_weight: float = 0.2,
     command: str | None = None,
 ) -> dict[str, Any]:
     """Fit Eqs. (3), (4) per cylinder and Eq. (13) shared, validate on held-out points, write outputs.
@@ -689,7 +694,7 @@ def calibrate(
     n_hold = np.unique(table.point[hold]).size
     cmd = command or (
         f"python -m controller.calibrate {sweep_dir} --out {out_model} --holdout {holdout:g} --seed {seed}"
-        + (f" --soc-weight {soc_weight:g}" if soc_weight != 1.0 else "")
+        + (f" --soc-weight {soc_weight:g}" if soc_weight != SOC_WEIGHT else "")
     )
     header = [
         "Control-oriented CA50 model (Sui, Hall & Kapadia Eqs. 1, 3, 4, 13), calibrated on the emulator.",
@@ -773,12 +778,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--out", required=True, help="model YAML to write")
     p.add_argument("--holdout", type=float, default=0.2, help="fraction of points held out (default 0.2)")
     p.add_argument("--seed", type=int, default=0, help="hold-out split seed (default 0)")
-    p.add_argument("--soc-weight", type=float, default=1.0, help="weight of SOC residuals in the Eq. 13 fit")
+    p.add_argument(
+        "--soc-weight",
+        type=float,
+        default=SOC_WEIGHT,
+        help=f"weight of SOC residuals in the Eq. 13 fit ({SOC_WEIGHT:g})",
+    )
     args = p.parse_args(argv)
     command = (
         f"python -m controller.calibrate {args.sweep_dir} --out {args.out} "
         f"--holdout {args.holdout:g} --seed {args.seed}"
-        + (f" --soc-weight {args.soc_weight:g}" if args.soc_weight != 1.0 else "")
+        + (f" --soc-weight {args.soc_weight:g}" if args.soc_weight != SOC_WEIGHT else "")
     )
     try:
         result = calibrate(

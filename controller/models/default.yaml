@@ -4,7 +4,7 @@
 # sweep: 288 operating points x 6 cylinders, sweep seed 0, 12.0 s per point averaged over the last 2.0 s;
 # fit on 230 points, 58 held out (split seed 0).
 # Eq. 3 fitted to the true T_IVC, Eq. 4 to the true P_IVC (per cylinder), Eq. 13 (shared) by
-# Levenberg-Marquardt to the measured CA50 and SOC (SOC residual weight 1), kc bounded to 1.2..1.4;
+# Levenberg-Marquardt to the measured CA50 and SOC (SOC residual weight 0.2), kc bounded to 1.2..1.4;
 # EGR from Eq. 1 (ambient O2 mass fraction 0.2314), X_d = EGR + X_r with X_r = 0.0642.
 # Units: pressure bar, EGR fraction (why: see the docstring of controller/calibrate.py).
 description: "Calibrated on an emulator sweep (288 points) by controller.calibrate"
@@ -21,12 +21,12 @@ cylinders:
   5: {c1: -5.330039711e-04, c2: 1.533028586e+00, c3: -4.121040128e+00, c4: -2.439124200e-02, c5: -2.761971751e-02, c6: 6.789900437e-02, c7: 4.240507925e-02, c8: 3.569947059e-02, c9: -3.031124856e-02}
   6: {c1: -5.614384656e-04, c2: 1.558608280e+00, c3: -1.471287622e+01, c4: -2.568996914e-02, c5: -2.860825935e-02, c6: 6.918687017e-02, c7: 4.357636790e-02, c8: 3.514151522e-02, c9: -3.070051280e-02}
 combustion:
-  c10: 3.971694991e-04
-  c11: 4.073707822e-04
-  c12: 8.252777575e-03
-  c13: 6.114636061e+03
-  c14: -5.023623661e-01
-  c16: 2.757708349e-01
-  c17: 2.513242905e-01
-  c18: 1.068635382e+01
+  c10: 2.558959973e-04
+  c11: 1.034125187e-03
+  c12: -6.394936793e-02
+  c13: 4.385518697e+03
+  c14: -5.959284881e-01
+  c16: 4.596471620e-01
+  c17: 2.454687216e-01
+  c18: 9.954757326e+00
   kc: 1.200000000e+00
