@@ -9,6 +9,7 @@ bias: {pim_bar: 0.0, tim_K: 0.0, egr: 0.0, phi: 0.0, xr: 0.0}   # optional senso
 setpoints:                                                # each entry changes only the keys it names
   - {t: 0, speed_rpm: 1200, charge_temp_K: 300, boost_bar: 1.5, phi: 0.7, egr: 0.25, ca50_ref: 8}
   - {t: 10, ramp_s: 0.5, speed_rpm: 1500, phi: 0.9}      # ramp_s 0 or absent = step
+  - {t: 15, ramp_s: {phi: 0.5}, phi: 0.7, egr: 0.5}      # per key: phi ramps, egr steps
 faults: []                                                # optional, see emulator.faults
 ```
 
@@ -58,10 +59,11 @@ class ScenarioError(ValueError):
 
 @dataclass(frozen=True)
 class Setpoint:
-    """One entry of ``setpoints``: at ``t_s`` the named keys move to ``values`` over ``ramp_s``."""
+    """One entry of ``setpoints``: at ``t_s`` each named key moves to its value over its ramp time
+    (``ramp_s`` per key in seconds; 0 = step)."""
 
     t_s: float
-    ramp_s: float
+    ramp_s: dict[str, float]
     values: dict[str, float]
 
 
@@ -84,8 +86,9 @@ class Scenario:
                 break
             for key, target in entry.values.items():
                 start = current[key]
-                if entry.ramp_s > 0 and t_s < entry.t_s + entry.ramp_s:
-                    current[key] = start + (target - start) * (t_s - entry.t_s) / entry.ramp_s
+                ramp = entry.ramp_s.get(key, 0.0)
+                if ramp > 0 and t_s < entry.t_s + ramp:
+                    current[key] = start + (target - start) * (t_s - entry.t_s) / ramp
                 else:
                     current[key] = target
         return current
@@ -125,6 +128,21 @@ def _section(
             raise ScenarioError(f"{source}: {name}.{key}: unknown key; allowed: {', '.join(sorted(keys))}")
         out[key] = _number(source, f"{name}.{key}", value, *keys[key])
     return out
+
+
+def _ramps(source: str, where: str, raw: object, values: dict[str, float]) -> dict[str, float]:
+    """``ramp_s``: one number for every key of the entry, or a mapping key -> seconds (others step)."""
+    if isinstance(raw, dict):
+        out = {}
+        for key, seconds in raw.items():
+            if key not in values:
+                raise ScenarioError(
+                    f"{source}: {where}.ramp_s.{key}: expected a key this entry sets ({', '.join(values)})"
+                )
+            out[key] = _number(source, f"{where}.ramp_s.{key}", seconds, 0.0, 600.0, "s")
+        return out
+    seconds = _number(source, f"{where}.ramp_s", raw, 0.0, 600.0, "s")
+    return {key: seconds for key in values} if seconds > 0 else {}
 
 
 def parse_scenario(data: object, source: str = "<scenario>") -> Scenario:
@@ -172,7 +190,7 @@ def parse_scenario(data: object, source: str = "<scenario>") -> Scenario:
                 f"{source}: {where}.t: expected a time after {last_t:g} s, but got {raw['t']}"
             )
         last_t = t_s
-        ramp = _number(source, f"{where}.ramp_s", raw.get("ramp_s", 0.0), 0.0, 600.0, "s")
+        raw_ramp = raw.get("ramp_s", 0.0)
         values = {
             k: _number(source, f"{where}.{k}", v, *SETPOINT_KEYS[k])
             for k, v in raw.items()
@@ -184,13 +202,13 @@ def parse_scenario(data: object, source: str = "<scenario>") -> Scenario:
                 raise ScenarioError(
                     f"{source}: {where}: missing {', '.join(missing)} (the first setpoint names every key)"
                 )
-            if ramp:
+            if raw_ramp:
                 raise ScenarioError(
-                    f"{source}: {where}.ramp_s: expected 0 for the first setpoint, but got {ramp:g}"
+                    f"{source}: {where}.ramp_s: expected 0 for the first setpoint, but got {raw_ramp!r}"
                 )
         elif not values:
             raise ScenarioError(f"{source}: {where}: names no setpoint key ({', '.join(SETPOINT_KEYS)})")
-        points.append(Setpoint(t_s, ramp, values))
+        points.append(Setpoint(t_s, _ramps(source, where, raw_ramp, values), values))
     raw_faults = data.get("faults") or []
     if not isinstance(raw_faults, list):
         raise ScenarioError(f"{source}: faults: expected a list, but got {raw_faults!r}")

@@ -98,3 +98,41 @@ def test_the_cli_exits_2_on_a_bad_scenario_before_opening_any_bus(
     assert len(lines) == 1 and lines[0].startswith("error: ") and str(path) in lines[0]
     for word in words:
         assert word in lines[0]
+
+
+def test_a_ramp_per_key_ramps_those_keys_and_steps_the_others() -> None:
+    from emulator.scenario import parse_scenario
+
+    scenario = parse_scenario(
+        {
+            "name": "ramps",
+            "duration_s": 20,
+            "setpoints": [
+                {"t": 0, "speed_rpm": 1200, "charge_temp_K": 300, "boost_bar": 2.0, "phi": 0.5, "egr": 0.0,
+                 "ca50_ref": 8},
+                {"t": 10, "ramp_s": {"speed_rpm": 0.5}, "speed_rpm": 1500, "egr": 0.5},
+            ],
+        }  # fmt: skip
+    )
+    at = scenario.targets_at(10.25)
+    assert at["speed_rpm"] == 1350.0 and at["egr"] == 0.5
+    assert scenario.targets_at(11.0)["speed_rpm"] == 1500.0
+
+
+def test_a_ramp_for_a_key_the_entry_does_not_set_is_an_error() -> None:
+    import pytest
+
+    from emulator.scenario import ScenarioError, parse_scenario
+
+    with pytest.raises(ScenarioError, match=r"setpoints\[1\]\.ramp_s\.phi: expected a key this entry sets"):
+        parse_scenario(
+            {
+                "name": "bad",
+                "duration_s": 20,
+                "setpoints": [
+                    {"t": 0, "speed_rpm": 1200, "charge_temp_K": 300, "boost_bar": 2.0, "phi": 0.5,
+                     "egr": 0.0, "ca50_ref": 8},
+                    {"t": 10, "ramp_s": {"phi": 0.5}, "egr": 0.5},
+                ],
+            }  # fmt: skip
+        )
