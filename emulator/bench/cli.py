@@ -83,9 +83,23 @@ def _do_score(args: argparse.Namespace) -> int:
 def _do_paper(args: argparse.Namespace) -> int:
     from .paper import run_paper
 
-    run_paper(args.out, mode=args.mode, bus=_user_bus(args), model_file=args.model, progress=sys.stderr)
+    bus = _user_bus(args)
+    run_paper(args.out, mode=args.mode, bus=bus, model_file=args.model, progress=sys.stderr)
     sys.stdout.write((Path(args.out) / "paper.md").read_text(encoding="utf-8"))
+    if args.studies:
+        from .studies import run_studies
+
+        run_studies(args.out, sweep_dir=args.sweep, bus=bus, progress=sys.stderr)
+        sys.stdout.write("\n" + (Path(args.out) / "studies.md").read_text(encoding="utf-8"))
     sys.stdout.write(f"\npaper.json and paper.md in {args.out}\n")
+    return 0
+
+
+def _do_studies(args: argparse.Namespace) -> int:
+    from .studies import run_studies
+
+    run_studies(args.out, sweep_dir=args.sweep, bus=_user_bus(args), progress=sys.stderr)
+    sys.stdout.write((Path(args.out) / "studies.md").read_text(encoding="utf-8"))
     return 0
 
 
@@ -150,8 +164,22 @@ def build_parser() -> argparse.ArgumentParser:
     paper.add_argument("--out", required=True, metavar="DIR")
     paper.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
     paper.add_argument("--model", metavar="FILE", help="controller model YAML")
+    paper.add_argument(
+        "--studies", action="store_true", help="also the paper's Tables 11 and 12 (studies.md)"
+    )
+    paper.add_argument(
+        "--sweep", metavar="DIR", help="with --studies: a sweep for Table 11 (default: run one)"
+    )
     add_bus_arguments(paper)
     paper.set_defaults(func=_do_paper)
+
+    studies = sub.add_parser("studies", help="the paper's Tables 11 (sensor errors) and 12 (CA50 noise)")
+    studies.add_argument("--out", required=True, metavar="DIR")
+    studies.add_argument(
+        "--sweep", metavar="DIR", help="a sweep for Table 11 (default: run one, about 1 min)"
+    )
+    add_bus_arguments(studies)
+    studies.set_defaults(func=_do_studies)
 
     sweep = sub.add_parser(
         "sweep", help="calibration sweep over Table 2 (see `hil sweep --help`)", add_help=False

@@ -1,0 +1,121 @@
+"""``hil studies`` (also ``hil paper --studies``): the paper's Tables 11 and 12 on this engine.
+
+- Table 12: the adaptive law on Case 2's first operating point (10 s), without and with 0.5 CAD
+  CA50 measurement noise; the whole-run standard deviation of CA50 - reference per cylinder,
+  start-up transient included, as in the paper.
+- Table 11: the calibrated model's CA50 prediction error with one sensor error at a time, over a
+  calibration sweep (``--sweep DIR``; a fresh 288-point sweep is run when none is given). It is
+  computed by ``python -m controller.studies`` (the controller's model; the bench only starts it).
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any, TextIO
+
+import yaml
+
+from .paper_figures import TABLE11, TABLE12_ERR_STD, TABLE12_NOISE_CAD
+from .run import run_scenario
+from .score import load_run, whole_run_err_std
+
+CASE2_FIRST_POINT = {
+    "t": 0, "speed_rpm": 1200, "charge_temp_K": 300, "boost_bar": 2.0, "phi": 0.7, "egr": 0.25, "ca50_ref": 8,
+}  # fmt: skip
+
+
+def _noise_scenario(directory: Path, noise_cad: float) -> Path:
+    path = directory / f"case2-op1-noise{noise_cad:g}.yaml"
+    doc = {
+        "name": f"case2-op1-noise-{noise_cad:g}",
+        "duration_s": 10,
+        "seed": 0,
+        "noise": {"ca50_meas_std": noise_cad},
+        "setpoints": [CASE2_FIRST_POINT],
+    }
+    path.write_text(yaml.safe_dump(doc, sort_keys=False), encoding="utf-8")
+    return path
+
+
+def table12(out: Path, *, bus: dict[str, Any] | None, progress: TextIO | None) -> list[dict[str, Any]]:
+    stds = {}
+    for noise in (0.0, TABLE12_NOISE_CAD):
+        run = run_scenario(_noise_scenario(out, noise), "adaptive", out / f"table12-noise{noise:g}", bus=bus,
+                           progress=progress)  # fmt: skip
+        stds[noise] = whole_run_err_std(load_run(run.log))
+    return [
+        {
+            "cylinder": c,
+            "ours_no_noise": stds[0.0][str(c)],
+            "ours_noise": stds[TABLE12_NOISE_CAD][str(c)],
+            "paper_no_noise": TABLE12_ERR_STD[c][0],
+            "paper_noise": TABLE12_ERR_STD[c][1],
+        }
+        for c in range(1, 7)
+    ]
+
+
+def table11(out: Path, sweep_dir: Path | None, progress: TextIO | None) -> list[dict[str, Any]]:
+    if sweep_dir is None:
+        from .sweep import run_sweep
+
+        sweep_dir = run_sweep(288, out / "sweep", seed=0).parent
+    target = out / "table11.json"
+    subprocess.run(
+        [sys.executable, "-m", "controller.studies", str(sweep_dir), "--out", str(target)],
+        check=True, stdout=subprocess.DEVNULL,
+    )  # fmt: skip
+    ours = json.loads(target.read_text(encoding="utf-8"))["rows"]
+    return [
+        {**row, "paper_std": paper[2], "paper_max": paper[3]}
+        for row, paper in zip(ours, TABLE11, strict=True)
+    ]
+
+
+def run_studies(
+    out_dir: str | Path,
+    *,
+    sweep_dir: str | Path | None = None,
+    bus: dict[str, Any] | None = None,
+    progress: TextIO | None = None,
+) -> dict[str, Any]:
+    """Run both studies; writes ``studies.json`` and ``studies.md`` into ``out_dir``."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    doc = {
+        "table11": table11(out, Path(sweep_dir) if sweep_dir else None, progress),
+        "table12": table12(out, bus=bus, progress=progress),
+    }
+    (out / "studies.json").write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
+    (out / "studies.md").write_text(studies_markdown(doc), encoding="utf-8")
+    return doc
+
+
+def studies_markdown(doc: dict[str, Any]) -> str:
+    lines = [
+        "## Table 11: CA50 prediction error with one sensor error (CAD)",
+        "",
+        "| Error source | Error | Ours: mean | Ours: std | Ours: max | Paper: std | Paper: max |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in doc["table11"]:
+        lines.append(
+            f"| {r['source']} | {r['error']} | {r['ca50_err_mean']:+.2f} | {r['ca50_err_std']:.2f} | "
+            f"{r['ca50_err_max']:.2f} | {r['paper_std']:.2f} | {r['paper_max']:.2f} |"
+        )
+    lines += [
+        "",
+        "## Table 12: adaptive law, Case 2 first operating point, whole-run std of CA50 - ref (CAD)",
+        "",
+        "| Cylinder | Ours: no noise | Ours: 0.5 CAD noise | Paper: no noise | Paper: 0.5 CAD noise |",
+        "|---|---|---|---|---|",
+    ]
+    for r in doc["table12"]:
+        lines.append(
+            f"| {r['cylinder']} | {r['ours_no_noise']:.4f} | {r['ours_noise']:.4f} | "
+            f"{r['paper_no_noise']:.4f} | {r['paper_noise']:.4f} |"
+        )
+    return "\n".join(lines) + "\n"
