@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import signal
 import sys
 import threading
 from collections.abc import Sequence
@@ -17,7 +16,14 @@ from pathlib import Path
 import can
 
 from dbc import Codec
-from dbc.transport import ResilientBus, TransportError, add_bus_arguments, describe, resolve_config
+from dbc.transport import (
+    ResilientBus,
+    TransportError,
+    add_bus_arguments,
+    describe,
+    resolve_config,
+    stop_on_signals,
+)
 
 from .model import ModelFileError, load_model
 from .node import ControllerNode
@@ -69,9 +75,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except TransportError as exc:
         _stderr(f"error: {exc}")
         return 1
-    stop = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.set())
+    stop = stop_on_signals()
     if args.duration is not None:
         timer = threading.Timer(args.duration, stop.set)
         timer.daemon = True

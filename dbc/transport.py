@@ -12,7 +12,9 @@ from __future__ import annotations
 import argparse
 import logging
 import os
+import signal
 import socket
+import threading
 import time
 from typing import Any
 
@@ -104,6 +106,14 @@ def _probe_tcp(config: dict[str, Any], timeout_s: float) -> None:
                     "start one with `can-hub` or choose another interface"
                 ) from exc
             time.sleep(0.05)
+
+
+def stop_on_signals() -> threading.Event:
+    """An event that SIGINT and SIGTERM set: a node's loop checks it and stops cleanly (logs flushed)."""
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    return stop
 
 
 def vcan_available(channel: str = "vcan0") -> bool:

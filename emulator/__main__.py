@@ -7,16 +7,21 @@ from __future__ import annotations
 
 import argparse
 import json
-import signal
 import sys
-import threading
 from collections.abc import Sequence
 from pathlib import Path
 
 import can
 
 from dbc import Codec
-from dbc.transport import ResilientBus, TransportError, add_bus_arguments, describe, resolve_config
+from dbc.transport import (
+    ResilientBus,
+    TransportError,
+    add_bus_arguments,
+    describe,
+    resolve_config,
+    stop_on_signals,
+)
 
 from .config import EngineFileError, load_engine_file
 from .faults import FaultError, FaultInjector, parse_cli_fault
@@ -115,9 +120,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except TransportError as exc:
         _stderr(f"error: {exc}")
         return 1
-    stop = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.set())
+    stop = stop_on_signals()
     listener = can.Logger(args.log) if args.log else None
     progress = (lambda t, d: _stderr(f"emulator: t = {t:6.1f} / {d:.1f} s")) if args.progress else None
     node = EngineNode(

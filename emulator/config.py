@@ -9,12 +9,11 @@ from __future__ import annotations
 from importlib import resources
 from pathlib import Path
 
-import yaml
-
 from .ecu import EcuConfig, EcuConfigError, parse_ecu_config
 from .plant import EngineConfig
 from .plant.config import parse_engine_config
 from .plant.errors import PlantConfigError
+from .yamlfile import parse_yaml, read_yaml
 
 
 class EngineFileError(ValueError):
@@ -26,20 +25,13 @@ def load_engine_file(path: str | Path | None = None) -> tuple[EngineConfig, EcuC
 
     :raises EngineFileError: missing file, bad YAML, or a bad key (message names file and key).
     """
-    source = str(path) if path is not None else "emulator/plant/maxxforce13.yaml"
-    try:
-        if path is None:
-            text = resources.files("emulator.plant").joinpath("maxxforce13.yaml").read_text(encoding="utf-8")
-        else:
-            text = Path(path).read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise EngineFileError(f"{source}: no such engine file") from None
-    except OSError as exc:
-        raise EngineFileError(f"{source}: cannot read: {exc.strerror}") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise EngineFileError(f"{source}: bad YAML: {getattr(exc, 'problem', exc)}") from None
+    if path is None:
+        source = "emulator/plant/maxxforce13.yaml"
+        text = resources.files("emulator.plant").joinpath("maxxforce13.yaml").read_text(encoding="utf-8")
+        data = parse_yaml(text, source, EngineFileError)
+    else:
+        source = str(path)
+        data = read_yaml(path, "engine file", EngineFileError)
     if not isinstance(data, dict):
         raise EngineFileError(f"{source}: expected a YAML mapping")
     data = dict(data)

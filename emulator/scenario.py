@@ -23,11 +23,10 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import yaml
-
 from dbc import Codec
 
 from .faults import Fault, FaultError, parse_fault
+from .yamlfile import read_yaml
 
 #: Setpoint keys, their allowed range and unit. The envelope is the paper's Table 2 widened a little
 #: (the plant's own limits are wider still; see emulator/plant/README.md).
@@ -234,17 +233,4 @@ def load_scenario(path: str | Path) -> Scenario:
 
     :raises ScenarioError: missing file, bad YAML, unknown keys, missing keys, out-of-envelope values.
     """
-    source = str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ScenarioError(f"{source}: no such scenario file") from None
-    except OSError as exc:
-        raise ScenarioError(f"{source}: cannot read: {exc.strerror}") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise ScenarioError(f"{source}: bad YAML{where}: {getattr(exc, 'problem', exc)}") from None
-    return parse_scenario(data, source)
+    return parse_scenario(read_yaml(path, "scenario file", ScenarioError), str(path))

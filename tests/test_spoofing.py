@@ -10,10 +10,8 @@
 from __future__ import annotations
 
 import json
-import os
 import signal
 import subprocess
-import sys
 import threading
 import time
 from pathlib import Path
@@ -25,6 +23,7 @@ from dbc import Codec
 from dbc.e2e import counter_of, profile2_crc, protect
 from emulator.config import load_engine_file
 from emulator.frames import BASE_MAP_TIMEOUT, COMMANDED, HELD_LAST_VALID
+from tests.helpers import spawn, wait_for_line
 
 REPO = Path(__file__).resolve().parents[1]
 SCENARIO = str(REPO / "scenarios" / "case1.yaml")
@@ -42,30 +41,6 @@ def _bus_args(hub_config: dict) -> list[str]:
         f"host={hub_config['host']}",
         f"port={hub_config['port']}",
     ]
-
-
-def _spawn(module: str, args: list[str]) -> subprocess.Popen:
-    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
-    return subprocess.Popen(
-        [sys.executable, "-m", module, *args],
-        cwd=REPO,
-        env=env,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-
-
-def _wait_for_line(proc: subprocess.Popen, prefix: str, timeout_s: float = 60.0) -> None:
-    deadline = time.monotonic() + timeout_s
-    assert proc.stderr is not None
-    while time.monotonic() < deadline:
-        line = proc.stderr.readline()
-        if not line:
-            break
-        if line.startswith(prefix):
-            return
-    raise AssertionError(f"no line starting with {prefix!r} from {proc.args}")
 
 
 def _drain_stderr(proc: subprocess.Popen) -> threading.Thread:
@@ -179,13 +154,13 @@ def test_spoofed_soi_commands_are_never_applied_and_are_counted_by_reason(
     hub_config: dict, tmp_path: Path
 ) -> None:
     log, summary = tmp_path / "engine.log", tmp_path / "engine.json"
-    controller = _spawn("controller", _bus_args(hub_config))
+    controller = spawn("controller", _bus_args(hub_config))
     try:
-        _wait_for_line(controller, "controller: law")
+        wait_for_line(controller, "controller: law", drain=True)
         _drain_stderr(controller)
         spoofer = Spoofer(hub_config)
         spoofer.start()
-        emulator = _spawn(
+        emulator = spawn(
             "emulator",
             [
                 "--scenario",
@@ -252,11 +227,11 @@ def test_controller_killed_engine_falls_back_within_its_timeout_and_the_lockstep
     log, summary = tmp_path / "engine.log", tmp_path / "engine.json"
     engine_file = _engine_file(tmp_path, 0.05)
     _, ecu = load_engine_file(engine_file)
-    controller = _spawn("controller", _bus_args(hub_config))
+    controller = spawn("controller", _bus_args(hub_config))
     try:
-        _wait_for_line(controller, "controller: law")
+        wait_for_line(controller, "controller: law", drain=True)
         _drain_stderr(controller)
-        emulator = _spawn(
+        emulator = spawn(
             "emulator",
             [
                 "--scenario",
@@ -275,7 +250,7 @@ def test_controller_killed_engine_falls_back_within_its_timeout_and_the_lockstep
             ]
             + _bus_args(hub_config),
         )
-        _wait_for_line(emulator, "emulator: t =    2.0")
+        wait_for_line(emulator, "emulator: t =    2.0", drain=True)
         controller.kill()  # SIGKILL: no goodbye on the bus
         controller.wait(10)
         _, err = emulator.communicate(timeout=120)
@@ -304,11 +279,11 @@ def test_emulator_killed_controller_reports_the_silent_engine_and_stops_commandi
     hub_config: dict, tmp_path: Path
 ) -> None:
     log, summary = tmp_path / "controller.log", tmp_path / "controller.json"
-    controller = _spawn("controller", ["--log", str(log), "--summary", str(summary)] + _bus_args(hub_config))
+    controller = spawn("controller", ["--log", str(log), "--summary", str(summary)] + _bus_args(hub_config))
     try:
-        _wait_for_line(controller, "controller: law")
+        wait_for_line(controller, "controller: law", drain=True)
         _drain_stderr(controller)
-        emulator = _spawn(
+        emulator = spawn(
             "emulator",
             ["--scenario", SCENARIO, "--mode", "realtime", "--duration", "30"] + _bus_args(hub_config),
         )

@@ -3,10 +3,8 @@ determinism of an emulator and a controller process over the embedded hub."""
 
 from __future__ import annotations
 
-import os
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -15,6 +13,7 @@ import pytest
 
 import emulator.__main__ as emulator_cli
 from dbc import Codec
+from tests.helpers import spawn, wait_for_line
 
 REPO = Path(__file__).resolve().parents[2]
 SCENARIO = str(REPO / "scenarios" / "case1.yaml")
@@ -25,30 +24,6 @@ def _bus_args(hub_config: dict) -> list[str]:
         "-i", "socketcand", "-c", hub_config["channel"],
         "--bus-kwargs", f"host={hub_config['host']}", f"port={hub_config['port']}",
     ]  # fmt: skip
-
-
-def _spawn(module: str, args: list[str]) -> subprocess.Popen:
-    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
-    return subprocess.Popen(
-        [sys.executable, "-m", module, *args],
-        cwd=REPO,
-        env=env,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-
-
-def _wait_for_line(proc: subprocess.Popen, prefix: str, timeout_s: float = 30.0) -> str:
-    deadline = time.monotonic() + timeout_s
-    assert proc.stderr is not None
-    while time.monotonic() < deadline:
-        line = proc.stderr.readline()
-        if not line:
-            break
-        if line.startswith(prefix):
-            return line
-    raise AssertionError(f"no line starting with {prefix!r} from {proc.args}")
 
 
 def test_time_scale_with_lockstep_is_a_usage_error_exit_2(capsys, monkeypatch) -> None:
@@ -76,11 +51,11 @@ def test_sigint_during_a_realtime_run_stops_cleanly_flushes_the_log_and_prints_t
     hub_config: dict, tmp_path: Path, extension: str
 ) -> None:
     log = tmp_path / f"run{extension}"
-    proc = _spawn(
+    proc = spawn(
         "emulator", ["--scenario", SCENARIO, "--mode", "realtime", "--log", str(log)] + _bus_args(hub_config)
     )
     try:
-        _wait_for_line(proc, "emulator: case1")
+        wait_for_line(proc, "emulator: case1")
         time.sleep(1.0)  # some simulated time on the bus
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=30)
@@ -100,10 +75,10 @@ def test_sigint_during_a_realtime_run_stops_cleanly_flushes_the_log_and_prints_t
 
 def _lockstep_run(hub_config: dict, tmp_path: Path, tag: str) -> list[tuple[int, int, float, float]]:
     log = tmp_path / f"{tag}.asc"
-    controller = _spawn("controller", _bus_args(hub_config))
+    controller = spawn("controller", _bus_args(hub_config))
     try:
-        _wait_for_line(controller, "controller: law")
-        emulator = _spawn(
+        wait_for_line(controller, "controller: law")
+        emulator = spawn(
             "emulator",
             [
                 "--scenario",

@@ -9,7 +9,6 @@ import shutil
 import signal
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -18,6 +17,7 @@ import pytest
 
 from dbc import Codec
 from dbc.e2e import counter_of, protect
+from tests.helpers import spawn, wait_for_line
 
 CHANNEL = "vcan0"
 REPO = Path(__file__).resolve().parents[2]
@@ -41,30 +41,6 @@ def _frames(path: Path, codec: Codec, names: set[str]) -> list[tuple[float, bool
             if name in names and len(msg.data) == 8:
                 out.append((msg.timestamp, msg.is_rx, name, codec.decode(msg).signals))
     return out
-
-
-def _spawn(module: str, args: list[str]) -> subprocess.Popen:
-    return subprocess.Popen(
-        [sys.executable, "-m", module, *args],
-        cwd=REPO,
-        env=ENV,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-
-
-def _wait_for_line(proc: subprocess.Popen, prefix: str, timeout_s: float = 120.0) -> None:
-    deadline = time.monotonic() + timeout_s
-    assert proc.stderr is not None
-    while time.monotonic() < deadline:
-        line = proc.stderr.readline()
-        if not line:
-            break
-        if line.startswith(prefix):
-            threading.Thread(target=proc.stderr.read, daemon=True).start()
-            return
-    raise AssertionError(f"no line starting with {prefix!r} from {proc.args}")
 
 
 def _stop(proc: subprocess.Popen, sig: int = signal.SIGINT) -> int:
@@ -160,11 +136,11 @@ def test_spoofed_soi_commands_from_cansend_are_not_applied_and_counted(tmp_path:
     log, summary = tmp_path / "engine.log", tmp_path / "engine.json"
     codec = Codec()
     spec = codec.spec("SOI_CMD")
-    controller = _spawn("controller", BUS)
+    controller = spawn("controller", BUS)
     try:
-        _wait_for_line(controller, "controller: law")
+        wait_for_line(controller, "controller: law", drain=True)
         with can.Bus(interface="socketcan", channel=CHANNEL) as watch:
-            emulator = _spawn(
+            emulator = spawn(
                 "emulator",
                 [
                     "--scenario",
@@ -230,10 +206,10 @@ def test_interface_down_and_up_both_processes_survive_and_resume(tmp_path: Path)
         pytest.skip("needs root to take vcan0 down (runs as root under .ci/vcan/with-vcan)")
     elog, esum = tmp_path / "engine.log", tmp_path / "engine.json"
     clog, csum = tmp_path / "controller.log", tmp_path / "controller.json"
-    controller = _spawn("controller", ["--log", str(clog), "--summary", str(csum), *BUS])
+    controller = spawn("controller", ["--log", str(clog), "--summary", str(csum), *BUS])
     try:
-        _wait_for_line(controller, "controller: law")
-        emulator = _spawn(
+        wait_for_line(controller, "controller: law", drain=True)
+        emulator = spawn(
             "emulator",
             [
                 "--scenario",
@@ -250,7 +226,7 @@ def test_interface_down_and_up_both_processes_survive_and_resume(tmp_path: Path)
                 *BUS,
             ],
         )
-        _wait_for_line(emulator, "emulator: t =    1.0")
+        wait_for_line(emulator, "emulator: t =    1.0", drain=True)
         try:
             _ip("down")
             down_at = time.time()
