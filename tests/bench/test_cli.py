@@ -1,0 +1,70 @@
+"""`hil` on the host: a short end-to-end run over the embedded hub, and clear errors for bad input."""
+
+from __future__ import annotations
+
+import json
+import socket
+import subprocess
+import sys
+from pathlib import Path
+
+from emulator.bench.cli import main
+
+ROOT = Path(__file__).resolve().parents[2]
+CASE2 = str(ROOT / "scenarios" / "case2.yaml")
+
+
+def _closed_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_hil_run_over_the_embedded_hub_records_scores_and_plots(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    proc = subprocess.run(
+        [sys.executable, "-m", "emulator.bench.cli", "run", CASE2, "--law", "feedforward", "--duration", "2",
+         "--out", str(out)],
+        capture_output=True, text=True, timeout=300, cwd=ROOT,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "socketcand hil0 @ 127.0.0.1" in proc.stderr  # no vcan0 here: the bench started a hub
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["scenario"] == "case2-ca50-step" and metrics["law"] == "feedforward"
+    assert {row["cylinder"] for row in metrics["rows"]} == set(range(1, 7))
+    assert "phase cyl  settle" in proc.stdout and "plots:" in proc.stdout
+    for name in ("bus.blf", "ca50.png", "soi_cyl1.png", "pim.png", "emulator.json", "controller.json"):
+        assert (out / name).stat().st_size > 0, name
+
+
+def test_a_missing_scenario_is_a_one_line_error_with_exit_code_2(tmp_path: Path, capsys) -> None:
+    code = main(["run", str(tmp_path / "nope.yaml"), "--law", "adaptive", "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert err.strip().splitlines() == [f"error: {tmp_path / 'nope.yaml'}: no such scenario file"]
+    assert not (tmp_path / "o").exists()
+
+
+def test_an_unknown_law_is_a_usage_error_with_exit_code_2(tmp_path: Path) -> None:
+    proc = subprocess.run(
+        [sys.executable, "-m", "emulator.bench.cli", "run", CASE2, "--law", "bogus", "--out", str(tmp_path)],
+        capture_output=True, text=True, timeout=60,
+    )  # fmt: skip
+    assert proc.returncode == 2
+    assert "argument --law: invalid choice: 'bogus'" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_a_bus_that_cannot_be_opened_is_a_clear_error(tmp_path: Path, capsys) -> None:
+    port = _closed_port()
+    code = main(
+        ["run", CASE2, "--law", "adaptive", "--out", str(tmp_path / "o"),
+         "-i", "socketcand", "-c", "hil0", "--bus-kwargs", "host=127.0.0.1", f"port={port}"]
+    )  # fmt: skip
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 1
+    assert len(err) == 1 and err[0].startswith(f"error: bus: cannot open socketcand hil0 @ 127.0.0.1:{port}")
+
+
+def test_score_of_a_missing_log_is_a_one_line_error(tmp_path: Path, capsys) -> None:
+    assert main(["score", str(tmp_path / "none.blf")]) == 2
+    assert capsys.readouterr().err.strip() == f"error: {tmp_path / 'none.blf'}: no such log file"
