@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from dbc import Codec, profile2_crc
+from dbc.codec import E2E_SIGNALS
 
 KINDS = ("drop", "delay", "freeze", "corrupt_crc", "corrupt_counter", "stop", "signal")
 _KEYS = {
@@ -117,10 +118,11 @@ def parse_fault(raw: Any, where: str, codec: Codec) -> Fault:
                 f"sent by {spec.sender} (use drop, delay, freeze, corrupt_crc or corrupt_counter on it)"
             )
         signal = raw.get("signal")
-        if signal not in spec.signal_names:
+        measured = measured_signals(codec, message)
+        if signal not in measured:
+            allowed = ", ".join(measured) if measured else "none: it carries no measured signal"
             raise FaultError(
-                f"{where}.signal: expected a signal of {message} ({', '.join(spec.signal_names)}), "
-                f"but got {signal!r}"
+                f"{where}.signal: expected a measured signal of {message} ({allowed}), but got {signal!r}"
             )
         stuck = raw.get("stuck", False)
         if not isinstance(stuck, bool):
@@ -134,6 +136,18 @@ def parse_fault(raw: Any, where: str, codec: Codec) -> Fault:
 
 def _replace(fault: Fault, **changes: Any) -> Fault:
     return replace(fault, **changes)
+
+
+def measured_signals(codec: Codec, message: str) -> tuple[str, ...]:
+    """The signals of a message a ``signal`` fault may act on: not the codec's CRC/Counter, not a
+    multiplexer, not the identifying Cylinder/Cycle fields, and present in every frame of it."""
+    db_message = codec.database.get_message_by_name(message)
+    excluded = set(E2E_SIGNALS) | {"Cylinder", "Cycle", "CycleLow", "Page"}
+    return tuple(
+        s.name
+        for s in db_message.signals
+        if s.name not in excluded and not s.is_multiplexer and not s.multiplexer_ids
+    )
 
 
 def parse_cli_fault(text: str, codec: Codec) -> Fault:
@@ -179,7 +193,9 @@ class FaultInjector:
             self._by_message.setdefault(fault.message, []).append((index, fault))
 
     def signals(self, name: str, values: dict[str, float], t_s: float) -> dict[str, float]:
-        """Signal-level faults (before encoding)."""
+        """Signal-level faults (before encoding); the result is saturated to the DBC ranges, as a
+        sensor frame saturates."""
+        original = values
         for index, fault in self._by_message.get(name, ()):
             if fault.kind != "signal":
                 continue
@@ -187,6 +203,8 @@ class FaultInjector:
                 self._stuck.pop(index, None)
                 continue
             assert fault.signal is not None
+            if fault.signal not in values:  # not in this frame (e.g. another multiplexer page)
+                continue
             value = values[fault.signal]
             if fault.stuck:
                 value = self._stuck.setdefault(index, value)
@@ -195,7 +213,7 @@ class FaultInjector:
                 value += float(self._rng.normal(0.0, fault.noise_std))
             values = {**values, fault.signal: value}
             self.applied[f"signal:{name}"] += 1
-        return values
+        return self.codec.saturate(name, values) if values is not original else values
 
     def frame(self, name: str, msg: Any, t_s: float) -> Any | None:
         """Frame-level faults: returns the frame to send now, or ``None`` (dropped or delayed)."""

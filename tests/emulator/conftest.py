@@ -19,6 +19,7 @@ import pytest
 from dbc import Codec
 from emulator.config import load_engine_file
 from emulator.ecu import EcuConfig
+from emulator.faults import FaultInjector
 from emulator.node import EngineNode, SimMode
 from emulator.plant import Engine
 from emulator.scenario import Scenario, parse_scenario
@@ -172,6 +173,7 @@ def run_engine() -> Callable[..., Run]:
         mode: SimMode = SimMode.LOCKSTEP,
         duration_s: float | None = None,
         seed: int = 0,
+        faults: FaultInjector | None = None,
     ) -> Run:
         codec = Codec()  # fresh alive counters per run
         plant, shipped_ecu = load_engine_file()
@@ -190,6 +192,7 @@ def run_engine() -> Callable[..., Run]:
             duration_s=duration_s,
             listener=recorder,
             clock=clock,
+            faults=faults,
         )
         summary = node.run()
         return Run(node, summary, recorder.messages, codec)

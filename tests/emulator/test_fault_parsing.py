@@ -81,8 +81,11 @@ def test_scenario_faults_list_parses_in_order(tmp_path: Path) -> None:
 BAD = [
     ("explode:COMBUSTION", "type: expected one of drop, delay"),
     ("drop:NOPE", "message: expected a DBC message"),
-    ("signal:AIRPATH:NoSuchSignal:bias=1", "signal: expected a signal of AIRPATH"),
-    ("signal:AIRPATH:bias=1", "signal: expected a signal of AIRPATH"),
+    ("signal:AIRPATH:NoSuchSignal:bias=1", "signal: expected a measured signal of AIRPATH"),
+    ("signal:AIRPATH:bias=1", "signal: expected a measured signal of AIRPATH"),
+    ("signal:COMBUSTION:CRC:bias=1", "signal: expected a measured signal of COMBUSTION"),
+    ("signal:COMBUSTION:Cylinder:bias=3", "signal: expected a measured signal of COMBUSTION"),
+    ("signal:SIM_TRUTH:EGR:bias=0.01", "SIM_TRUTH (none: it carries no measured signal)"),
     ("drop:COMBUSTION:probability=1.5", "probability: expected a number in 0..1"),
     ("drop:COMBUSTION:probability=often", "probability: expected a number in 0..1"),
     ("drop:COMBUSTION:start_s=5:end_s=3", "end_s: expected a time after start_s = 5"),

@@ -418,3 +418,16 @@ def test_with_any_single_fault_no_soi_outside_the_safe_windows(spec: str) -> Non
     # what the engine applied on command is what the controller commanded (within the rate limit)
     counts = Counter(int(s["SoiSource"]) for _, s in run.frames("COMBUSTION"))
     assert counts[COMMANDED] > 0
+
+
+def test_a_signal_bias_beyond_the_frames_range_saturates_instead_of_failing(
+    run_engine, make_scenario
+) -> None:
+    from dbc import Codec
+    from emulator.faults import FaultInjector, parse_cli_fault
+
+    codec = Codec()
+    fault = parse_cli_fault("signal:AIRPATH:IntakeManifoldPressure:bias=5000", codec)
+    run = run_engine(scenario=make_scenario(0.3), faults=FaultInjector(codec, (fault,)))
+    pressures = [s["IntakeManifoldPressure"] for _, s in run.decoded("AIRPATH")]
+    assert pressures and max(pressures) == pytest.approx(3276.75)
