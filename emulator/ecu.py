@@ -75,6 +75,19 @@ def _locate(axis: tuple[float, ...], x: float) -> tuple[int, float]:
     return len(axis) - 1, 0.0
 
 
+def _real(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _axis(values: Any) -> bool:
+    return (
+        isinstance(values, list)
+        and len(values) >= 1
+        and all(_real(v) for v in values)
+        and all(a < b for a, b in zip(values, values[1:], strict=False))
+    )
+
+
 def parse_ecu_config(raw: Any, source: str = "<engine>") -> EcuConfig:
     """Validate an ``ecu:`` mapping.
 
@@ -110,7 +123,7 @@ def parse_ecu_config(raw: Any, source: str = "<engine>") -> EcuConfig:
         if (
             not isinstance(window, list | tuple)
             or len(window) != 2
-            or not all(isinstance(v, int | float) and -30 <= v <= 10.9 for v in window)
+            or not all(_real(v) and -30 <= v <= 10.9 for v in window)
             or window[0] >= window[1]
         ):
             raise EcuConfigError(
@@ -133,29 +146,42 @@ def parse_ecu_config(raw: Any, source: str = "<engine>") -> EcuConfig:
             out[key] = int(value)
     if "base_soi_cad" in raw:
         base = raw["base_soi_cad"]
-        if isinstance(base, int | float) and not isinstance(base, bool):
+        if _real(base):
             out["base_soi_cad"] = float(base)
         else:
             speeds = raw.get("base_map_speed_rpm")
             boosts = raw.get("base_map_boost_bar")
             ok = (
                 isinstance(base, list)
-                and isinstance(speeds, list)
-                and isinstance(boosts, list)
-                and len(base) == len(speeds) >= 1
-                and all(isinstance(row, list) and len(row) == len(boosts) >= 1 for row in base)
-                and speeds == sorted(speeds)
-                and boosts == sorted(boosts)
+                and _axis(speeds)
+                and _axis(boosts)
+                and len(base) == len(speeds) >= 1  # type: ignore[arg-type]
+                and all(
+                    isinstance(row, list) and len(row) == len(boosts) and all(_real(v) for v in row)  # type: ignore[arg-type]
+                    for row in base
+                )
             )
             if not ok:
                 raise EcuConfigError(
-                    f"{source}: ecu.base_soi_cad: expected a number, or a table with one row per "
-                    "base_map_speed_rpm entry and one column per base_map_boost_bar entry (axes ascending)"
+                    f"{source}: ecu.base_soi_cad: expected a number, or a table of numbers with one row per "
+                    "base_map_speed_rpm entry and one column per base_map_boost_bar entry (axes of numbers, "
+                    "strictly ascending)"
                 )
             out["base_soi_cad"] = tuple(tuple(float(v) for v in row) for row in base)
             out["base_map_speed_rpm"] = tuple(float(v) for v in speeds)
             out["base_map_boost_bar"] = tuple(float(v) for v in boosts)
     config = EcuConfig(**out)
+    lo, hi = config.soi_window_cad
+    bases = (
+        [config.base_soi_cad]
+        if isinstance(config.base_soi_cad, float)
+        else [v for r in config.base_soi_cad for v in r]
+    )
+    if not all(lo <= v <= hi for v in bases):
+        raise EcuConfigError(
+            f"{source}: ecu.base_soi_cad: expected values inside soi_window_cad {lo:g}..{hi:g} CAD, "
+            f"but got {raw['base_soi_cad']!r}"
+        )
     if config.latch_advance_cad < -config.soi_window_cad[0]:
         raise EcuConfigError(
             f"{source}: ecu.latch_advance_cad: expected >= {-config.soi_window_cad[0]:g} CAD (the earliest "
