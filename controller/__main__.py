@@ -17,9 +17,12 @@ import can
 
 from dbc import Codec
 from dbc.transport import (
+    BusConfigError,
     ResilientBus,
     TransportError,
     add_bus_arguments,
+    check_log_file,
+    check_output_file,
     describe,
     resolve_config,
     stop_on_signals,
@@ -63,8 +66,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         law = LawName(args.law) if args.law else config.law
         if args.duration is not None and not args.duration > 0:
             raise ConfigError(f"--duration: expected > 0 s, but got {args.duration:g}")
+        if args.log:
+            check_log_file(args.log)
+        if args.summary:
+            check_output_file(args.summary, "--summary")
         bus_config = resolve_config(args)
-    except (ConfigError, ModelFileError, FileNotFoundError) as exc:
+    except (ConfigError, ModelFileError, BusConfigError) as exc:
         _stderr(f"error: {exc}")
         return 2
     except can.CanInterfaceNotImplementedError as exc:

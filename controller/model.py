@@ -28,7 +28,7 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
-import yaml
+from dbc.yamlfile import read_yaml
 
 __all__ = [
     "CYLINDERS",
@@ -358,15 +358,7 @@ def load_model(path: str | Path | None = None) -> ControlModel:
         default = MODELS_DIR / "default.yaml"
         path = default if default.exists() else MODELS_DIR / "paper.yaml"
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ModelFileError(f"{path}: cannot read model file: {exc}") from exc
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ModelFileError(f"{path}: invalid YAML: {exc}") from exc
-    return _parse_model(path, data)
+    return _parse_model(path, read_yaml(path, "model file", ModelFileError))
 
 
 # --------------------------------------------------------------------------------------------- equations

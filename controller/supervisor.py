@@ -34,8 +34,6 @@ from enum import IntEnum, IntFlag, StrEnum
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from controller.laws import (
     AdaptiveLaw,
     Ca50Feedback,
@@ -48,6 +46,7 @@ from controller.laws import (
     SoiLimits,
 )
 from controller.model import CYLINDERS, ControlModel
+from dbc.yamlfile import read_yaml
 
 __all__ = [
     "Ca50Input",
@@ -202,12 +201,7 @@ def load_controller_config(path: str | Path | None = None) -> ControllerConfig:
     if path is None:
         return ControllerConfig()
     path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read controller config: {exc}") from exc
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: invalid YAML: {exc}") from exc
+    data = read_yaml(path, "controller config file", ConfigError)
     if data is None:
         data = {}
     if not isinstance(data, Mapping):

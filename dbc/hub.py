@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import ipaddress
+import os
 import selectors
 import socket
 import sys
@@ -235,12 +236,31 @@ class Hub:
             pass
 
 
+def _port(text: str) -> int:
+    try:
+        port = int(text)
+    except ValueError:
+        port = -1
+    if not 0 <= port <= 65535:
+        raise argparse.ArgumentTypeError(f"expected a TCP port 0..65535, but got {text!r}")
+    return port
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """``can-hub``: serve the embedded hub until interrupted."""
     parser = argparse.ArgumentParser(prog="can-hub", description=__doc__.splitlines()[0])
-    parser.add_argument("--port", type=int, default=DEFAULT_PORT, help=f"TCP port (default {DEFAULT_PORT})")
+    parser.add_argument(
+        "--port", type=_port, default=None, help=f"TCP port (default: $HIL_HUB_PORT or {DEFAULT_PORT})"
+    )
     parser.add_argument("--host", default=DEFAULT_HOST, help="loopback address to bind (default 127.0.0.1)")
     args = parser.parse_args(argv)
+    if args.port is None:
+        raw = os.environ.get("HIL_HUB_PORT", str(DEFAULT_PORT))
+        try:
+            args.port = _port(raw)
+        except argparse.ArgumentTypeError as exc:
+            sys.stderr.write(f"error: HIL_HUB_PORT: {exc}\n")
+            return 2
     try:
         hub = Hub(args.port, args.host)
         hub.bind()

@@ -16,6 +16,7 @@ import signal
 import socket
 import threading
 import time
+from pathlib import Path
 from typing import Any
 
 import can
@@ -32,6 +33,49 @@ class TransportError(Exception):
     """The bus could not be opened; the text names the configuration and the cause."""
 
 
+class BusConfigError(ValueError):
+    """A bus or output option is malformed (a usage error); the text names the option."""
+
+
+def hub_port() -> int:
+    """The embedded hub's port: ``HIL_HUB_PORT`` or 29536.
+
+    :raises BusConfigError: the variable is not an integer 1..65535.
+    """
+    raw = os.environ.get(HUB_PORT_ENV)
+    if raw is None:
+        return DEFAULT_PORT
+    try:
+        port = int(raw)
+    except ValueError:
+        port = -1
+    if not 1 <= port <= 65535:
+        raise BusConfigError(f"{HUB_PORT_ENV}: expected an integer 1..65535, but got {raw!r}")
+    return port
+
+
+def check_log_file(path: str, option: str = "--log") -> None:
+    """A log path python-can can write (known extension, existing directory).
+
+    :raises BusConfigError: naming ``option``, the allowed extensions or the missing directory.
+    """
+    from can.io.logger import MESSAGE_WRITERS
+
+    suffix = "".join(Path(path).suffixes[-2:]).lower()
+    if not any(suffix.endswith(known) for known in MESSAGE_WRITERS):
+        raise BusConfigError(
+            f"{option}: expected a file ending in one of {', '.join(sorted(MESSAGE_WRITERS))}, but got {path}"
+        )
+    check_output_file(path, option)
+
+
+def check_output_file(path: str, option: str) -> None:
+    """An output file whose directory exists (checked before a run, not after it)."""
+    parent = Path(path).parent
+    if not parent.is_dir():
+        raise BusConfigError(f"{option}: directory {parent} does not exist")
+
+
 def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
     """python-can's standard bus options (``-i/--interface``, ``-c/--channel``, ``-b/--bitrate``, ...)."""
     can.cli.add_bus_arguments(parser)
@@ -40,7 +84,7 @@ def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
 def hub_config(port: int | None = None) -> dict[str, Any]:
     """python-can configuration that joins the embedded hub."""
     if port is None:
-        port = int(os.environ.get(HUB_PORT_ENV, DEFAULT_PORT))
+        port = hub_port()
     return {"interface": "socketcand", "channel": DEFAULT_CHANNEL, "host": DEFAULT_HOST, "port": port}
 
 
@@ -60,7 +104,7 @@ def resolve_config(namespace: argparse.Namespace | None = None) -> dict[str, Any
         config = {**hub_config(), **given}
     if config.get("interface") == "socketcand":
         config.setdefault("host", DEFAULT_HOST)
-        config.setdefault("port", int(os.environ.get(HUB_PORT_ENV, DEFAULT_PORT)))
+        config.setdefault("port", hub_port())
         config["channel"] = config.get("channel") or DEFAULT_CHANNEL
     return config
 

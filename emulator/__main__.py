@@ -15,9 +15,12 @@ import can
 
 from dbc import Codec
 from dbc.transport import (
+    BusConfigError,
     ResilientBus,
     TransportError,
     add_bus_arguments,
+    check_log_file,
+    check_output_file,
     describe,
     resolve_config,
     stop_on_signals,
@@ -103,12 +106,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         bias = SensorBias(**scenario.bias)
         engine = Engine(plant_cfg, seed=seed, noise=noise, bias=bias)
         if args.log:
-            _check_log_path(args.log)
+            check_log_file(args.log)
+        if args.summary:
+            check_output_file(args.summary, "--summary")
         codec = Codec.default()
         faults = list(scenario.faults) + [parse_cli_fault(text, codec) for text in args.fault]
         injector = FaultInjector(codec, tuple(faults), seed=seed) if faults else None
         config = resolve_config(args)
-    except (ScenarioError, EngineFileError, UsageError, PlantInputError, FaultError) as exc:
+    except (ScenarioError, EngineFileError, UsageError, PlantInputError, FaultError, BusConfigError) as exc:
         _stderr(f"error: {exc}")
         return 2
     except can.CanInterfaceNotImplementedError as exc:
@@ -150,18 +155,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.summary:
         Path(args.summary).write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
     return 0
-
-
-def _check_log_path(path: str) -> None:
-    suffixes = "".join(Path(path).suffixes[-2:]).lower()
-    known = set(can.io.logger.MESSAGE_WRITERS) if hasattr(can.io.logger, "MESSAGE_WRITERS") else set()
-    if known and not any(suffixes.endswith(s) for s in known):
-        raise UsageError(
-            f"--log: expected a file ending in one of {', '.join(sorted(known))}, but got {path}"
-        )
-    parent = Path(path).parent
-    if not parent.exists():
-        raise UsageError(f"--log: directory {parent} does not exist")
 
 
 if __name__ == "__main__":

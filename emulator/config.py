@@ -9,11 +9,12 @@ from __future__ import annotations
 from importlib import resources
 from pathlib import Path
 
+from dbc.yamlfile import parse_yaml, read_yaml
+
 from .ecu import EcuConfig, EcuConfigError, parse_ecu_config
 from .plant import EngineConfig
 from .plant.config import parse_engine_config
 from .plant.errors import PlantConfigError
-from .yamlfile import parse_yaml, read_yaml
 
 
 class EngineFileError(ValueError):

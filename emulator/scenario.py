@@ -24,9 +24,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from dbc import Codec
+from dbc.yamlfile import read_yaml
 
 from .faults import Fault, FaultError, parse_fault
-from .yamlfile import read_yaml
 
 #: Setpoint keys, their allowed range and unit. The envelope is the paper's Table 2 widened a little
 #: (the plant's own limits are wider still; see emulator/plant/README.md).

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import subprocess
 import sys
 from collections.abc import Callable, Sequence
@@ -15,7 +16,7 @@ from pathlib import Path
 
 import can
 
-from dbc.transport import TransportError, add_bus_arguments, open_bus, resolve_config
+from dbc.transport import BusConfigError, TransportError, add_bus_arguments, open_bus, resolve_config
 
 from ..scenario import ScenarioError, load_scenario
 from .run import RunError, format_table, run_scenario, score_log
@@ -130,7 +131,7 @@ def _do_bench(args: argparse.Namespace) -> int:
 def _do_hub(args: argparse.Namespace) -> int:
     from dbc import hub
 
-    return hub.main(["--port", str(args.port)])
+    return hub.main(["--port", args.port] if args.port is not None else [])
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -200,18 +201,23 @@ def build_parser() -> argparse.ArgumentParser:
     bench.set_defaults(func=_do_bench)
 
     hub = sub.add_parser("hub", help="serve the embedded CAN hub (socketcand rawmode on 127.0.0.1)")
-    hub.add_argument("--port", type=int, default=29536)
+    hub.add_argument("--port", help="TCP port (default: $HIL_HUB_PORT or 29536)")
     hub.set_defaults(func=_do_hub)
     return parser
+
+
+def _terminate(*_: object) -> None:
+    raise KeyboardInterrupt  # SIGTERM stops a run like Ctrl-C: children stopped, logs flushed
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     func: Callable[[argparse.Namespace], int] = args.func
+    previous = signal.signal(signal.SIGTERM, _terminate)
     try:
         return func(args)
-    except (UsageError, ScenarioError) as exc:
+    except (UsageError, ScenarioError, BusConfigError) as exc:
         sys.stderr.write(f"error: {exc}\n")
         if args.debug:
             raise
@@ -221,9 +227,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.debug:
             raise
         return exc.exit_code
+    except (OSError, ValueError) as exc:  # e.g. an --out that cannot be created, a corrupt run.json
+        sys.stderr.write(f"error: {exc}\n")
+        if args.debug:
+            raise
+        return 1
     except KeyboardInterrupt:
         sys.stderr.write("error: interrupted\n")
         return 130
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

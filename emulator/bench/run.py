@@ -131,7 +131,11 @@ def run_scenario(
     )
     emulator: subprocess.Popen[str] | None = None
     try:
-        _pump(controller.stderr, ctrl_lines, lambda line: ready.set() if " on " in line else None)  # type: ignore[arg-type]
+        _pump(
+            controller.stderr,
+            ctrl_lines,
+            lambda line: ready.set() if line.startswith("controller: law ") else None,
+        )  # type: ignore[arg-type]
         deadline = time.monotonic() + READY_TIMEOUT_S
         while not ready.wait(0.05):
             if controller.poll() is not None or time.monotonic() > deadline:
@@ -161,8 +165,7 @@ def run_scenario(
         pump = _pump(emulator.stderr, emu_lines, show)  # type: ignore[arg-type]
         while emulator.poll() is None:
             if controller.poll() is not None:
-                emulator.send_signal(signal.SIGINT)
-                emulator.wait(10)
+                _stop(emulator)
                 raise RunError(
                     f"controller died during the run (exit {controller.returncode}): "
                     + " | ".join(ctrl_lines[-3:]),
@@ -178,16 +181,9 @@ def run_scenario(
                 emulator.returncode,
             )
     finally:
-        if controller.poll() is None:
-            controller.send_signal(signal.SIGINT)
-            try:
-                controller.wait(10)
-            except subprocess.TimeoutExpired:
-                controller.kill()
-                controller.wait()
-        if emulator is not None and emulator.poll() is None:
-            emulator.kill()
-            emulator.wait()
+        if emulator is not None:
+            _stop(emulator)  # first: it writes the log
+        _stop(controller)
         for hub in hubs:
             hub.stop()
     (out / "emulator.log").write_text("\n".join(emu_lines) + "\n", encoding="utf-8")
@@ -203,6 +199,18 @@ def run_scenario(
         encoding="utf-8",
     )
     return RunResult(out, out / LOG_NAME, metrics, plots, emulator_summary, controller_summary)
+
+
+def _stop(proc: subprocess.Popen[str], grace_s: float = 10.0) -> None:
+    """SIGINT (the nodes stop cleanly and flush their logs), then kill after ``grace_s``."""
+    if proc.poll() is not None:
+        return
+    proc.send_signal(signal.SIGINT)
+    try:
+        proc.wait(grace_s)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
 
 
 def score_log(

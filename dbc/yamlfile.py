@@ -1,4 +1,4 @@
-"""Reading the emulator's YAML input files with one-line errors that name the file."""
+"""Reading YAML input files (scenarios, engine, model and controller files) with one-line errors."""
 
 from __future__ import annotations
 
