@@ -41,7 +41,6 @@ POSITION = {c: i for i, c in enumerate(FIRING_ORDER)}
 X_O2_AMB = 0.2314  #: O2 mass fraction of ambient air
 AFR_STOICH = 14.57  #: stoichiometric air/fuel mass ratio of diesel
 DIESEL_DENSITY_KG_L = 0.832
-P_AMB_KPA = 101.3
 _O2_VOLUME_TO_MASS = 32.0 / 28.9
 INPUTS = frozenset({"EEC1", "AIRPATH", "IC1", "AT1IG1", "EGF1", "LFE1", "COMBUSTION", "BENCH_CMD"})
 FIRST_COMMANDED_CYCLE = 3
@@ -107,7 +106,6 @@ class ControllerNode:
         self._e2e_bad: dict[int, bool] = {c: False for c in FIRING_ORDER}
         self._bad_since_valid = 0  #: COMBUSTION frames rejected since the last valid one
         self._resync_slot: int | None = None  #: an unconfirmed far jump ahead of the engine position
-        self._applied_soi: dict[int, float] = {}
         self._commanded_cycle: dict[int, int] = {c: FIRST_COMMANDED_CYCLE - 1 for c in FIRING_ORDER}
         self._ref: float | None = None
         self._ref_slot = -1
@@ -121,10 +119,9 @@ class ControllerNode:
         start = self.clock()
         while not self.stop.is_set():
             msg = self.bus.recv(0.1)
-            if msg is None:
-                self._watchdog()
-                continue
-            self.on_frame(msg)
+            self._watchdog()  # also while other frames keep coming: a dead analyser is noticed
+            if msg is not None:
+                self.on_frame(msg)
         return self.summary(self.clock() - start)
 
     def _watchdog(self) -> None:
@@ -199,7 +196,6 @@ class ControllerNode:
         self._slot = max(self._slot, slot)
         self._bad_since_valid = 0
         self._e2e_bad[cylinder] = False
-        self._applied_soi[cylinder] = float(signals["SOI"])
         if int(signals["CA50Valid"]) == 1:
             self._feedback[cylinder] = Ca50Feedback(float(signals["CA50"]), float(signals["SOI"]), cycle)
         for other in FIRING_ORDER:
@@ -244,7 +240,7 @@ class ControllerNode:
                 x_o2_exh=float(s["ExhaustO2Fraction"]),
                 phi=float(s["EquivalenceRatio"]),
             )
-            oldest = min(air.slot, eec1.slot)
+            used = {"EEC1": eec1, "AIRPATH": air}
         else:
             parts = [self._latest.get(n) for n in ("IC1", "AT1IG1", "EGF1", "LFE1")]
             if any(p is None for p in parts):
@@ -259,15 +255,29 @@ class ControllerNode:
             egr = w_egr / (w_egr + w_air)
             meas = Measurements(
                 speed_rpm=speed,
-                p_im_bar=(float(ic1.signals["EngIntakeManifold1Press"]) + P_AMB_KPA) / 100.0,
+                p_im_bar=(
+                    float(ic1.signals["EngIntakeManifold1Press"]) + float(ic1.signals["EngAirInletPress"])
+                )
+                / 100.0,
                 t_im_K=float(ic1.signals["EngIntakeManifold1Temp"]) + 273.15,
                 x_o2_amb=X_O2_AMB,
                 x_o2_int=X_O2_AMB - egr * (X_O2_AMB - x_exh),
                 x_o2_exh=x_exh,
                 phi=AFR_STOICH * fuel_kg_h / w_air,
             )
-            oldest = min(p.slot for p in parts + [eec1])  # type: ignore[union-attr]
-        return meas, max(0, self._slot - oldest) * slot_s
+            used = {"EEC1": eec1, "IC1": ic1, "AT1IG1": at1, "EGF1": egf1, "LFE1": lfe1}
+        return meas, self._age_s(used, slot_s)
+
+    def _age_s(self, used: dict[str, _Latest], slot_s: float) -> float:
+        """Age of the oldest input in engine time, each input judged against its own period: a
+        message slower than the timeout (IC1 every 500 ms) may be up to 1.5 periods old; the result
+        is scaled so that ``sensor_timeout_s`` stays the supervisor's one threshold."""
+        timeout = self.config.sensor_timeout_s
+        worst = 0.0
+        for name, entry in used.items():
+            allowance = max(timeout, 1.5 * (self.codec.spec(name).cycle_time_s or 0.0))
+            worst = max(worst, max(0, self._slot - entry.slot) * slot_s / allowance)
+        return worst * timeout
 
     def _ca50_input(self, cylinder: int) -> Ca50Input:
         """The latest CA50 sample of a cylinder; how old it may be is the supervisor's

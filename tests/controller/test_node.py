@@ -221,7 +221,8 @@ def test_without_airpath_phi_comes_from_fuel_and_fresh_air_flow() -> None:
     # 20 L/h * 0.832 kg/L = 16.64 kg/h fuel; * 14.57 (A/F)s = 242.4448; / 500 kg/h air = 0.4848896
     assert meas.phi == pytest.approx(0.4848896, rel=1e-9)
     assert meas.phi == pytest.approx(AFR_STOICH * 20.0 * DIESEL_DENSITY_KG_L / 500.0)
-    assert meas.p_im_bar == pytest.approx((50.0 + 101.3) / 100.0)
+    # boost (SPN 102, gauge) + air inlet pressure (SPN 106); 101 kPa reads 100 at the 2 kPa resolution
+    assert meas.p_im_bar == pytest.approx((50.0 + 100.0) / 100.0)
     assert all(int(row["Mode"]) == Mode.FEEDFORWARD for row in sent(node, bus, "SOI_CMD"))
 
 

@@ -96,6 +96,7 @@ def run_pair(
     duration_s: float = DURATION_S,
     ca50_ref: float = 8.0,
     spy: list | None = None,
+    speed_rpm: float = 1200.0,
 ) -> Pair:
     codec = Codec()
     plant, ecu = load_engine_file()
@@ -126,7 +127,7 @@ def run_pair(
         FakeBus(clock, responder),
         codec,
         Engine(plant, seed=0),
-        make_scenario(duration_s, ca50_ref=ca50_ref),
+        make_scenario(duration_s, speed_rpm=speed_rpm, ca50_ref=ca50_ref),
         ecu,
         listener=recorder,
         clock=clock,
@@ -297,6 +298,13 @@ def test_airpath_stopped_controller_switches_to_the_j1939_measurements_and_keeps
     assert not any(b & Fault.SENSOR_STALE for _, b in late)
     assert not [t for t, _ in run.frames("AIRPATH") if t > WINDOW[0]]
     assert all(set(s) == {COMMANDED} for s in run.sources(0.5).values())
+
+
+def test_on_the_j1939_measurements_at_1500_rpm_the_500_ms_ic1_period_never_trips_the_sensor_timeout() -> None:
+    run = run_pair([f"stop:AIRPATH:start_s={WINDOW[0]}"], duration_s=4.0, speed_rpm=1500.0)
+    late = [(m, b) for t, _, m, b in run.status() if t > WINDOW[0] + 0.6]
+    assert late and {m for m, _ in late} == {Mode.ADAPTIVE}
+    assert not any(b & Fault.SENSOR_STALE for _, b in late)
 
 
 def test_eec1_stopped_controller_holds_its_soi_with_sensor_stale() -> None:
