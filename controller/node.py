@@ -30,6 +30,7 @@ from typing import Any
 import can
 
 from dbc import Codec, CodecError, E2EReceiver
+from dbc.codec import unwrap_counter
 from dbc.stats import percentiles_ms
 
 from .laws import Ca50Feedback, Measurements
@@ -99,6 +100,7 @@ class ControllerNode:
         self.clock = clock
         self.cylinders = {c: CylinderController(c, model, config) for c in FIRING_ORDER}
         self.stats = ControllerStats()
+        self._cycle_modulo = codec.modulo("COMBUSTION", "Cycle")
         self._e2e = E2EReceiver()
         self._latest: dict[str, _Latest] = {}
         self._slot = -1
@@ -211,11 +213,8 @@ class ControllerNode:
 
     def _unwrap(self, field_value: int, cylinder: int) -> int:
         if self._slot < 0:
-            return field_value if field_value > 0 else 65536
-        near = self._slot // 6 + 1
-        base = near - (near % 65536)
-        candidates = (base - 65536 + field_value, base + field_value, base + 65536 + field_value)
-        return min(candidates, key=lambda c: abs(c - near))
+            return field_value if field_value > 0 else self._cycle_modulo
+        return unwrap_counter(field_value, self._slot // 6 + 1, self._cycle_modulo)
 
     # -- control ---------------------------------------------------------------------------------
     def measurements(self) -> tuple[Measurements | None, float]:
@@ -304,7 +303,12 @@ class ControllerNode:
                 self.stats.faults[bit.name or str(int(bit))] += 1
         self._send(
             "SOI_CMD",
-            {"Cylinder": cylinder, "Cycle": cycle % 65536, "SOI": command.soi_cad, "Mode": int(command.mode)},
+            {
+                "Cylinder": cylinder,
+                "Cycle": cycle % self._cycle_modulo,
+                "SOI": command.soi_cad,
+                "Mode": int(command.mode),
+            },
         )
         self._send(
             "CTRL_STATUS",

@@ -187,6 +187,14 @@ class Codec:
                 out[node.name] = int(attrs["NmStationAddress"].value)
         return out
 
+    def modulo(self, message: str, signal: str) -> int:
+        """How a counter signal wraps: ``2 ** length`` (e.g. 65536 for COMBUSTION.Cycle)."""
+        return 1 << self._message(message).get_signal_by_name(signal).length
+
+    def maximum(self, message: str, signal: str) -> float:
+        """The signal's DBC maximum (also what the nodes send for "no value", with a validity flag)."""
+        return float(self._message(message).get_signal_by_name(signal).maximum)
+
     def choices(self, message: str, signal: str) -> dict[int, str]:
         """Value table (``VAL_``) of a signal: raw value -> name."""
         sig = self._message(message).get_signal_by_name(signal)
@@ -292,6 +300,14 @@ class Codec:
             source_address=msg.arbitration_id & 0xFF,
             timestamp=msg.timestamp,
         )
+
+
+def unwrap_counter(field_value: int, near: int, modulo: int) -> int:
+    """The integer congruent to ``field_value`` modulo ``modulo`` that is nearest to ``near``
+    (a wrapped cycle counter back on the unbounded count)."""
+    base = near - (near % modulo)
+    candidates = (base - modulo + field_value, base + field_value, base + modulo + field_value)
+    return min(candidates, key=lambda c: abs(c - near))
 
 
 _DEFAULT: Codec | None = None

@@ -29,10 +29,19 @@ class FrameBuilder:
     def __init__(self, codec: Codec) -> None:
         self.codec = codec
         self._clip = codec.saturate
+        self._cycle_modulo = codec.modulo("COMBUSTION", "Cycle")
+        self._cycle_low_modulo = codec.modulo("COMBUSTION_DETAIL", "CycleLow")
+        self._no_ca50 = codec.maximum("COMBUSTION", "CA50")
+        self._no_truth_ca50 = codec.maximum("SIM_TRUTH", "CA50")
+        self._bench_address = codec.node_addresses["BENCH"]
 
     def cyclic(self, name: str, sensors: Sensors, extra: dict[str, float]) -> dict[str, float]:
-        """Signal values of cyclic message ``name`` (``extra`` carries node state, e.g. BENCH_CMD)."""
-        return self._clip(name, _CYCLIC[name](sensors, extra))
+        """Signal values of cyclic message ``name`` (``extra`` carries node state, e.g. BENCH_CMD);
+        counters wrap at their DBC width."""
+        values = _CYCLIC[name](sensors, {**extra, "bench_address": self._bench_address})
+        for signal in _WRAPPING.get(name, ()):
+            values[signal] = int(values[signal]) % self.codec.modulo(name, signal)
+        return self._clip(name, values)
 
     def combustion(self, result: CombustionResult, cycle: int, source: SoiSource) -> dict[str, float]:
         fired = result.ca50_cad is not None
@@ -40,8 +49,8 @@ class FrameBuilder:
             "COMBUSTION",
             {
                 "Cylinder": result.cylinder,
-                "Cycle": cycle % 65536,
-                "CA50": result.ca50_cad if fired else 455.35,
+                "Cycle": cycle % self._cycle_modulo,
+                "CA50": result.ca50_cad if fired else self._no_ca50,
                 "SOI": result.soi_cad,
                 "CA50Valid": 1 if fired else 0,
                 "SoiSource": source,
@@ -58,7 +67,7 @@ class FrameBuilder:
                 "BurnDuration": result.burn_duration_cad if fired and result.burn_duration_cad else 0.0,
                 "IMEP": result.imep_bar,
                 "PMax": result.p_max_bar,
-                "CycleLow": cycle % 4096,
+                "CycleLow": cycle % self._cycle_low_modulo,
             },
         )
 
@@ -77,7 +86,7 @@ class FrameBuilder:
             "Cylinder": result.cylinder,
             "X1": t.x1 if t.x1 is not None else 0.0,
             "X2": t.x2 if t.x2 is not None else 0.0,
-            "CA50": t.ca50_cad if t.ca50_cad is not None else 455.35,
+            "CA50": t.ca50_cad if t.ca50_cad is not None else self._no_truth_ca50,
         }
         return self._clip("SIM_TRUTH", page0), self._clip("SIM_TRUTH", page1)
 
@@ -90,7 +99,7 @@ def _eec1(s: Sensors, extra: dict[str, float]) -> dict[str, float]:
         "DriversDemandEngPercentTorque": percent,
         "ActualEngPercentTorque": percent,
         "EngineSpeed": s.speed_rpm,
-        "SrcAddrssOfCtrllngDvcFrEngCtrl": 0xF9,
+        "SrcAddrssOfCtrllngDvcFrEngCtrl": extra["bench_address"],  # the dynamometer holds the speed
     }
 
 
@@ -130,10 +139,10 @@ def _airpath(s: Sensors, extra: dict[str, float]) -> dict[str, float]:
 
 def _engine_status(s: Sensors, extra: dict[str, float]) -> dict[str, float]:
     return {
-        "EngineCycle": int(extra["cycle"]) % 65536,
+        "EngineCycle": int(extra["cycle"]),
         "BaseMapFallbackMask": int(extra["fallback_mask"]),
-        "RejectedCommands": int(extra["rejected"]) % 65536,
-        "MissedCommands": int(extra["missed"]) % 65536,
+        "RejectedCommands": int(extra["rejected"]),
+        "MissedCommands": int(extra["missed"]),
         "SimMode": int(extra["sim_mode"]),
         "RunState": int(extra["run_state"]),
     }
@@ -141,7 +150,7 @@ def _engine_status(s: Sensors, extra: dict[str, float]) -> dict[str, float]:
 
 def _bench_cmd(s: Sensors, extra: dict[str, float]) -> dict[str, float]:
     return {
-        "RunState": 1,
+        "RunState": int(extra["run_state"]),
         "Phase": int(extra["phase"]) % 256,
         "CA50Ref": extra["ca50_ref"],
         "BoostTarget": extra["boost_bar"],
@@ -159,6 +168,9 @@ _CYCLIC: dict[str, Callable[[Sensors, dict[str, float]], dict[str, float]]] = {
     "ENGINE_STATUS": _engine_status,
     "BENCH_CMD": _bench_cmd,
 }
+
+#: Counter signals that wrap (modulo their DBC width) instead of saturating.
+_WRAPPING = {"ENGINE_STATUS": ("EngineCycle", "RejectedCommands", "MissedCommands")}
 
 #: The cyclic messages the engine process sends (their periods come from the DBC).
 CYCLIC_MESSAGES = tuple(_CYCLIC)

@@ -23,10 +23,9 @@ from dataclasses import dataclass, field
 import can
 
 from dbc import Codec, CodecError, E2EReceiver
+from dbc.codec import unwrap_counter
 
 from .ecu import EcuConfig
-
-CYCLE_MODULO = 1 << 16
 
 
 @dataclass(frozen=True)
@@ -56,6 +55,7 @@ class SoiIntake:
     def __post_init__(self) -> None:
         self._spec = self.codec.spec("SOI_CMD")
         self._data_id = self._spec.e2e_data_id
+        self._cycle_modulo = self.codec.modulo("SOI_CMD", "Cycle")
 
     def offer(self, msg: can.Message, next_cycle: dict[int, int]) -> str | None:
         """Take one SOI_CMD frame; returns ``None`` if accepted, else the (counted) rejection reason.
@@ -86,7 +86,7 @@ class SoiIntake:
         if cylinder not in next_cycle:
             return "cylinder"
         upcoming = next_cycle[cylinder]
-        cycle = _unwrap(int(signals["Cycle"]), upcoming)
+        cycle = unwrap_counter(int(signals["Cycle"]), upcoming, self._cycle_modulo)
         if cycle < upcoming:
             return "cycle_past"
         if cycle > upcoming + self.ecu.command_horizon_cycles:
@@ -122,10 +122,3 @@ class SoiIntake:
     @property
     def total_rejected(self) -> int:
         return sum(self.rejections.values())
-
-
-def _unwrap(field_value: int, near: int) -> int:
-    """The cycle number congruent to ``field_value`` modulo 2^16 nearest to ``near``."""
-    base = near - (near % CYCLE_MODULO)
-    candidates = (base - CYCLE_MODULO + field_value, base + field_value, base + CYCLE_MODULO + field_value)
-    return min(candidates, key=lambda c: abs(c - near))

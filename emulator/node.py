@@ -132,7 +132,7 @@ class EngineNode:
         self._report_sent_wall: dict[tuple[int, int], float] = {}
         self._cycle = 0
         self._targets: dict[str, float] = {}
-        self._txq: list[tuple[str, can.Message]] = []
+        self._txq: list[tuple[str, can.Message, tuple[int, int] | None]] = []
         self._run_state = 0
         periods = {name: codec.spec(name).cycle_time_s for name in CYCLIC_MESSAGES}
         for name, period in periods.items():
@@ -278,12 +278,13 @@ class EngineNode:
                 self._flush()
         else:
             self._put(name, msg, key)
-        if self.listener is not None:
-            self.listener.on_message_received(msg)
 
     def _put(self, name: str, msg: can.Message, key: tuple[int, int] | None) -> None:
+        """Send one frame now; the log records it only when the transport took it."""
         if self.bus.send(msg):
             self.stats.sent[name] += 1
+            if self.listener is not None:
+                self.listener.on_message_received(msg)
             if key is not None:
                 self._report_sent_wall[key] = self.clock()
                 if len(self._report_sent_wall) > 64:
@@ -308,9 +309,10 @@ class EngineNode:
         if name == "EEC1":
             return {"imep_bar": sum(self._imep.values()) / N_CYL}
         if name == "IC1":
-            return {"t_em_K": float(getattr(getattr(self.engine, "air", None), "out", None).T_em)}
+            return {"t_em_K": float(self.engine.air.out.T_em)}
         if name == "BENCH_CMD":
             return {
+                "run_state": 2 if self._run_state == 2 else 1,
                 "phase": self.scenario.phase_at(self.t),
                 "ca50_ref": self._targets["ca50_ref"],
                 "boost_bar": self._targets["boost_bar"],
@@ -358,6 +360,7 @@ class EngineNode:
         if cycle == 1:
             latched = _Latched(self._base_soi(), UNFUELLED, fueled=False)
         elif self.ecu.soi_override_cad is not None:
+            self.intake.take(cylinder, cycle)  # commands are ignored (and not kept) under the override
             latched = _Latched(self.ecu.clamp(self.ecu.soi_override_cad), OVERRIDE, fueled=True)
         elif cycle == 2:
             latched = _Latched(self._base_soi(), BASE_MAP_STARTUP, fueled=True)

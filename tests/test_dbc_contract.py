@@ -161,3 +161,30 @@ def test_cantools_decode_cli_decodes_a_candump_line(codec: Codec) -> None:
 
 def test_every_dbc_loads_strictly(codec: Codec) -> None:
     cantools.database.load_file(str(codec.path), strict=True)
+
+
+def test_the_controllers_mode_enum_is_the_dbcs_value_table(codec: Codec) -> None:
+    from controller.supervisor import Mode
+
+    table = {v: k for k, v in codec.choices("SOI_CMD", "Mode").items()}
+    assert {m.name: int(m) for m in Mode} == {
+        "NONE": table["None"],
+        "ADAPTIVE": table["Adaptive"],
+        "FEEDFORWARD": table["Feedforward"],
+        "PID": table["PID"],
+        "FF_FALLBACK": table["FeedforwardFallback"],
+        "HOLD": table["Hold"],
+    }
+    assert codec.choices("CTRL_STATUS", "Mode") == codec.choices("SOI_CMD", "Mode")
+
+
+def test_the_engines_soi_source_constants_are_the_dbcs_value_table(codec: Codec) -> None:
+    from emulator import frames
+
+    table = {v: k for k, v in codec.choices("COMBUSTION", "SoiSource").items()}
+    assert (frames.COMMANDED, frames.BASE_MAP_TIMEOUT, frames.HELD_LAST_VALID) == (
+        table["Commanded"], table["BaseMapTimeout"], table["HeldLastValid"],
+    )  # fmt: skip
+    assert (frames.UNFUELLED, frames.BASE_MAP_STARTUP, frames.OVERRIDE) == (
+        table["Unfuelled"], table["BaseMapStartup"], table["Override"],
+    )  # fmt: skip

@@ -67,7 +67,6 @@ BAND_CAD = 1.0
 SS_WINDOW_S = 2.0
 #: Tolerance when comparing |error| with the band (CA50 is quantised to 0.01 CAD on the wire).
 _BAND_EPS = 1e-9
-_CYCLE_MODULO = 65536
 SOI_COMMANDED = 0
 
 
@@ -203,19 +202,21 @@ class RunData:
 
 
 class _Unwrapper:
-    """Unwraps a modulo-65536 counter per key."""
+    """Unwraps a wrapping counter (modulo ``modulo``, e.g. the 16-bit Cycle) per key."""
 
-    def __init__(self) -> None:
+    def __init__(self, modulo: int) -> None:
+        self._modulo = modulo
         self._last: dict[int, int] = {}
         self._offset: dict[int, int] = {}
 
     def __call__(self, key: int, raw: int) -> int:
         last = self._last.get(key)
         offset = self._offset.get(key, 0)
-        if last is not None and raw - last < -_CYCLE_MODULO // 2:
-            offset += _CYCLE_MODULO
-        elif last is not None and raw - last > _CYCLE_MODULO // 2 and offset >= _CYCLE_MODULO:
-            offset -= _CYCLE_MODULO  # a late frame from before the wrap
+        modulo = self._modulo
+        if last is not None and raw - last < -modulo // 2:
+            offset += modulo
+        elif last is not None and raw - last > modulo // 2 and offset >= modulo:
+            offset -= modulo  # a late frame from before the wrap
         self._last[key] = raw
         self._offset[key] = offset
         return raw + offset
@@ -241,7 +242,8 @@ def load_run(
     states: dict[int, dict[str, list[float]]] = {}
     truth: dict[int, dict[str, list[float]]] = {}
     cmds: dict[int, dict[str, list[float]]] = {}
-    unwrap_comb, unwrap_cmd = _Unwrapper(), _Unwrapper()
+    unwrap_comb = _Unwrapper(codec.modulo("COMBUSTION", "Cycle"))
+    unwrap_cmd = _Unwrapper(codec.modulo("SOI_CMD", "Cycle"))
 
     for msg in can.LogReader(str(path)):
         counts.total += 1

@@ -278,7 +278,7 @@ def rows_from_frames(
                 cyl[c]["soi"].append(float(s["SOI"]))
                 cyl[c]["ca50"].append(float(s["CA50"]))
                 ca50_t[c].append((float(msg.timestamp), float(s["CA50"])))
-                valid_cycles[c].add(int(s["Cycle"]) % 4096)
+                valid_cycles[c].add(int(s["Cycle"]) % codec.modulo("COMBUSTION_DETAIL", "CycleLow"))
         elif d.name == "COMBUSTION_DETAIL":
             c = int(s["Cylinder"])
             if int(s["CycleLow"]) in valid_cycles[c]:
