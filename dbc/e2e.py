@@ -14,10 +14,11 @@ Receiver rules (:class:`E2EReceiver`), in the spirit of opendbc's parser:
 - a counter equal to the last accepted one rejects the frame (``counter_repeat``: stale or replay);
 - a counter that jumps forward by more than ``max_delta`` rejects the frame (``counter_jump``) and
   re-synchronises on it;
-- every fault raises a per-identifier fault score by one (saturating at ``max_bad``) and every good
-  frame lowers it by one; while the score is ``>= max_bad`` even good frames are rejected
+- every fault raises a per-identifier fault score by one (saturating at ``max_bad + 1``) and every
+  good frame lowers it by one; while the score is ``>= max_bad`` even good frames are rejected
   (``hysteresis``), so a stream that misbehaved repeatedly must prove itself again before its
-  values are used. No partial update: a rejected frame is never decoded.
+  values are used (one good frame after ``max_bad`` faults, two after more). No partial update: a
+  rejected frame is never decoded.
 """
 
 from __future__ import annotations

@@ -28,6 +28,10 @@ from dataclasses import dataclass, field
 DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 29536
 DEFAULT_CHANNEL = "hil0"
+#: A client that stops reading is dropped once this much is queued for it (bytes, ~40k frames).
+MAX_OUTBUF = 2 << 20
+#: Longest command accepted without its closing '>' (bytes); longer input is discarded.
+MAX_COMMAND = 256
 
 
 @dataclass
@@ -174,7 +178,7 @@ class Hub:
             start = client.inbuf.find(b"<")
             end = client.inbuf.find(b">", start + 1) if start >= 0 else -1
             if start < 0 or end < 0:
-                if start < 0:
+                if start < 0 or len(client.inbuf) - start > MAX_COMMAND:
                     client.inbuf.clear()
                 break
             command = bytes(client.inbuf[start + 1 : end]).split()
@@ -202,11 +206,20 @@ class Hub:
     def _forward(self, sender: _Client, command: list[bytes]) -> None:
         try:
             can_id = command[1]
+            int(can_id, 16)
             dlc = int(command[2], 16)
-            payload = b"".join(b"%02X" % int(b, 16) for b in command[3 : 3 + dlc])
+            data = [int(b, 16) for b in command[3:]]
+            if not (
+                len(can_id) in (3, 8)
+                and 0 <= dlc <= 8
+                and len(data) == dlc
+                and all(0 <= b <= 255 for b in data)
+            ):
+                raise ValueError(can_id)
         except ValueError:
             self._queue(sender, b"< error bad frame >")
             return
+        payload = b"".join(b"%02X" % b for b in data)
         now = time.time()
         frame = b"< frame %s %d.%06d %s >" % (can_id.upper(), int(now), int((now % 1) * 1e6), payload)
         self.frames_forwarded += 1
@@ -216,6 +229,9 @@ class Hub:
 
     def _queue(self, client: _Client, data: bytes) -> None:
         flushing = bool(client.outbuf)
+        if len(client.outbuf) + len(data) > MAX_OUTBUF:
+            self._drop(client)  # it stopped reading: a bus would not wait for it either
+            return
         client.outbuf += data
         if not flushing:
             self._flush(client)

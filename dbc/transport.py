@@ -237,8 +237,8 @@ class ResilientBus:
         """Receive one frame or ``None`` after ``timeout`` seconds (also while the transport is down)."""
         bus = self._ensure()
         if bus is None:
-            if timeout:
-                time.sleep(min(timeout, self.retry_s))
+            if timeout is None or timeout > 0:  # blocking or timed: wait instead of spinning
+                time.sleep(self.retry_s if timeout is None else min(timeout, self.retry_s))
             return None
         try:
             return bus.recv(timeout)

@@ -4,7 +4,9 @@ Simulated time ``t`` (s) is the plant's clock. In *realtime* mode the node sleep
 the wall-clock instant of each event, ``wall0 + t / time_scale``. In *lockstep* mode it never
 sleeps, except before a cylinder's injection is latched, where it waits (bounded by
 ``EcuConfig.lockstep_wait_s``) for that cylinder's SOI_CMD of that cycle; a miss is treated exactly
-as in realtime. Lockstep results depend only on the seed.
+as in realtime. Lockstep results depend only on the seed as long as no wait runs out: once a
+cylinder is on its base map (its controller silent for ``cmd_timeout_cycles``) the node stops
+waiting for it, and when commands come back the first ones may race the latch.
 
 Events are the DBC cycle times of the cyclic messages (absolute deadlines, no drift, staggered by
 1 ms per message) and, per firing slot, the SOI latch, the combustion at TDC and the COMBUSTION

@@ -64,3 +64,26 @@ def test_missing_hub_is_a_clear_transport_error() -> None:
         TransportError, match=r"bus: cannot open socketcand hil0 @ 127.0.0.1:\d+: no socketcand server"
     ):
         open_bus(config, connect_timeout_s=0.3)
+
+
+def test_malformed_send_commands_are_answered_with_an_error_and_not_forwarded(hub, hub_config: dict) -> None:
+    import socket
+
+    with open_bus(hub_config) as listener, socket.create_connection(("127.0.0.1", hub.port)) as raw:
+        raw.recv(64)  # < hi >
+        raw.sendall(b"< open hil0 >")
+        raw.recv(64)
+        raw.sendall(b"< rawmode >")
+        raw.recv(64)
+        for bad in (
+            b"< send 123 9 1 2 3 4 5 6 7 8 9 >",
+            b"< send 123 2 01 >",
+            b"< send 12345 1 01 >",
+            b"< send xyz 1 01 >",
+        ):
+            raw.sendall(bad)
+            assert b"error" in raw.recv(64)
+        raw.sendall(b"< send 123 1 AB >")
+        msg = listener.recv(2.0)
+        assert msg is not None and bytes(msg.data) == b"\xab"
+        assert listener.recv(0.2) is None
