@@ -18,6 +18,7 @@ import can
 
 from dbc.transport import BusConfigError, TransportError, add_bus_arguments, open_bus, resolve_config
 
+from ..config import EngineFileError, load_engine_file
 from ..scenario import ScenarioError, load_scenario
 from .run import RunError, format_table, run_scenario, score_log
 
@@ -45,7 +46,14 @@ def _user_bus(args: argparse.Namespace) -> dict | None:
 
 
 def _do_run(args: argparse.Namespace) -> int:
-    load_scenario(args.scenario)  # validate before any process or bus
+    load_scenario(args.scenario)  # validate the bench's own inputs before any process or bus
+    try:
+        load_engine_file(args.engine)
+    except EngineFileError as exc:
+        raise UsageError(str(exc)) from None
+    for option, path in (("--model", args.model), ("--controller-config", args.controller_config)):
+        if path is not None and not Path(path).is_file():
+            raise UsageError(f"{option}: no such file {path}")
     result = run_scenario(
         args.scenario,
         args.law,
