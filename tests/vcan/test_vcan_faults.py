@@ -127,8 +127,10 @@ def test_cangen_flood_during_a_lockstep_run(tmp_path: Path) -> None:
     assert sum(controller["frames_ignored"].values()) > 100
     metrics = json.loads((out / "metrics.json").read_text())
     assert {r["cylinder"] for r in metrics["rows"]} == set(range(1, 7))
-    if (REPO / "controller" / "models" / "default.yaml").exists():
-        assert all(r["settle_cycles"] is not None for r in metrics["rows"]), metrics["rows"]
+    # the run still scores within the feedforward law's targets (settle <= 10 cycles, |SS| <= 1.3 CAD)
+    from emulator.bench.report import targets_met
+
+    assert targets_met(metrics) == {"settle": True, "ss_error": True}, metrics["rows"]
 
 
 @needs_can_utils
