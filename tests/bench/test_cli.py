@@ -68,3 +68,13 @@ def test_a_bus_that_cannot_be_opened_is_a_clear_error(tmp_path: Path, capsys) ->
 def test_score_of_a_missing_log_is_a_one_line_error(tmp_path: Path, capsys) -> None:
     assert main(["score", str(tmp_path / "none.blf")]) == 2
     assert capsys.readouterr().err.strip() == f"error: {tmp_path / 'none.blf'}: no such log file"
+
+
+def test_hil_sweep_help_and_bad_points_go_to_the_sweeps_own_parser(capsys) -> None:
+    import pytest
+
+    with pytest.raises(SystemExit) as info:
+        main(["sweep", "--help"])
+    assert info.value.code == 0 and "usage: hil sweep" in capsys.readouterr().out
+    assert main(["sweep", "--points", "0", "--out", "/tmp/unused-sweep"]) == 2
+    assert "points: expected an integer in 1..10000, but got 0" in capsys.readouterr().err
