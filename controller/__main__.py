@@ -74,9 +74,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ConfigError, ModelFileError, BusConfigError) as exc:
         _stderr(f"error: {exc}")
         return 2
-    except can.CanInterfaceNotImplementedError as exc:
-        _stderr(f"error: bus configuration: {exc}")
-        return 2
     try:
         bus = ResilientBus(bus_config)
     except TransportError as exc:

@@ -89,7 +89,10 @@ def hub_config(port: int | None = None) -> dict[str, Any]:
 
 
 def resolve_config(namespace: argparse.Namespace | None = None) -> dict[str, Any]:
-    """Merge command line, environment and config files into one python-can configuration."""
+    """Merge command line, environment and config files into one python-can configuration.
+
+    :raises BusConfigError: an unknown interface, or a bad ``HIL_HUB_PORT``.
+    """
     given: dict[str, Any] = {}
     if namespace is not None:
         for key in ("interface", "channel", "bitrate", "fd", "data_bitrate", "timing"):
@@ -98,10 +101,10 @@ def resolve_config(namespace: argparse.Namespace | None = None) -> dict[str, Any
         given.update(getattr(namespace, "bus_kwargs", {}) or {})
     try:
         config = dict(can.util.load_config(config=given))
-    except can.CanInterfaceNotImplementedError:
-        if "interface" in given:
-            raise
-        config = {**hub_config(), **given}
+    except can.CanInterfaceNotImplementedError as exc:
+        if "interface" in given or 'Unknown interface type "None"' not in str(exc):
+            raise BusConfigError(f"bus configuration: {exc}") from None  # named, but unknown
+        config = {**hub_config(), **given}  # nothing configured anywhere: the embedded hub
     if config.get("interface") == "socketcand":
         config.setdefault("host", DEFAULT_HOST)
         config.setdefault("port", hub_port())

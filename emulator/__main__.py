@@ -116,9 +116,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ScenarioError, EngineFileError, UsageError, PlantInputError, FaultError, BusConfigError) as exc:
         _stderr(f"error: {exc}")
         return 2
-    except can.CanInterfaceNotImplementedError as exc:
-        _stderr(f"error: bus configuration: {exc}")
-        return 2
 
     try:
         bus = ResilientBus(config)

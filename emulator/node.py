@@ -221,15 +221,18 @@ class EngineNode:
     def _wait_until(self, t_sim: float) -> None:
         if self.mode is SimMode.LOCKSTEP:
             return  # lockstep reads the bus at each latch (the only place a received frame matters)
-        deadline = self._wall_deadline(t_sim)
-        while not self.stop.is_set():
-            remaining = deadline - self.clock()
+        self._receive_until(self._wall_deadline(t_sim))
+        self._drain()
+
+    def _receive_until(self, deadline_wall: float, done: Callable[[], bool] = lambda: False) -> None:
+        """Handle received frames until the wall-clock deadline, ``done()`` or a stop request."""
+        while not done() and not self.stop.is_set():
+            remaining = deadline_wall - self.clock()
             if remaining <= 0:
                 break
             msg = self.bus.recv(min(remaining, 0.05))
             if msg is not None:
                 self._on_frame(msg)
-        self._drain()
 
     def _drain(self) -> None:
         while (msg := self.bus.recv(0.0)) is not None:
@@ -390,14 +393,7 @@ class EngineNode:
     def _wait_for_command(self, cylinder: int, cycle: int) -> None:
         self._flush()
         start = self.clock()
-        deadline = start + self.ecu.lockstep_wait_s
-        while not self.intake.has(cylinder, cycle) and not self.stop.is_set():
-            remaining = deadline - self.clock()
-            if remaining <= 0:
-                break
-            msg = self.bus.recv(min(remaining, 0.05))
-            if msg is not None:
-                self._on_frame(msg)
+        self._receive_until(start + self.ecu.lockstep_wait_s, lambda: self.intake.has(cylinder, cycle))
         self.stats.lockstep_wait_s += self.clock() - start
 
     def _report(self, slot: int, cylinder: int, cycle: int) -> None:

@@ -87,3 +87,24 @@ def test_malformed_send_commands_are_answered_with_an_error_and_not_forwarded(hu
         msg = listener.recv(2.0)
         assert msg is not None and bytes(msg.data) == b"\xab"
         assert listener.recv(0.2) is None
+
+
+def test_an_unknown_interface_in_the_environment_is_a_configuration_error(monkeypatch) -> None:
+    from dbc.transport import BusConfigError, resolve_config
+
+    monkeypatch.setenv("CAN_INTERFACE", "nosuch")
+    with pytest.raises(BusConfigError, match='bus configuration: Unknown interface type "nosuch"'):
+        resolve_config(None)
+
+
+def test_with_nothing_configured_the_nodes_join_the_embedded_hub(monkeypatch, tmp_path) -> None:
+    from dbc.transport import resolve_config
+
+    for name in ("CAN_INTERFACE", "CAN_CHANNEL", "CAN_BITRATE", "CAN_CONFIG", "HIL_HUB_PORT"):
+        monkeypatch.delenv(name, raising=False)
+    monkeypatch.setenv("HOME", str(tmp_path))  # no ~/.canrc
+    monkeypatch.chdir(tmp_path)
+    config = resolve_config(None)
+    assert (config["interface"], config["channel"], config["host"], config["port"]) == (
+        "socketcand", "hil0", "127.0.0.1", 29536,
+    )  # fmt: skip

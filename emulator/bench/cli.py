@@ -14,8 +14,6 @@ import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-import can
-
 from dbc.transport import BusConfigError, TransportError, add_bus_arguments, open_bus, resolve_config
 
 from ..config import EngineFileError, load_engine_file
@@ -32,10 +30,7 @@ class UsageError(Exception):
 def _user_bus(args: argparse.Namespace) -> dict | None:
     """The bus the user configured (CLI, environment, ~/.canrc), or None for the bench's default."""
     given = any(getattr(args, key, None) is not None for key in ("interface", "channel", "bitrate"))
-    try:
-        config = resolve_config(args)
-    except can.CanInterfaceNotImplementedError as exc:
-        raise UsageError(f"bus configuration: {exc}") from None
+    config = resolve_config(args)
     if not given and config.get("interface") == "socketcand" and config.get("channel") == "hil0":
         return None  # nothing configured anywhere: vcan0 if present, else an embedded hub
     try:
