@@ -124,8 +124,9 @@ class StateSeries:
 
 @dataclass
 class TruthSeries:
-    """SIM_TRUTH page 1 of one cylinder: ``time_s`` (s), ``cycle`` (of the preceding COMBUSTION of the
-    cylinder, -1 if none), true ``x1``, ``x2`` and ``ca50`` (CAD aTDC, before analyser noise)."""
+    """SIM_TRUTH page 1 of one cylinder's fired events: ``time_s`` (s), ``cycle`` (of the preceding
+    COMBUSTION of the cylinder, -1 if none), true ``x1``, ``x2`` and ``ca50`` (CAD aTDC, before analyser
+    noise)."""
 
     time_s: np.ndarray
     cycle: np.ndarray
@@ -242,6 +243,7 @@ def load_run(
     states: dict[int, dict[str, list[float]]] = {}
     truth: dict[int, dict[str, list[float]]] = {}
     cmds: dict[int, dict[str, list[float]]] = {}
+    no_truth_ca50 = codec.maximum("SIM_TRUTH", "CA50")
     unwrap_comb = _Unwrapper(codec.modulo("COMBUSTION", "Cycle"))
     unwrap_cmd = _Unwrapper(codec.modulo("SOI_CMD", "Cycle"))
 
@@ -305,8 +307,8 @@ def load_run(
             row["x1"].append(float(sig["X1Hat"]))
             row["x2"].append(float(sig["X2Hat"]))
             row["fa"].append(int(sig["Faults"]))
-        elif name == "SIM_TRUTH" and int(sig["Page"]) == 1:
-            cyl = int(sig["Cylinder"])
+        elif name == "SIM_TRUTH" and int(sig["Page"]) == 1 and float(sig["CA50"]) < no_truth_ca50:
+            cyl = int(sig["Cylinder"])  # (an unfired event carries the no-value CA50: no states)
             row = truth.setdefault(cyl, {k: [] for k in ("t", "cy", "x1", "x2", "ca")})
             row["t"].append(t)
             row["cy"].append(last_cycle.get(cyl, -1))

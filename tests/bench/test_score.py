@@ -415,3 +415,13 @@ def test_plots_skipped_without_data(tmp_path: Path) -> None:
         "pim.png",
         "soi_cyl1.png",
     ]
+
+
+def test_truth_of_unfired_events_is_not_plotted_as_states(tmp_path: Path) -> None:
+    log = build_run(n_cycles=6, change_cycle=5)
+    for n in (1, 2, 3):
+        t = _event_time(n, 0, 1000.0)
+        ca50 = 455.35 if n == 1 else 8.0  # cycle 1 is unfuelled: the no-value CA50, states 0
+        log.add("SIM_TRUTH", t + 0.0002, Page=1, Cylinder=1, X1=0.0 if n == 1 else 0.002, X2=0.0, CA50=ca50)
+    run = load_run(log.write(tmp_path / "run.blf"))
+    assert run.truth[1].x1.tolist() == [0.002, 0.002]
