@@ -52,6 +52,7 @@ from .scenario import Scenario
 
 N_CYL = 6
 TX_BATCH = 64  #: lockstep: frames queued before a flush (a wait for a command always flushes first)
+SILENT_WAIT_S = 0.05  #: lockstep: the wait for a command while the controller counts as silent, s
 
 
 class SimMode(enum.IntEnum):
@@ -135,6 +136,7 @@ class EngineNode:
         self._cycle = 0
         self._targets: dict[str, float] = {}
         self._txq: list[tuple[str, can.Message, tuple[int, int] | None]] = []
+        self._controller_silent = False
         self._run_state = 0
         periods = {name: codec.spec(name).cycle_time_s for name in CYCLIC_MESSAGES}
         for name, period in periods.items():
@@ -391,9 +393,18 @@ class EngineNode:
         self._next_cycle[cylinder] = cycle + 1
 
     def _wait_for_command(self, cylinder: int, cycle: int) -> None:
+        """Lockstep: wait for this injection's command. Once a full wait has run out, the controller
+        counts as silent and later waits are short (:data:`SILENT_WAIT_S`) until a command is
+        accepted again, so a dead controller costs one ``lockstep_wait_s``, not one per cylinder."""
         self._flush()
         start = self.clock()
-        self._receive_until(start + self.ecu.lockstep_wait_s, lambda: self.intake.has(cylinder, cycle))
+        wait_s = (
+            min(self.ecu.lockstep_wait_s, SILENT_WAIT_S)
+            if self._controller_silent
+            else self.ecu.lockstep_wait_s
+        )
+        self._receive_until(start + wait_s, lambda: self.intake.has(cylinder, cycle))
+        self._controller_silent = not self.intake.has(cylinder, cycle)
         self.stats.lockstep_wait_s += self.clock() - start
 
     def _report(self, slot: int, cylinder: int, cycle: int) -> None:
@@ -430,6 +441,7 @@ class EngineNode:
     def _receive(self, name: str, msg: can.Message, wall: float) -> None:
         self.stats.received[name] += 1
         if name == "SOI_CMD" and self.intake.offer(msg, self._next_cycle) is None:
+            self._controller_silent = False
             command = self.intake.last_accepted
             assert command is not None
             sent = self._report_sent_wall.pop((command.cylinder, command.cycle - 1), None)

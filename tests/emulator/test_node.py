@@ -187,3 +187,20 @@ def test_engine_status_reports_the_simulation_mode_and_running_state(make_scenar
     status = [s for _, s in run.decoded("ENGINE_STATUS")]
     assert all(int(s["SimMode"]) == int(SimMode.LOCKSTEP) for s in status)
     assert int(status[-1]["RunState"]) == 1
+
+
+def test_in_lockstep_a_controller_that_goes_silent_costs_one_full_wait_not_one_per_cylinder(
+    run_engine, Commander, make_scenario
+) -> None:
+    from dbc import Codec
+    from emulator.node import SILENT_WAIT_S
+
+    codec = Codec()
+    commander = Commander(codec, lambda cylinder, cycle: -5.0 if cycle <= 5 else None)
+    run = run_engine(scenario=make_scenario(2.0), responder=commander)
+    full = run.node.ecu.lockstep_wait_s
+    misses_to_base_map = 6 * run.node.ecu.cmd_timeout_cycles
+    assert run.summary["base_map_cylinders"] == [1, 2, 3, 4, 5, 6]
+    assert run.summary["lockstep_wait_s"] == pytest.approx(
+        full + (misses_to_base_map - 1) * SILENT_WAIT_S, rel=0.05
+    )
