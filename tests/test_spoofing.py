@@ -21,6 +21,7 @@ import yaml
 
 from dbc import Codec
 from dbc.e2e import counter_of, profile2_crc, protect
+from emulator.bench.run import bus_args
 from emulator.config import load_engine_file
 from emulator.frames import BASE_MAP_TIMEOUT, COMMANDED, HELD_LAST_VALID
 from tests.helpers import spawn, wait_for_line
@@ -29,18 +30,6 @@ REPO = Path(__file__).resolve().parents[1]
 SCENARIO = str(REPO / "scenarios" / "case1.yaml")
 SPOOF_SOI = 4.75  #: inside the engine's window (-20, 5), outside the controller's (-12, 2)
 WRONG_SA = 0x33
-
-
-def _bus_args(hub_config: dict) -> list[str]:
-    return [
-        "-i",
-        "socketcand",
-        "-c",
-        hub_config["channel"],
-        "--bus-kwargs",
-        f"host={hub_config['host']}",
-        f"port={hub_config['port']}",
-    ]
 
 
 def _drain_stderr(proc: subprocess.Popen) -> threading.Thread:
@@ -154,7 +143,7 @@ def test_spoofed_soi_commands_are_never_applied_and_are_counted_by_reason(
     hub_config: dict, tmp_path: Path
 ) -> None:
     log, summary = tmp_path / "engine.log", tmp_path / "engine.json"
-    controller = spawn("controller", _bus_args(hub_config))
+    controller = spawn("controller", bus_args(hub_config))
     try:
         wait_for_line(controller, "controller: law", drain=True)
         _drain_stderr(controller)
@@ -174,7 +163,7 @@ def test_spoofed_soi_commands_are_never_applied_and_are_counted_by_reason(
                 "--summary",
                 str(summary),
             ]
-            + _bus_args(hub_config),
+            + bus_args(hub_config),
         )
         _, err = emulator.communicate(timeout=90)
         assert emulator.returncode == 0, err
@@ -227,7 +216,7 @@ def test_controller_killed_engine_falls_back_within_its_timeout_and_the_lockstep
     log, summary = tmp_path / "engine.log", tmp_path / "engine.json"
     engine_file = _engine_file(tmp_path, 0.05)
     _, ecu = load_engine_file(engine_file)
-    controller = spawn("controller", _bus_args(hub_config))
+    controller = spawn("controller", bus_args(hub_config))
     try:
         wait_for_line(controller, "controller: law", drain=True)
         _drain_stderr(controller)
@@ -248,7 +237,7 @@ def test_controller_killed_engine_falls_back_within_its_timeout_and_the_lockstep
                 "--summary",
                 str(summary),
             ]
-            + _bus_args(hub_config),
+            + bus_args(hub_config),
         )
         wait_for_line(emulator, "emulator: t =    2.0", drain=True)
         controller.kill()  # SIGKILL: no goodbye on the bus
@@ -279,13 +268,13 @@ def test_emulator_killed_controller_reports_the_silent_engine_and_stops_commandi
     hub_config: dict, tmp_path: Path
 ) -> None:
     log, summary = tmp_path / "controller.log", tmp_path / "controller.json"
-    controller = spawn("controller", ["--log", str(log), "--summary", str(summary)] + _bus_args(hub_config))
+    controller = spawn("controller", ["--log", str(log), "--summary", str(summary)] + bus_args(hub_config))
     try:
         wait_for_line(controller, "controller: law", drain=True)
         _drain_stderr(controller)
         emulator = spawn(
             "emulator",
-            ["--scenario", SCENARIO, "--mode", "realtime", "--duration", "30"] + _bus_args(hub_config),
+            ["--scenario", SCENARIO, "--mode", "realtime", "--duration", "30"] + bus_args(hub_config),
         )
         _drain_stderr(emulator)
         time.sleep(3.0)

@@ -13,17 +13,11 @@ import pytest
 
 import emulator.__main__ as emulator_cli
 from dbc import Codec
+from emulator.bench.run import bus_args
 from tests.helpers import spawn, wait_for_line
 
 REPO = Path(__file__).resolve().parents[2]
 SCENARIO = str(REPO / "scenarios" / "case1.yaml")
-
-
-def _bus_args(hub_config: dict) -> list[str]:
-    return [
-        "-i", "socketcand", "-c", hub_config["channel"],
-        "--bus-kwargs", f"host={hub_config['host']}", f"port={hub_config['port']}",
-    ]  # fmt: skip
 
 
 def test_time_scale_with_lockstep_is_a_usage_error_exit_2(capsys, monkeypatch) -> None:
@@ -52,7 +46,7 @@ def test_sigint_during_a_realtime_run_stops_cleanly_flushes_the_log_and_prints_t
 ) -> None:
     log = tmp_path / f"run{extension}"
     proc = spawn(
-        "emulator", ["--scenario", SCENARIO, "--mode", "realtime", "--log", str(log)] + _bus_args(hub_config)
+        "emulator", ["--scenario", SCENARIO, "--mode", "realtime", "--log", str(log)] + bus_args(hub_config)
     )
     try:
         wait_for_line(proc, "emulator: case1")
@@ -75,7 +69,7 @@ def test_sigint_during_a_realtime_run_stops_cleanly_flushes_the_log_and_prints_t
 
 def _lockstep_run(hub_config: dict, tmp_path: Path, tag: str) -> list[tuple[int, int, float, float]]:
     log = tmp_path / f"{tag}.asc"
-    controller = spawn("controller", _bus_args(hub_config))
+    controller = spawn("controller", bus_args(hub_config))
     try:
         wait_for_line(controller, "controller: law")
         emulator = spawn(
@@ -92,7 +86,7 @@ def _lockstep_run(hub_config: dict, tmp_path: Path, tag: str) -> list[tuple[int,
                 "--log",
                 str(log),
             ]
-            + _bus_args(hub_config),
+            + bus_args(hub_config),
         )
         _, err = emulator.communicate(timeout=60)
         assert emulator.returncode == 0, err
