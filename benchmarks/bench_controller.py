@@ -13,11 +13,11 @@ import time
 
 import can
 
+from common.stats import percentiles_ms
 from controller.model import load_model
 from controller.node import FIRING_ORDER, ControllerNode
 from controller.supervisor import ControllerConfig, LawName
 from dbc import Codec
-from dbc.stats import percentiles_ms
 
 SPEED_RPM = 1200.0
 

@@ -19,7 +19,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from dbc.hub import Hub
+from transport.hub import Hub
 
 REPO = Path(__file__).resolve().parents[1]
 

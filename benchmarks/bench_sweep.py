@@ -17,7 +17,7 @@ import os
 import tempfile
 import time
 
-from emulator.bench import sweep as S
+from bench.calibration import sweep as S
 
 
 def bench(points: int, workers: int | None, duration_s: float) -> None:

@@ -28,7 +28,7 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
-from dbc.yamlfile import read_yaml
+from common.yamlfile import read_yaml
 
 __all__ = [
     "CYLINDERS",

@@ -29,9 +29,9 @@ from typing import Any
 
 import can
 
+from common.stats import percentiles_ms
 from dbc import Codec, CodecError, E2EReceiver
 from dbc.codec import unwrap_counter
-from dbc.stats import percentiles_ms
 
 from .laws import Ca50Feedback, Measurements
 from .model import ControlModel
@@ -75,7 +75,7 @@ class ControllerStats:
 class ControllerNode:
     """Crank-synchronous controller on a bus (see module docstring).
 
-    :param bus: any object with python-can's ``send``/``recv`` (e.g. :class:`dbc.transport.ResilientBus`).
+    :param bus: any object with python-can's ``send``/``recv`` (e.g. :class:`transport.ResilientBus`).
     :param listener: optional log writer that sees every frame received and sent.
     """
 

@@ -34,6 +34,7 @@ from enum import IntEnum, IntFlag, StrEnum
 from pathlib import Path
 from typing import Any
 
+from common.yamlfile import read_yaml
 from controller.laws import (
     AdaptiveLaw,
     Ca50Feedback,
@@ -46,7 +47,6 @@ from controller.laws import (
     SoiLimits,
 )
 from controller.model import CYLINDERS, ControlModel
-from dbc.yamlfile import read_yaml
 
 __all__ = [
     "Ca50Input",

@@ -14,7 +14,7 @@ from pathlib import Path
 import can
 
 from dbc import Codec
-from dbc.transport import (
+from transport import (
     BusConfigError,
     ResilientBus,
     TransportError,

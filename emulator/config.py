@@ -9,7 +9,7 @@ from __future__ import annotations
 from importlib import resources
 from pathlib import Path
 
-from dbc.yamlfile import parse_yaml, read_yaml
+from common.yamlfile import parse_yaml, read_yaml
 
 from .ecu import EcuConfig, EcuConfigError, parse_ecu_config
 from .plant import EngineConfig

@@ -29,9 +29,9 @@ from typing import Any
 
 import can
 
+from common.stats import percentiles_ms
 from dbc import Codec
-from dbc.stats import percentiles_ms
-from dbc.transport import ResilientBus
+from transport import ResilientBus
 
 from . import crank
 from .ecu import EcuConfig

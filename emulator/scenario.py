@@ -23,8 +23,8 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from common.yamlfile import read_yaml
 from dbc import Codec
-from dbc.yamlfile import read_yaml
 
 from .faults import Fault, FaultError, parse_fault
 

@@ -8,7 +8,7 @@ from collections.abc import Iterator
 import pytest
 
 from dbc import Codec
-from dbc.hub import Hub
+from transport.hub import Hub
 
 logging.getLogger("can.interfaces.socketcand").setLevel(logging.ERROR)
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import can
 import pytest
 
-from dbc.hub import Hub
-from dbc.transport import TransportError, open_bus
+from transport import TransportError, open_bus
+from transport.hub import Hub
 
 
 def test_frame_from_one_client_reaches_every_other_client(hub_config: dict) -> None:
@@ -90,7 +90,7 @@ def test_malformed_send_commands_are_answered_with_an_error_and_not_forwarded(hu
 
 
 def test_an_unknown_interface_in_the_environment_is_a_configuration_error(monkeypatch) -> None:
-    from dbc.transport import BusConfigError, resolve_config
+    from transport import BusConfigError, resolve_config
 
     monkeypatch.setenv("CAN_INTERFACE", "nosuch")
     with pytest.raises(BusConfigError, match='bus configuration: Unknown interface type "nosuch"'):
@@ -98,7 +98,7 @@ def test_an_unknown_interface_in_the_environment_is_a_configuration_error(monkey
 
 
 def test_with_nothing_configured_the_nodes_join_the_embedded_hub(monkeypatch, tmp_path) -> None:
-    from dbc.transport import resolve_config
+    from transport import resolve_config
 
     for name in ("CAN_INTERFACE", "CAN_CHANNEL", "CAN_BITRATE", "CAN_CONFIG", "HIL_HUB_PORT"):
         monkeypatch.delenv(name, raising=False)

@@ -19,9 +19,9 @@ from pathlib import Path
 import can
 import yaml
 
+from bench.run import bus_args
 from dbc import Codec
 from dbc.e2e import counter_of, profile2_crc, protect
-from emulator.bench.run import bus_args
 from emulator.config import load_engine_file
 from emulator.frames import BASE_MAP_TIMEOUT, COMMANDED, HELD_LAST_VALID
 from tests.helpers import spawn, wait_for_line

@@ -1,13 +1,13 @@
 # Control-oriented CA50 model (Sui, Hall & Kapadia Eqs. 1, 3, 4, 13), calibrated on the emulator.
 # Schema: see controller/models/paper.yaml. Generated file: do not edit, regenerate with
-#   python -m controller.calibrate /tmp/sweep-default --out controller/models/default.yaml --holdout 0.2 --seed 0
+#   python -m bench.calibration.fit /tmp/sweep-default --out controller/models/default.yaml --holdout 0.2 --seed 0
 # sweep: 288 operating points x 6 cylinders, sweep seed 0, 12.0 s per point averaged over the last 2.0 s;
 # fit on 230 points, 58 held out (split seed 0).
 # Eq. 3 fitted to the true T_IVC, Eq. 4 to the true P_IVC (per cylinder), Eq. 13 (shared) by
 # Levenberg-Marquardt to the measured CA50 and SOC (SOC residual weight 0.2), kc bounded to 1.2..1.4;
 # EGR from Eq. 1 (ambient O2 mass fraction 0.2314), X_d = EGR + X_r with X_r = 0.0642.
-# Units: pressure bar, EGR fraction (why: see the docstring of controller/calibrate.py).
-description: "Calibrated on an emulator sweep (288 points) by controller.calibrate"
+# Units: pressure bar, EGR fraction (why: see the docstring of bench/calibration/fit.py).
+description: "Calibrated on an emulator sweep (288 points) by bench.calibration.fit"
 units:
   pressure: bar
   speed: rpm

@@ -8,7 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from emulator.bench.cli import main
+from bench.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
 CASE2 = str(ROOT / "scenarios" / "case2.yaml")
@@ -23,7 +23,7 @@ def _closed_port() -> int:
 def test_hil_run_over_the_embedded_hub_records_scores_and_plots(tmp_path: Path) -> None:
     out = tmp_path / "run"
     proc = subprocess.run(
-        [sys.executable, "-m", "emulator.bench.cli", "run", CASE2, "--law", "feedforward", "--duration", "2",
+        [sys.executable, "-m", "bench.cli", "run", CASE2, "--law", "feedforward", "--duration", "2",
          "--out", str(out)],
         capture_output=True, text=True, timeout=300, cwd=ROOT,
     )  # fmt: skip
@@ -47,7 +47,7 @@ def test_a_missing_scenario_is_a_one_line_error_with_exit_code_2(tmp_path: Path,
 
 def test_an_unknown_law_is_a_usage_error_with_exit_code_2(tmp_path: Path) -> None:
     proc = subprocess.run(
-        [sys.executable, "-m", "emulator.bench.cli", "run", CASE2, "--law", "bogus", "--out", str(tmp_path)],
+        [sys.executable, "-m", "bench.cli", "run", CASE2, "--law", "bogus", "--out", str(tmp_path)],
         capture_output=True, text=True, timeout=60,
     )  # fmt: skip
     assert proc.returncode == 2

@@ -5,8 +5,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from emulator.bench.paper_figures import PAPER_CASES, TABLE12_ERR_STD, case_key, law_key, paper_phase
-from emulator.bench.report import paper_report, targets_met, write_paper
+from bench.paper_figures import PAPER_CASES, TABLE12_ERR_STD, case_key, law_key, paper_phase
+from bench.report import paper_report, targets_met, write_paper
 
 
 def _doc(scenario: str, law: str, phases: list[tuple[int | None, float | None, float | None, float]]) -> dict:

@@ -10,9 +10,9 @@ import can
 import numpy as np
 import pytest
 
+from bench.plots import plot_run
+from bench.score import load_run, overshoot_of, score, settle_index, write_metrics
 from dbc import Codec
-from emulator.bench.plots import plot_run
-from emulator.bench.score import load_run, overshoot_of, score, settle_index, write_metrics
 
 FIRING_ORDER = (1, 5, 3, 6, 2, 4)
 CYCLE_S = 0.1  # 1200 rpm, four-stroke

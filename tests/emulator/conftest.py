@@ -1,7 +1,7 @@
 """Emulator test helpers: a fake clock, an in-memory bus and a scripted SOI commander.
 
 The fake bus has the surface :class:`emulator.node.EngineNode` uses of
-:class:`dbc.transport.ResilientBus` (``send``, ``recv`` and the fault counters). ``recv`` with an
+:class:`transport.ResilientBus` (``send``, ``recv`` and the fault counters). ``recv`` with an
 empty inbox advances the fake clock by its timeout, so realtime waits and lockstep command waits
 cost no wall time.
 """

@@ -12,8 +12,8 @@ import can
 import pytest
 
 import emulator.__main__ as emulator_cli
+from bench.run import bus_args
 from dbc import Codec
-from emulator.bench.run import bus_args
 from tests.helpers import spawn, wait_for_line
 
 REPO = Path(__file__).resolve().parents[2]

@@ -79,7 +79,7 @@ def test_cangen_flood_during_a_lockstep_run(tmp_path: Path) -> None:
             [
                 sys.executable,
                 "-m",
-                "emulator.bench.cli",
+                "bench.cli",
                 "run",
                 "scenarios/case2.yaml",
                 "--law",
@@ -128,7 +128,7 @@ def test_cangen_flood_during_a_lockstep_run(tmp_path: Path) -> None:
     metrics = json.loads((out / "metrics.json").read_text())
     assert {r["cylinder"] for r in metrics["rows"]} == set(range(1, 7))
     # the run still scores within the feedforward law's targets (settle <= 10 cycles, |SS| <= 1.3 CAD)
-    from emulator.bench.report import targets_met
+    from bench.report import targets_met
 
     assert targets_met(metrics) == {"settle": True, "ss_error": True}, metrics["rows"]
 

@@ -18,7 +18,7 @@ FIRING = (1, 5, 3, 6, 2, 4)
 def test_hil_run_over_vcan0_records_scores_and_plots(tmp_path: Path) -> None:
     out = tmp_path / "run"
     proc = subprocess.run(
-        [sys.executable, "-m", "emulator.bench.cli", "run", str(ROOT / "scenarios" / "case2.yaml"),
+        [sys.executable, "-m", "bench.cli", "run", str(ROOT / "scenarios" / "case2.yaml"),
          "--law", "feedforward", "--duration", "2", "--out", str(out),
          "--interface", "socketcan", "--channel", "vcan0"],
         capture_output=True, text=True, timeout=600,
@@ -97,7 +97,7 @@ def test_two_lockstep_runs_on_vcan0_with_the_same_seed_give_identical_combustion
     for run in ("a", "b"):
         out = tmp_path / run
         proc = subprocess.run(
-            [sys.executable, "-m", "emulator.bench.cli", "run", str(ROOT / "scenarios" / "case1.yaml"),
+            [sys.executable, "-m", "bench.cli", "run", str(ROOT / "scenarios" / "case1.yaml"),
              "--law", "adaptive", "--duration", "1.5", "--seed", "3", "--out", str(out),
              "--interface", "socketcan", "--channel", "vcan0"],
             capture_output=True, text=True, timeout=600,

@@ -1,4 +1,4 @@
-"""Tests of controller.calibrate: recovery of known coefficients from a synthetic table, CLI errors."""
+"""Tests of bench.calibration.fit: recovery of known coefficients from a synthetic table, CLI errors."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from controller import calibrate as CAL
+from bench.calibration import fit as CAL
 from controller import model as M
 
 # Known coefficients (bar, EGR fraction) of the same magnitudes as a fit to the emulator.
@@ -103,7 +103,7 @@ def test_outputs_written_and_schema(synthetic: tuple[Path, dict]) -> None:
     assert (d / "parity_soc.png").stat().st_size > 1000
     assert (d / "parity_ca50.png").stat().st_size > 1000
     text = (d / "model.yaml").read_text()
-    assert "python -m controller.calibrate" in text and "20" + "26" not in text.split("description")[0]
+    assert "python -m bench.calibration.fit" in text and "20" + "26" not in text.split("description")[0]
 
 
 def test_same_table_same_model_bytes(synthetic: tuple[Path, dict], tmp_path: Path) -> None:

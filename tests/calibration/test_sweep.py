@@ -1,4 +1,4 @@
-"""Tests of emulator.bench.sweep: design, one tiny end-to-end sweep through the node, resume, determinism."""
+"""bench.calibration.sweep: design, one tiny end-to-end sweep through the node, resume, determinism."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from emulator.bench import sweep as S
+from bench.calibration import sweep as S
 
 TINY = dict(duration_s=1.0, window_s=0.5, workers=1)
 

@@ -9,7 +9,7 @@ Protocol subset (socketcand rawmode): server ``< hi >``; client ``< open CH >`` 
 client ``< rawmode >`` -> ``< ok >``; client ``< send ID DLC B0 .. Bn >``; server to the others
 ``< frame ID SECS.USECS HEXDATA >``. The hub binds to 127.0.0.1 only.
 
-Run it on its own with ``can-hub`` (or ``python -m dbc.hub``), or embed it with :class:`Hub`.
+Run it on its own with ``can-hub`` (or ``python -m transport.hub``), or embed it with :class:`Hub`.
 """
 
 from __future__ import annotations

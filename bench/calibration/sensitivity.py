@@ -5,7 +5,7 @@ EGR +-5 percentage points, phi +-0.05, X_r +-0.03 around the model's mean residu
 evaluated with the controller's own model code, and the error against the measured CA50 is summarised
 by its standard deviation and largest magnitude (CAD), over all points and cylinders of the sweep.
 
-``python -m controller.studies SWEEP_DIR [--model MODEL.yaml] --out table11.json``
+``python -m bench.calibration.sensitivity SWEEP_DIR [--model MODEL.yaml] --out table11.json``
 """
 
 from __future__ import annotations
@@ -20,8 +20,9 @@ from typing import Any
 
 import numpy as np
 
-from . import model as M
-from .calibrate import CalibrationError, SweepTable, predict, read_sweep
+from controller import model as M
+
+from .fit import CalibrationError, SweepTable, predict, read_sweep
 
 #: (error source, label, input, offset) as in the paper's Table 11; EGR as a fraction.
 TABLE11_ERRORS: tuple[tuple[str, str, str | None, float], ...] = (
@@ -66,7 +67,9 @@ def error_response(table: SweepTable, model: M.ControlModel) -> list[dict[str, A
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m controller.studies", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="python -m bench.calibration.sensitivity", description=__doc__.splitlines()[0]
+    )
     parser.add_argument("sweep_dir", help="directory with sweep.csv (from `hil sweep`)")
     parser.add_argument("--model", help="model YAML (default: the controller's default model)")
     parser.add_argument("--out", required=True, help="JSON file to write")

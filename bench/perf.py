@@ -27,8 +27,8 @@ from typing import Any, TextIO
 
 import yaml
 
-from dbc.hub import Hub
-from dbc.transport import hub_config, vcan_available
+from transport import hub_config, vcan_available
+from transport.hub import Hub
 
 from .run import run_scenario
 

@@ -20,8 +20,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TextIO
 
-from dbc.hub import Hub
-from dbc.transport import describe, hub_config, vcan_available
+from transport import describe, hub_config, vcan_available
+from transport.hub import Hub
 
 from .plots import plot_run
 from .score import load_run, score, write_metrics

@@ -5,7 +5,7 @@
   start-up transient included, as in the paper.
 - Table 11: the calibrated model's CA50 prediction error with one sensor error at a time, over a
   calibration sweep (``--sweep DIR``; a fresh 288-point sweep is run when none is given). It is
-  computed by ``python -m controller.studies`` (the controller's model; the bench only starts it).
+  computed by ``python -m bench.calibration.sensitivity`` (the controller's model; the bench only starts it).
 """
 
 from __future__ import annotations
@@ -60,12 +60,12 @@ def table12(out: Path, *, bus: dict[str, Any] | None, progress: TextIO | None) -
 
 def table11(out: Path, sweep_dir: Path | None, progress: TextIO | None) -> list[dict[str, Any]]:
     if sweep_dir is None:
-        from .sweep import run_sweep
+        from .calibration.sweep import run_sweep
 
         sweep_dir = run_sweep(288, out / "sweep", seed=0).parent
     target = out / "table11.json"
     subprocess.run(
-        [sys.executable, "-m", "controller.studies", str(sweep_dir), "--out", str(target)],
+        [sys.executable, "-m", "bench.calibration.sensitivity", str(sweep_dir), "--out", str(target)],
         check=True, stdout=subprocess.DEVNULL,
     )  # fmt: skip
     ours = json.loads(target.read_text(encoding="utf-8"))["rows"]

@@ -144,7 +144,7 @@ def _table12(docs: Iterable[dict[str, Any]]) -> list[str]:
 
 
 def paper_report(docs: list[dict[str, Any]]) -> str:
-    """Markdown report comparing metrics documents (of :func:`emulator.bench.score.score`) with the paper."""
+    """Markdown report comparing metrics documents (of :func:`bench.score.score`) with the paper."""
     groups: dict[str, list[dict[str, Any]]] = {}
     for doc in docs:
         scenario = str(doc.get("scenario", ""))

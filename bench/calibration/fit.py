@@ -2,10 +2,10 @@
 
 Usage::
 
-    python -m controller.calibrate DIR --out MODEL.yaml [--holdout 0.2] [--seed 0]
+    python -m bench.calibration.fit DIR --out MODEL.yaml [--holdout 0.2] [--seed 0]
 
 ``DIR/sweep.csv`` is the table written by ``hil sweep`` (columns and units documented in
-``emulator/bench/sweep.py``); a table with the same columns from a real engine's logs works as well.
+``bench/calibration/sweep.py``); a table with the same columns from a real engine's logs works as well.
 This module reads only that table: it imports nothing from ``emulator``.
 
 Procedure
@@ -64,7 +64,7 @@ from typing import Any
 
 import numpy as np
 
-from . import model as M
+from controller import model as M
 
 __all__ = [
     "REQUIRED_COLUMNS",
@@ -627,7 +627,7 @@ def calibrate(
         two mean squared errors and keeps the KIM term a usable SOC model (paper Table 6, Fig. 4).
     command : str, optional
         Command line recorded in the model file's header (default: the equivalent
-        ``python -m controller.calibrate`` command).
+        ``python -m bench.calibration.fit`` command).
 
     Returns
     -------
@@ -693,7 +693,7 @@ def calibrate(
     n_points = np.unique(table.point).size
     n_hold = np.unique(table.point[hold]).size
     cmd = command or (
-        f"python -m controller.calibrate {sweep_dir} --out {out_model} --holdout {holdout:g} --seed {seed}"
+        f"python -m bench.calibration.fit {sweep_dir} --out {out_model} --holdout {holdout:g} --seed {seed}"
         + (f" --soc-weight {soc_weight:g}" if soc_weight != SOC_WEIGHT else "")
     )
     header = [
@@ -706,9 +706,9 @@ def calibrate(
         f"Levenberg-Marquardt to the measured CA50 and SOC (SOC residual weight {soc_weight:g}), "
         f"kc bounded to {KC_RANGE[0]:g}..{KC_RANGE[1]:g};",
         f"EGR from Eq. 1 (ambient O2 mass fraction {X_O2_AMB}), X_d = EGR + X_r with X_r = {M.X_R_MEAN}.",
-        "Units: pressure bar, EGR fraction (why: see the docstring of controller/calibrate.py).",
+        "Units: pressure bar, EGR fraction (why: see the docstring of bench/calibration/fit.py).",
     ]
-    description = f"Calibrated on an emulator sweep ({n_points} points) by controller.calibrate"
+    description = f"Calibrated on an emulator sweep ({n_points} points) by bench.calibration.fit"
     out_model.parent.mkdir(parents=True, exist_ok=True)
     out_model.write_text(_model_yaml(cyl, comb, header, description), encoding="utf-8")
     model = M.load_model(out_model)
@@ -766,14 +766,14 @@ class _Parser(argparse.ArgumentParser):
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m controller.calibrate DIR --out MODEL.yaml [--holdout 0.2] [--seed 0]``.
+    """``python -m bench.calibration.fit DIR --out MODEL.yaml [--holdout 0.2] [--seed 0]``.
 
     Returns
     -------
     int
         0 on success, 2 on a bad directory, table or argument (one-line message on stderr).
     """
-    p = _Parser(prog="python -m controller.calibrate", description="Calibrate the CA50 model from a sweep.")
+    p = _Parser(prog="python -m bench.calibration.fit", description="Calibrate the CA50 model from a sweep.")
     p.add_argument("sweep_dir", help="directory with sweep.csv (from `hil sweep`)")
     p.add_argument("--out", required=True, help="model YAML to write")
     p.add_argument("--holdout", type=float, default=0.2, help="fraction of points held out (default 0.2)")
@@ -786,7 +786,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     args = p.parse_args(argv)
     command = (
-        f"python -m controller.calibrate {args.sweep_dir} --out {args.out} "
+        f"python -m bench.calibration.fit {args.sweep_dir} --out {args.out} "
         f"--holdout {args.holdout:g} --seed {args.seed}"
         + (f" --soc-weight {args.soc_weight:g}" if args.soc_weight != SOC_WEIGHT else "")
     )

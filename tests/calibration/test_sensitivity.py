@@ -6,9 +6,9 @@ from pathlib import Path
 
 import pytest
 
-from controller import calibrate as CAL
-from controller.studies import TABLE11_ERRORS, error_response, main
-from tests.controller.test_calibrate import TRUE, _write_synthetic
+from bench.calibration import fit as CAL
+from bench.calibration.sensitivity import TABLE11_ERRORS, error_response, main
+from tests.calibration.test_fit import TRUE, _write_synthetic
 
 
 @pytest.fixture(scope="module")

@@ -14,10 +14,10 @@ import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from dbc.transport import BusConfigError, TransportError, add_bus_arguments, open_bus, resolve_config
+from emulator.config import EngineFileError, load_engine_file
+from emulator.scenario import ScenarioError, load_scenario
+from transport import BusConfigError, TransportError, add_bus_arguments, open_bus, resolve_config
 
-from ..config import EngineFileError, load_engine_file
-from ..scenario import ScenarioError, load_scenario
 from .run import RunError, format_table, run_scenario, score_log
 
 LAWS = ("adaptive", "feedforward", "pid")
@@ -108,13 +108,13 @@ def _do_studies(args: argparse.Namespace) -> int:
 
 
 def _do_calibrate(args: argparse.Namespace) -> int:
-    command = [sys.executable, "-m", "controller.calibrate", args.sweep_dir, "--out", args.out_model]
+    command = [sys.executable, "-m", "bench.calibration.fit", args.sweep_dir, "--out", args.out_model]
     command += ["--seed", str(args.seed), "--holdout", str(args.holdout)]
     return subprocess.call(command)
 
 
 def _do_sweep(args: argparse.Namespace) -> int:
-    from . import sweep
+    from .calibration import sweep
 
     return sweep.main(args.sweep_argv)
 
@@ -132,7 +132,7 @@ def _do_bench(args: argparse.Namespace) -> int:
 
 
 def _do_hub(args: argparse.Namespace) -> int:
-    from dbc import hub
+    from transport import hub
 
     return hub.main(["--port", args.port] if args.port is not None else [])
 
@@ -215,8 +215,8 @@ def _terminate(*_: object) -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    if argv[:1] == ["sweep"]:  # its own parser (options and --help) lives in emulator.bench.sweep
-        from . import sweep
+    if argv[:1] == ["sweep"]:  # its own parser (options and --help) lives in bench.calibration.sweep
+        from .calibration import sweep
 
         return sweep.main(argv[1:])
     parser = build_parser()

@@ -1,0 +1,1 @@
+"""Calibration of the controller's model: the sweep through the emulator, the sweep table, the fit."""

@@ -1,0 +1,1 @@
+"""Small pieces every package uses: YAML input files, typed configuration loading, statistics."""
