@@ -3,8 +3,11 @@ FROM python:3.11-slim
 WORKDIR /work
 COPY pyproject.toml README.md ./
 COPY dbc ./dbc
+COPY transport ./transport
+COPY common ./common
 COPY emulator ./emulator
 COPY controller ./controller
+COPY bench ./bench
 COPY scenarios ./scenarios
 RUN pip install --no-cache-dir .
 CMD ["hil", "--help"]

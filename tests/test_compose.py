@@ -81,3 +81,13 @@ def test_console_scripts_used_by_compose_are_declared_in_pyproject() -> None:
     text = (ROOT / "pyproject.toml").read_text(encoding="utf-8")
     assert 'maxxforce-emulator = "emulator.__main__:main"' in text
     assert 'maxxforce-controller = "controller.__main__:main"' in text
+
+
+def test_dockerfile_copies_every_package_that_pyproject_installs() -> None:
+    import tomllib
+
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
+    packages = {p.rstrip("*") for p in project["tool"]["setuptools"]["packages"]["find"]["include"]}
+    dockerfile = (ROOT / "Dockerfile").read_text(encoding="utf-8")
+    copied = {line.split()[1] for line in dockerfile.splitlines() if line.startswith("COPY ")}
+    assert packages <= copied
