@@ -17,23 +17,25 @@ and convert pressures back to bar. The dilution fraction ``X_d = EGR + X_r`` of 
 is a mass fraction by definition (Eq. (8), nomenclature) and is always formed from fractions,
 whatever unit the file declares for EGR (the EGR unit applies to Eqs. (3) and (15)).
 
-This module imports neither ``emulator`` nor any CAN library.
+The coefficients' data classes live in :mod:`controller.coefficients`, the coefficient file's reader
+and writer in :mod:`controller.model_file`, the slider-crank geometry in :mod:`controller.geometry`;
+their public names are re-exported here. This module imports neither ``emulator`` nor any CAN library.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
-from dataclasses import dataclass, fields
-from pathlib import Path
-from typing import Any
+from dataclasses import dataclass
 
-from common.yamlfile import read_yaml
+from .coefficients import CYLINDERS, CombustionCoefficients, ControlModel, CylinderCoefficients, ModelUnits
+from .geometry import PAPER_GEOMETRY, EngineGeometry, cylinder_volume_m3, volume_ratio
+from .model_file import MODELS_DIR, ModelFileError, format_model, load_model, write_model
 
 __all__ = [
     "CYLINDERS",
     "MODELS_DIR",
     "PAPER_GEOMETRY",
+    "X_O2_AMB",
     "X_R_MEAN",
     "CombustionCoefficients",
     "ControlModel",
@@ -47,6 +49,7 @@ __all__ = [
     "ca50_predict",
     "cylinder_volume_m3",
     "egr_from_o2",
+    "format_model",
     "load_model",
     "model_states",
     "p_ivc_bar",
@@ -54,312 +57,16 @@ __all__ = [
     "soi_feedforward",
     "t_ivc_K",
     "t_soi_K",
+    "volume_ratio",
+    "write_model",
     "x1",
     "x2",
 ]
 
-#: Cylinder numbers (1-based, as in the paper's Tables 3-4).
-CYLINDERS: tuple[int, ...] = (1, 2, 3, 4, 5, 6)
 #: Mean residual gas fraction used by the paper's feedforward law (text after Eq. (35)).
 X_R_MEAN: float = 0.0642
-#: Directory holding the shipped model files.
-MODELS_DIR: Path = Path(__file__).resolve().parent / "models"
-
-
-class ModelFileError(ValueError):
-    """A model coefficient file is missing, malformed, or has an unknown/invalid key."""
-
-
-# --------------------------------------------------------------------------------------------- geometry
-
-
-@dataclass(frozen=True)
-class EngineGeometry:
-    """Slider-crank geometry of one cylinder (paper Table 1, valve timing Table 2).
-
-    Parameters
-    ----------
-    bore_m, stroke_m, conrod_m : float
-        Bore, stroke and connecting-rod length in m.
-    compression_ratio : float
-        Geometric compression ratio r_c (-).
-    ivc_cad : float
-        Intake valve closing in CAD aTDC (firing).
-    """
-
-    bore_m: float = 0.126
-    stroke_m: float = 0.166
-    conrod_m: float = 0.251
-    compression_ratio: float = 17.0
-    ivc_cad: float = -148.5
-
-    @property
-    def displaced_volume_m3(self) -> float:
-        """Displaced volume V_d = pi B^2 S / 4 in m^3 (2.0699 L for the Maxxforce 13)."""
-        return math.pi * self.bore_m**2 / 4.0 * self.stroke_m
-
-    @property
-    def clearance_volume_m3(self) -> float:
-        """Clearance volume V_c = V_d / (r_c - 1) in m^3 (0.1294 L)."""
-        return self.displaced_volume_m3 / (self.compression_ratio - 1.0)
-
-
-#: Navistar Maxxforce 13 geometry used by the paper.
-PAPER_GEOMETRY = EngineGeometry()
-
-
-def cylinder_volume_m3(theta_cad: float, geometry: EngineGeometry = PAPER_GEOMETRY) -> float:
-    """Cylinder volume from the slider-crank relation.
-
-    ``V = V_c + (pi B^2/4) (l + a - a cos(theta) - sqrt(l^2 - a^2 sin^2(theta)))``, ``a = S/2``.
-
-    Parameters
-    ----------
-    theta_cad : float
-        Crank angle in CAD aTDC (0 = TDC, V = V_c; +-180 = BDC).
-    geometry : EngineGeometry
-        Cylinder geometry.
-
-    Returns
-    -------
-    float
-        Volume in m^3 (V_IVC at -148.5 CAD = 2.094e-3 m^3).
-    """
-    a = geometry.stroke_m / 2.0
-    lrod = geometry.conrod_m
-    th = math.radians(theta_cad)
-    s = lrod + a - a * math.cos(th) - math.sqrt(lrod * lrod - (a * math.sin(th)) ** 2)
-    return geometry.clearance_volume_m3 + math.pi * geometry.bore_m**2 / 4.0 * s
-
-
-# --------------------------------------------------------------------------------------------- coefficients
-
-_PRESSURE_PER_BAR = {"bar": 1.0, "kPa": 100.0, "Pa": 1.0e5}
-_SPEED_PER_RPM = {"rpm": 1.0}
-_TEMPERATURE_UNITS = ("K",)
-_EGR_PER_FRACTION = {"fraction": 1.0, "percent": 100.0}
-
-
-@dataclass(frozen=True)
-class ModelUnits:
-    """Units the coefficients of a model file assume.
-
-    Parameters
-    ----------
-    pressure : {"bar", "kPa", "Pa"}
-        Unit of P_im, P_IVC and P_SOI inside Eqs. (3), (4), (15).
-    speed : {"rpm"}
-        Unit of N inside Eqs. (3), (4), (17).
-    temperature : {"K"}
-        Unit of T_im, T_IVC, T_SOI (absolute temperature only).
-    egr : {"percent", "fraction"}
-        Unit of EGR inside Eqs. (3) and (15).
-    """
-
-    pressure: str = "bar"
-    speed: str = "rpm"
-    temperature: str = "K"
-    egr: str = "percent"
-
-    def __post_init__(self) -> None:
-        checks = (
-            ("pressure", self.pressure, tuple(_PRESSURE_PER_BAR)),
-            ("speed", self.speed, tuple(_SPEED_PER_RPM)),
-            ("temperature", self.temperature, _TEMPERATURE_UNITS),
-            ("egr", self.egr, tuple(_EGR_PER_FRACTION)),
-        )
-        for name, value, allowed in checks:
-            if value not in allowed:
-                raise ValueError(f"Expected units.{name} in {list(allowed)}, but got {value!r}")
-
-    def pressure_from_bar(self, p_bar: float) -> float:
-        """Convert a pressure in bar to the file's pressure unit."""
-        return p_bar * _PRESSURE_PER_BAR[self.pressure]
-
-    def pressure_to_bar(self, p: float) -> float:
-        """Convert a pressure in the file's unit to bar."""
-        return p / _PRESSURE_PER_BAR[self.pressure]
-
-    def speed_from_rpm(self, n_rpm: float) -> float:
-        """Convert a speed in rpm to the file's speed unit."""
-        return n_rpm * _SPEED_PER_RPM[self.speed]
-
-    def egr_from_fraction(self, egr: float) -> float:
-        """Convert an EGR fraction (0..1) to the file's EGR unit."""
-        return egr * _EGR_PER_FRACTION[self.egr]
-
-
-@dataclass(frozen=True)
-class CylinderCoefficients:
-    """Per-cylinder intake-gas coefficients: c1..c7 of Eq. (3) (Table 3), c8, c9 of Eq. (4) (Table 4)."""
-
-    c1: float
-    c2: float
-    c3: float
-    c4: float
-    c5: float
-    c6: float
-    c7: float
-    c8: float
-    c9: float
-
-
-@dataclass(frozen=True)
-class CombustionCoefficients:
-    """Shared CA50 coefficients of Eqs. (13)-(18), (35) (Table 5) and the polytropic exponent ``kc``."""
-
-    c10: float
-    c11: float
-    c12: float
-    c13: float
-    c14: float
-    c16: float
-    c17: float
-    c18: float
-    kc: float
-
-
-@dataclass(frozen=True)
-class ControlModel:
-    """Complete control-oriented model: units, six cylinders' coefficients, shared coefficients.
-
-    Parameters
-    ----------
-    units : ModelUnits
-        Units the coefficients assume.
-    cylinders : tuple of CylinderCoefficients, length 6
-        Index 0 is cylinder 1.
-    combustion : CombustionCoefficients
-        Shared coefficients.
-    source : str
-        Where the coefficients came from (file path or ``"<code>"``).
-    description : str
-        Free text from the file (provenance).
-    """
-
-    units: ModelUnits
-    cylinders: tuple[CylinderCoefficients, ...]
-    combustion: CombustionCoefficients
-    source: str = "<code>"
-    description: str = ""
-
-    def __post_init__(self) -> None:
-        if len(self.cylinders) != len(CYLINDERS):
-            raise ValueError(f"Expected {len(CYLINDERS)} cylinders, but got {len(self.cylinders)}")
-
-    def cylinder(self, cylinder: int) -> CylinderCoefficients:
-        """Coefficients of ``cylinder`` (1..6)."""
-        if cylinder not in CYLINDERS:
-            raise ValueError(f"Expected cylinder in 1..6, but got {cylinder!r}")
-        return self.cylinders[cylinder - 1]
-
-
-# --------------------------------------------------------------------------------------------- loading
-
-_TOP_KEYS = ("units", "cylinders", "combustion", "description")
-_UNIT_KEYS = tuple(f.name for f in fields(ModelUnits))
-_CYL_KEYS = tuple(f.name for f in fields(CylinderCoefficients))
-_COMB_KEYS = tuple(f.name for f in fields(CombustionCoefficients))
-
-
-def _err(path: Path | str, key: str, msg: str) -> ModelFileError:
-    return ModelFileError(f"{path}: {key}: {msg}")
-
-
-def _check_keys(path: Path | str, where: str, data: Any, allowed: tuple[str, ...], required: bool) -> None:
-    if not isinstance(data, Mapping):
-        raise _err(path, where, f"Expected a mapping, but got {type(data).__name__}")
-    for key in data:
-        if key not in allowed:
-            prefix = f"{where}." if where else ""
-            raise _err(path, f"{prefix}{key}", f"Unknown key; expected one of {list(allowed)}")
-    if required:
-        for key in allowed:
-            if key not in data:
-                prefix = f"{where}." if where else ""
-                raise _err(path, f"{prefix}{key}", "Missing key")
-
-
-def _number(path: Path | str, key: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        hint = " (YAML 1.1 floats need a dot, e.g. 1.0e-5)" if isinstance(value, str) else ""
-        raise _err(path, key, f"Expected a number, but got {value!r}{hint}")
-    x = float(value)
-    if not math.isfinite(x):
-        raise _err(path, key, f"Expected a finite number, but got {value!r}")
-    return x
-
-
-def _parse_model(path: Path | str, data: Any) -> ControlModel:
-    _check_keys(path, "", data, _TOP_KEYS, required=False)
-    for key in ("units", "cylinders", "combustion"):
-        if key not in data:
-            raise _err(path, key, "Missing key")
-    units_raw = data["units"]
-    _check_keys(path, "units", units_raw, _UNIT_KEYS, required=True)
-    try:
-        units = ModelUnits(**{k: str(units_raw[k]) for k in _UNIT_KEYS})
-    except ValueError as exc:
-        raise _err(path, "units", str(exc)) from exc
-
-    cyl_raw = data["cylinders"]
-    if not isinstance(cyl_raw, Mapping):
-        raise _err(path, "cylinders", f"Expected a mapping 1..6, but got {type(cyl_raw).__name__}")
-    for key in cyl_raw:
-        if isinstance(key, bool) or key not in CYLINDERS:
-            raise _err(path, f"cylinders.{key}", "Unknown cylinder; expected integer keys 1..6")
-    cylinders = []
-    for n in CYLINDERS:
-        if n not in cyl_raw:
-            raise _err(path, f"cylinders.{n}", "Missing cylinder")
-        where = f"cylinders.{n}"
-        _check_keys(path, where, cyl_raw[n], _CYL_KEYS, required=True)
-        cylinders.append(
-            CylinderCoefficients(**{k: _number(path, f"{where}.{k}", cyl_raw[n][k]) for k in _CYL_KEYS})
-        )
-
-    comb_raw = data["combustion"]
-    _check_keys(path, "combustion", comb_raw, _COMB_KEYS, required=True)
-    combustion = CombustionCoefficients(
-        **{k: _number(path, f"combustion.{k}", comb_raw[k]) for k in _COMB_KEYS}
-    )
-    description = data.get("description", "")
-    if not isinstance(description, str):
-        raise _err(path, "description", f"Expected a string, but got {description!r}")
-    return ControlModel(
-        units=units,
-        cylinders=tuple(cylinders),
-        combustion=combustion,
-        source=str(path),
-        description=description,
-    )
-
-
-def load_model(path: str | Path | None = None) -> ControlModel:
-    """Load model coefficients from a YAML file (schema documented in ``models/paper.yaml``).
-
-    Parameters
-    ----------
-    path : str or Path, optional
-        Model file. ``None`` loads ``controller/models/default.yaml`` if it exists (written by the
-        calibration step), else ``controller/models/paper.yaml`` (the paper's Tables 3-5).
-
-    Returns
-    -------
-    ControlModel
-
-    Raises
-    ------
-    ModelFileError
-        File missing or not YAML, unknown keys, missing cylinders/keys, non-numeric or non-finite
-        coefficients, unsupported units. The message names the file and the key.
-    """
-    if path is None:
-        default = MODELS_DIR / "default.yaml"
-        path = default if default.exists() else MODELS_DIR / "paper.yaml"
-    path = Path(path)
-    return _parse_model(path, read_yaml(path, "model file", ModelFileError))
-
+#: O2 mass fraction of ambient air, x_O2,amb of Eq. (1) (the controller node's and the calibration's).
+X_O2_AMB: float = 0.2314
 
 # --------------------------------------------------------------------------------------------- equations
 
@@ -475,10 +182,6 @@ def p_ivc_bar(
     return u.pressure_to_bar(t_im_K**c.c8 * n**c.c9 * p)
 
 
-def _volume_ratio(soi_cad: float, geometry: EngineGeometry) -> float:
-    return cylinder_volume_m3(geometry.ivc_cad, geometry) / cylinder_volume_m3(soi_cad, geometry)
-
-
 def p_soi_bar(p_ivc: float, soi_cad: float, kc: float, geometry: EngineGeometry = PAPER_GEOMETRY) -> float:
     """Pressure at SOI by polytropic compression from IVC (inside Eq. (35)).
 
@@ -500,7 +203,7 @@ def p_soi_bar(p_ivc: float, soi_cad: float, kc: float, geometry: EngineGeometry 
     float
         P_SOI in the unit of ``p_ivc`` (bar).
     """
-    return p_ivc * _volume_ratio(soi_cad, geometry) ** kc
+    return p_ivc * volume_ratio(soi_cad, geometry) ** kc
 
 
 def t_soi_K(t_ivc: float, soi_cad: float, kc: float, geometry: EngineGeometry = PAPER_GEOMETRY) -> float:
@@ -524,7 +227,7 @@ def t_soi_K(t_ivc: float, soi_cad: float, kc: float, geometry: EngineGeometry = 
     float
         T_SOI in K.
     """
-    return t_ivc * _volume_ratio(soi_cad, geometry) ** (kc - 1.0)
+    return t_ivc * volume_ratio(soi_cad, geometry) ** (kc - 1.0)
 
 
 def alpha(n_rpm: float, phi: float, model: ControlModel) -> float:

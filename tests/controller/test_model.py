@@ -9,6 +9,7 @@ import pytest
 import yaml
 
 from controller import model as M
+from controller import model_file
 
 PAPER = M.MODELS_DIR / "paper.yaml"
 # Cylinder 1 (Table 3/4) and the shared Table 5 coefficients, typed in independently of the file.
@@ -274,7 +275,7 @@ def test_missing_model_file(tmp_path: Path) -> None:
 def test_load_model_none_prefers_default_yaml(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     d = _paper_dict()
     (tmp_path / "paper.yaml").write_text(yaml.safe_dump(d), encoding="utf-8")
-    monkeypatch.setattr(M, "MODELS_DIR", tmp_path)
+    monkeypatch.setattr(model_file, "MODELS_DIR", tmp_path)
     assert M.load_model(None).source == str(tmp_path / "paper.yaml")
     d["description"] = "calibrated"
     (tmp_path / "default.yaml").write_text(yaml.safe_dump(d), encoding="utf-8")
