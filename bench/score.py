@@ -1,14 +1,11 @@
 """Score a recorded HIL run (any python-can log) the way the paper evaluates its controllers.
 
 Loading (:func:`load_run`)
-    Every frame is read with :class:`can.LogReader`. The time axis is ``msg.timestamp`` minus the
-    first frame's timestamp (seconds; simulated time for emulator logs, wall time for a real engine).
-    Frames whose identifier is not in the DBC are counted as ``unknown``; frames the codec cannot
-    decode as ``decode_errors``; error/remote frames as ``non_data``. E2E-protected messages
-    (COMBUSTION, SOI_CMD, BENCH_CMD) are checked with one :class:`dbc.E2EReceiver` per log before
-    decoding; rejected frames are dropped and counted by reason (``crc``, ``counter_repeat``,
-    ``counter_jump``, ``hysteresis``). The engine cycle counter (``Cycle``, modulo 65536) is
-    unwrapped per cylinder.
+    Every frame is read and decoded by :mod:`bench.buslog` (any python-can log format, the shared
+    codec, one :class:`dbc.E2EReceiver` per log; the counting rules are in its docstring). The time
+    axis is ``msg.timestamp`` minus the first frame's timestamp (seconds; simulated time for emulator
+    logs, wall time for a real engine). The engine cycle counter (``Cycle``, modulo 65536) is
+    unwrapped per cylinder (:class:`bench.buslog.CycleUnwrapper`).
 
 Reference and phases
     The reference in force for a combustion event is the ``CA50Ref`` of the latest accepted
@@ -49,15 +46,15 @@ from __future__ import annotations
 
 import json
 import math
-from collections import Counter
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import can
 import numpy as np
 
-from dbc import Codec, DecodeError, E2EReceiver, UnknownMessageError
+from dbc import Codec
+
+from .buslog import CycleUnwrapper, FrameCounts, decode_frames, read_log
 
 #: Default CA50 reference (CAD aTDC) when a log carries no BENCH_CMD.
 REF_DEFAULT_CAD = 8.0
@@ -146,29 +143,6 @@ class CommandSeries:
 
 
 @dataclass
-class FrameCounts:
-    """Frames read from a log: accepted per message name, and the skipped/rejected ones."""
-
-    total: int = 0
-    per_message: Counter[str] = field(default_factory=Counter)
-    unknown: int = 0
-    decode_errors: int = 0
-    non_data: int = 0
-    e2e_rejected: Counter[str] = field(default_factory=Counter)
-
-    def as_dict(self) -> dict[str, Any]:
-        """JSON-ready form (sorted keys in the sub-dictionaries)."""
-        return {
-            "total": self.total,
-            "per_message": dict(sorted(self.per_message.items())),
-            "unknown": self.unknown,
-            "decode_errors": self.decode_errors,
-            "non_data": self.non_data,
-            "e2e_rejected": dict(sorted(self.e2e_rejected.items())),
-        }
-
-
-@dataclass
 class RunData:
     """A loaded run: per-cylinder series plus air-path, controller and truth series (time in s)."""
 
@@ -202,27 +176,6 @@ class RunData:
         return sorted(first, key=lambda p: (first[p], p))
 
 
-class _Unwrapper:
-    """Unwraps a wrapping counter (modulo ``modulo``, e.g. the 16-bit Cycle) per key."""
-
-    def __init__(self, modulo: int) -> None:
-        self._modulo = modulo
-        self._last: dict[int, int] = {}
-        self._offset: dict[int, int] = {}
-
-    def __call__(self, key: int, raw: int) -> int:
-        last = self._last.get(key)
-        offset = self._offset.get(key, 0)
-        modulo = self._modulo
-        if last is not None and raw - last < -modulo // 2:
-            offset += modulo
-        elif last is not None and raw - last > modulo // 2 and offset >= modulo:
-            offset -= modulo  # a late frame from before the wrap
-        self._last[key] = raw
-        self._offset[key] = offset
-        return raw + offset
-
-
 def load_run(
     path: str | Path, *, ref_default: float = REF_DEFAULT_CAD, codec: Codec | None = None
 ) -> RunData:
@@ -233,9 +186,7 @@ def load_run(
     :param codec: decoder (the shipped DBC's when ``None``).
     """
     codec = codec or Codec.default()
-    receiver = E2EReceiver()
     counts = FrameCounts()
-    t0: float | None = None
     ref, phase = float(ref_default), 0
     comb: dict[int, dict[str, list[float]]] = {}
     last_cycle: dict[int, int] = {}
@@ -244,36 +195,12 @@ def load_run(
     truth: dict[int, dict[str, list[float]]] = {}
     cmds: dict[int, dict[str, list[float]]] = {}
     no_truth_ca50 = codec.maximum("SIM_TRUTH", "CA50")
-    unwrap_comb = _Unwrapper(codec.modulo("COMBUSTION", "Cycle"))
-    unwrap_cmd = _Unwrapper(codec.modulo("SOI_CMD", "Cycle"))
+    unwrap_comb = CycleUnwrapper(codec.modulo("COMBUSTION", "Cycle"))
+    unwrap_cmd = CycleUnwrapper(codec.modulo("SOI_CMD", "Cycle"))
 
-    for msg in can.LogReader(str(path)):
-        counts.total += 1
-        if t0 is None:
-            t0 = float(msg.timestamp)
-        if msg.is_error_frame or msg.is_remote_frame:
-            counts.non_data += 1
-            continue
-        name = codec.name_of(msg.arbitration_id) if msg.is_extended_id else None
-        if name is None:
-            counts.unknown += 1
-            continue
-        data_id = codec.spec(name).e2e_data_id
-        if data_id is not None:
-            reason = receiver.check(msg.arbitration_id, bytes(msg.data), data_id)
-            if reason is not None:
-                counts.e2e_rejected[reason] += 1
-                continue
-        try:
-            decoded = codec.decode(msg)
-        except UnknownMessageError:
-            counts.unknown += 1
-            continue
-        except DecodeError:
-            counts.decode_errors += 1
-            continue
-        counts.per_message[name] += 1
-        t = float(msg.timestamp) - t0
+    for decoded in decode_frames(read_log(path), codec, counts=counts):
+        name = decoded.name
+        t = float(decoded.timestamp) - (counts.first_timestamp or 0.0)
         sig = decoded.signals
         if name == "BENCH_CMD":
             ref, phase = float(sig["CA50Ref"]), int(sig["Phase"])
