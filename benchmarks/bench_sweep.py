@@ -18,6 +18,7 @@ import tempfile
 import time
 
 from bench.calibration import sweep as S
+from bench.calibration.design import RANGES
 
 
 def bench(points: int, workers: int | None, duration_s: float) -> None:
@@ -35,7 +36,7 @@ def bench(points: int, workers: int | None, duration_s: float) -> None:
 
 def check_settling(duration_s: float, reference_s: float) -> None:
     """Compare the window means at ``duration_s`` with those at ``reference_s`` at Table 2 corners."""
-    ranges = {k: (lo, hi) for k, lo, hi, _ in S.RANGES}
+    ranges = {k: (lo, hi) for k, lo, hi, _ in RANGES}
     worst = {"ca50_cad": 0.0, "soc_cad": 0.0, "t_ivc_K_true": 0.0, "p_im_kpa": 0.0}
     corners = itertools.product(*(ranges[k] for k in ("speed_rpm", "boost_bar", "egr")))
     for index, (n, p, e) in enumerate(corners):
@@ -47,10 +48,8 @@ def check_settling(duration_s: float, reference_s: float) -> None:
         long = S.run_point(index, point, duration_s=reference_s, window_s=S.WINDOW_S)
         for a, b in zip(short, long, strict=True):
             for key in worst:
-                worst[key] = max(worst[key], abs(a[key] - b[key]))
-        print(
-            f"corner N={n:g} P={p:g} EGR={e:g}: CA50 {short[0]['ca50_cad']:.3f} vs {long[0]['ca50_cad']:.3f}"
-        )
+                worst[key] = max(worst[key], abs(getattr(a, key) - getattr(b, key)))
+        print(f"corner N={n:g} P={p:g} EGR={e:g}: CA50 {short[0].ca50_cad:.3f} vs {long[0].ca50_cad:.3f}")
     print(f"settling: worst |{duration_s:g} s - {reference_s:g} s| window means: " +
           ", ".join(f"{k} {v:.3f}" for k, v in worst.items()))  # fmt: skip
 

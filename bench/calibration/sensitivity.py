@@ -22,7 +22,8 @@ import numpy as np
 
 from controller import model as M
 
-from .fit import CalibrationError, SweepTable, predict, read_sweep
+from .fit import predict
+from .table import SweepTable, SweepTableError, read_sweep
 
 #: (error source, label, input, offset) as in the paper's Table 11; EGR as a fraction.
 TABLE11_ERRORS: tuple[tuple[str, str, str | None, float], ...] = (
@@ -77,7 +78,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         table = read_sweep(args.sweep_dir)
         model = M.load_model(args.model)
-    except (CalibrationError, M.ModelFileError, FileNotFoundError) as exc:
+    except (SweepTableError, M.ModelFileError, FileNotFoundError) as exc:
         sys.stderr.write(f"error: {exc}\n")
         return 2
     rows = error_response(table, model)

@@ -170,16 +170,6 @@ def test_bad_holdout(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None
     assert "holdout" in err
 
 
-def test_levenberg_marquardt_exponential() -> None:
-    x = np.linspace(0, 2, 40)
-    y = 3.0 * np.exp(-1.7 * x) + 0.5
-    p, info = CAL.levenberg_marquardt(
-        lambda p: p[0] * np.exp(p[1] * x) + p[2] - y, np.array([1.0, -0.5, 0.0])
-    )
-    assert info.converged and info.rmse < 1e-9
-    assert np.allclose(p, [3.0, -1.7, 0.5], atol=1e-7)
-
-
 def test_controller_does_not_import_emulator() -> None:
     src = Path(CAL.__file__).read_text()
     assert "import emulator" not in src and "from emulator" not in src

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from bench.calibration import fit as CAL
 from bench.calibration.sensitivity import TABLE11_ERRORS, error_response, main
+from bench.calibration.table import read_sweep
 from tests.calibration.test_fit import TRUE, _write_synthetic
 
 
@@ -15,7 +15,7 @@ from tests.calibration.test_fit import TRUE, _write_synthetic
 def rows(tmp_path_factory: pytest.TempPathFactory) -> list[dict]:
     d = tmp_path_factory.mktemp("t11")
     _write_synthetic(d, n_points=20)
-    return error_response(CAL.read_sweep(d), TRUE)
+    return error_response(read_sweep(d), TRUE)
 
 
 def test_without_sensor_error_the_true_model_predicts_ca50_exactly(rows: list[dict]) -> None:

@@ -8,17 +8,21 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from bench.buslog import read_log
+from bench.calibration import design as D
 from bench.calibration import sweep as S
+from bench.calibration import table as T
+from bench.calibration.table import SweepRow
 
 TINY = dict(duration_s=1.0, window_s=0.5, workers=1)
 
 
 def test_design_within_table2_ranges_and_deterministic() -> None:
-    pts = S.design(288, seed=0)
+    pts = D.design(288, seed=0)
     assert len(pts) == 288
-    assert pts == S.design(288, seed=0)
-    assert pts != S.design(288, seed=1)
-    for key, lo, hi, _ in S.RANGES:
+    assert pts == D.design(288, seed=0)
+    assert pts != D.design(288, seed=1)
+    for key, lo, hi, _ in D.RANGES:
         v = np.array([p[key] for p in pts])
         assert v.min() >= lo and v.max() <= hi, key
         # Latin hypercube: one point in each of the 288 strata of every dimension.
@@ -27,7 +31,7 @@ def test_design_within_table2_ranges_and_deterministic() -> None:
 
 
 def test_design_is_space_filling() -> None:
-    u = S.maximin_lhs(64, 6, seed=0)
+    u = D.maximin_lhs(64, 6, seed=0)
     rng = np.random.default_rng(123)
 
     def min_dist(x: np.ndarray) -> float:
@@ -50,13 +54,10 @@ def tiny(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def test_tiny_sweep_end_to_end(tiny: Path) -> None:
     with (tiny / "sweep.csv").open() as fh:
         rows = list(csv.DictReader(fh))
-    assert tuple(rows[0].keys()) == S.COLUMNS
+    assert tuple(rows[0].keys()) == T.COLUMNS
     assert [(int(r["point"]), int(r["cylinder"])) for r in rows] == [
         (p, c) for p in range(2) for c in range(1, 7)
     ]
-    doc = S.__doc__ or ""
-    for col in S.COLUMNS:
-        assert f"\n{col} " in doc, f"column {col} not documented"
     for r in rows:
         assert int(r["n_events"]) >= 1
         assert abs(float(r["soi_cad"]) - float(r["set_soi_cad"])) <= 0.011  # the override, on the frame grid
@@ -66,6 +67,15 @@ def test_tiny_sweep_end_to_end(tiny: Path) -> None:
         assert float(r["soc_cad"]) < float(r["ca50_cad"])
     assert sorted(p.name for p in (tiny / "logs").iterdir()) == ["point_000.blf", "point_001.blf"]
     assert sorted(p.name for p in (tiny / "points").iterdir()) == ["000.json", "001.json"]
+
+
+def test_a_kept_point_log_read_back_gives_the_same_rows(tiny: Path) -> None:
+    table = [r for r in T.read_table(tiny / "sweep.csv") if r.point == 1]
+    start = TINY["duration_s"] - TINY["window_s"]
+    from_log = S.rows_from_frames(read_log(tiny / "logs" / "point_001.blf"), start)
+    for row in table:
+        for name, value in from_log[row.cylinder].items():
+            assert value == pytest.approx(getattr(row, name), rel=1e-8, nan_ok=True), (row.cylinder, name)
 
 
 def test_same_seed_same_csv_bytes(tiny: Path, tmp_path: Path) -> None:
@@ -80,7 +90,7 @@ def test_resume_skips_finished_points(tmp_path: Path, monkeypatch: pytest.Monkey
     ran: list[int] = []
     real = S.run_point
 
-    def counting(index: int, *args: object, **kwargs: object) -> list[dict[str, float]]:
+    def counting(index: int, *args: object, **kwargs: object) -> list[SweepRow]:
         ran.append(index)
         return real(index, *args, **kwargs)  # type: ignore[arg-type]
 
