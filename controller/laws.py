@@ -1,11 +1,12 @@
-"""Per-cylinder SOI control laws (adaptive, feedforward, PID) and the SOI limiter.
+"""Per-cylinder SOI control laws (adaptive, feedforward) and what every law shares.
 
 All laws are pure, stateful objects: every input is passed in (no clock, no I/O), one call of
 ``command`` is one engine cycle of one cylinder. Units: crank angles in CAD aTDC (firing TDC = 0,
 negative = before TDC), pressure in bar absolute, temperature in K, speed in rpm.
 
-The laws return the *unlimited* SOI request; :class:`SoiLimiter` applies the SOI window and the
-per-cycle rate limit. The SOI actually applied (after limiting) is what the caller feeds back as
+The laws return the *unlimited* SOI request; :class:`controller.limiter.SoiLimiter` applies the SOI
+window and the per-cycle rate limit (the PID baseline is in :mod:`controller.pid`). The SOI actually
+applied (after limiting) is what the caller feeds back as
 ``soi_prev_cad`` and inside :class:`Ca50Feedback`.
 """
 
@@ -31,13 +32,9 @@ __all__ = [
     "AdaptiveLaw",
     "Ca50Feedback",
     "FeedforwardLaw",
+    "FeedbackOnce",
     "Law",
-    "LimitedSoi",
     "Measurements",
-    "PidGains",
-    "PidLaw",
-    "SoiLimiter",
-    "SoiLimits",
 ]
 
 
@@ -136,7 +133,7 @@ class Law(Protocol):
         ...
 
 
-class _FeedbackOnce:
+class FeedbackOnce:
     """Remembers the last used ``Ca50Feedback.cycle`` so each sample is consumed once."""
 
     def __init__(self) -> None:
@@ -214,7 +211,7 @@ class AdaptiveLaw:
         self.geometry = geometry
         self._x1_hat: float | None = None
         self._x2_hat: float | None = None
-        self._once = _FeedbackOnce()
+        self._once = FeedbackOnce()
 
     @property
     def x1_hat(self) -> float | None:
@@ -338,244 +335,3 @@ class FeedforwardLaw:
             p_im_bar=meas.p_im_bar, t_im_K=meas.t_im_K, egr=meas.egr, phi=meas.phi, x_r=self.x_r_mean,
             geometry=self.geometry,
         )  # fmt: skip
-
-
-# --------------------------------------------------------------------------------------------- PID
-
-
-@dataclass(frozen=True)
-class PidGains:
-    """Discrete per-cycle PID gains on the CA50 error ``e = CA50_ref - CA50`` (CAD).
-
-    Output ``SOI = base + kp e + I + D``, ``I += ki e`` per cycle, ``D = -kd (CA50_k - CA50_k-1)``
-    (derivative on measurement, no kick on reference steps).
-
-    The defaults (kp 0.05, ki 0.1, kd 0) are deliberately slow, like the paper's baseline PID. On a
-    plant ``CA50 = g SOI + d`` with a one-cycle measurement delay the closed-loop error obeys
-    ``e_k+1 = (1 - g kp - g ki) e_k + g kp e_k-1``: the dominant pole is 0.905 for g = 1 and 0.923 for
-    g = 0.8, i.e. a 2 % settling time of about 39-49 cycles, and the loop stays stable for g up to ~5.
-
-    Parameters
-    ----------
-    kp : float
-        Proportional gain, CAD SOI per CAD CA50 error.
-    ki : float
-        Integral gain per cycle, CAD SOI per CAD error per cycle.
-    kd : float
-        Derivative gain, CAD SOI per CAD CA50 change per cycle.
-    """
-
-    kp: float = 0.05
-    ki: float = 0.1
-    kd: float = 0.0
-
-    def __post_init__(self) -> None:
-        for name in ("kp", "ki", "kd"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v >= 0.0):
-                raise ValueError(f"Expected pid.{name} to be a finite number >= 0, but got {v!r}")
-
-
-class PidLaw:
-    """Per-cylinder discrete PID on the CA50 error (the paper's baseline), with anti-windup.
-
-    Anti-windup is conditional integration against the SOI window: the integrator does not take a
-    step that would push an output already beyond the window further out, and ``base + I`` is
-    clamped to the window. Without a new CA50 sample the last output is held.
-
-    Parameters
-    ----------
-    gains : PidGains
-        Gains (defaults documented in :class:`PidGains`).
-    base_soi_cad : float
-        Starting/base SOI in CAD aTDC (output with zero error and zero integrator).
-    soi_min_cad, soi_max_cad : float
-        SOI window used for anti-windup, CAD aTDC.
-    """
-
-    def __init__(
-        self,
-        gains: PidGains | None = None,
-        *,
-        base_soi_cad: float = -6.0,
-        soi_min_cad: float = -12.0,
-        soi_max_cad: float = 2.0,
-    ) -> None:
-        if not soi_min_cad < soi_max_cad:
-            raise ValueError(f"Expected soi_min_cad < soi_max_cad, but got {soi_min_cad!r}, {soi_max_cad!r}")
-        self.gains = gains if gains is not None else PidGains()
-        self.base_soi_cad = base_soi_cad
-        self.soi_min_cad = soi_min_cad
-        self.soi_max_cad = soi_max_cad
-        self._integrator_cad = 0.0
-        self._last_ca50: float | None = None
-        self._last_output: float | None = None
-        self._once = _FeedbackOnce()
-
-    @property
-    def integrator_cad(self) -> float:
-        """Integrator state I in CAD SOI."""
-        return self._integrator_cad
-
-    def reset(self, soi_cad: float | None = None) -> None:
-        """Reset for a (bumpless) start.
-
-        Parameters
-        ----------
-        soi_cad : float, optional
-            SOI (CAD aTDC) the output should continue from: ``I = clip(soi) - base``. ``None``
-            resets the integrator to zero (output starts at ``base_soi_cad``).
-        """
-        if soi_cad is None or not math.isfinite(soi_cad):
-            self._integrator_cad = 0.0
-        else:
-            self._integrator_cad = min(max(soi_cad, self.soi_min_cad), self.soi_max_cad) - self.base_soi_cad
-        self._last_ca50 = None
-        self._last_output = None
-        self._once.clear()
-
-    def command(
-        self,
-        meas: Measurements,
-        ca50_ref_cad: float,
-        soi_prev_cad: float,
-        feedback: Ca50Feedback | None = None,
-    ) -> float:
-        """One cycle of the PID.
-
-        Parameters
-        ----------
-        meas : Measurements
-            Unused by the PID (interface compatibility).
-        ca50_ref_cad : float
-            CA50 reference in CAD aTDC.
-        soi_prev_cad : float
-            Unused (the PID works from its own integrator); kept for the interface.
-        feedback : Ca50Feedback, optional
-            Last CA50 measurement; ``None`` (or a repeated cycle) holds the last output.
-
-        Returns
-        -------
-        float
-            Unlimited SOI request in CAD aTDC.
-        """
-        if not self._once.fresh(feedback):
-            if self._last_output is None:
-                return self.base_soi_cad + self._integrator_cad
-            return self._last_output
-        assert feedback is not None
-        g = self.gains
-        err = ca50_ref_cad - feedback.ca50_cad
-        d_term = 0.0 if self._last_ca50 is None else -g.kd * (feedback.ca50_cad - self._last_ca50)
-        self._last_ca50 = feedback.ca50_cad
-        i_new = self._integrator_cad + g.ki * err
-        u_try = self.base_soi_cad + g.kp * err + i_new + d_term
-        winding_up = (u_try > self.soi_max_cad and err > 0.0) or (u_try < self.soi_min_cad and err < 0.0)
-        if not winding_up:
-            lo, hi = self.soi_min_cad - self.base_soi_cad, self.soi_max_cad - self.base_soi_cad
-            self._integrator_cad = min(max(i_new, lo), hi)
-        out = self.base_soi_cad + g.kp * err + self._integrator_cad + d_term
-        self._last_output = out
-        return out
-
-
-# --------------------------------------------------------------------------------------------- limiter
-
-
-@dataclass(frozen=True)
-class SoiLimits:
-    """SOI window and rate limit.
-
-    Parameters
-    ----------
-    min_cad, max_cad : float
-        SOI window in CAD aTDC (default -12.0 .. 2.0).
-    rate_cad_per_cycle : float
-        Maximum change per engine cycle relative to the previous commanded SOI, CAD (default 2.0).
-    """
-
-    min_cad: float = -12.0
-    max_cad: float = 2.0
-    rate_cad_per_cycle: float = 2.0
-
-    def __post_init__(self) -> None:
-        if not (math.isfinite(self.min_cad) and math.isfinite(self.max_cad) and self.min_cad < self.max_cad):
-            raise ValueError(f"Expected finite min_cad < max_cad, but got {self.min_cad!r}, {self.max_cad!r}")
-        if not (math.isfinite(self.rate_cad_per_cycle) and self.rate_cad_per_cycle > 0.0):
-            raise ValueError(f"Expected rate_cad_per_cycle > 0, but got {self.rate_cad_per_cycle!r}")
-
-    def clip(self, soi_cad: float) -> float:
-        """Clip to the window."""
-        return min(max(soi_cad, self.min_cad), self.max_cad)
-
-
-@dataclass(frozen=True)
-class LimitedSoi:
-    """Result of :meth:`SoiLimiter.apply`.
-
-    Attributes
-    ----------
-    soi_cad : float
-        Limited SOI in CAD aTDC.
-    saturated : bool
-        The request was outside the window (strictly) or not finite.
-    rate_limited : bool
-        The (window-clipped) request differed from the previous SOI by more than the rate limit.
-    """
-
-    soi_cad: float
-    saturated: bool
-    rate_limited: bool
-
-
-class SoiLimiter:
-    """Saturate an SOI request to the window, then rate-limit it relative to the previous command.
-
-    The window always wins: the result is inside the window even if the previous SOI was not.
-    A non-finite request (NaN/inf, e.g. a model evaluated far outside its range) holds the previous
-    SOI (clipped to the window) and is flagged as saturated.
-
-    Parameters
-    ----------
-    limits : SoiLimits
-        Window and rate.
-    """
-
-    def __init__(self, limits: SoiLimits | None = None) -> None:
-        self.limits = limits if limits is not None else SoiLimits()
-
-    def apply(self, soi_request_cad: float, soi_prev_cad: float | None) -> LimitedSoi:
-        """Limit one request.
-
-        Parameters
-        ----------
-        soi_request_cad : float
-            Unlimited SOI request, CAD aTDC.
-        soi_prev_cad : float or None
-            Previous commanded SOI of this cylinder, CAD aTDC; ``None`` = no rate limit (first command).
-
-        Returns
-        -------
-        LimitedSoi
-
-        Raises
-        ------
-        ValueError
-            The request is not finite and there is no previous SOI to hold.
-        """
-        lim = self.limits
-        if not math.isfinite(soi_request_cad):
-            if soi_prev_cad is None:
-                raise ValueError(
-                    f"Expected a finite SOI request or a previous SOI, but got {soi_request_cad!r}"
-                )
-            return LimitedSoi(lim.clip(soi_prev_cad), saturated=True, rate_limited=False)
-        target = lim.clip(soi_request_cad)
-        saturated = target != soi_request_cad
-        if soi_prev_cad is None:
-            return LimitedSoi(target, saturated=saturated, rate_limited=False)
-        delta = target - soi_prev_cad
-        rate_limited = abs(delta) > lim.rate_cad_per_cycle
-        if rate_limited:
-            delta = math.copysign(lim.rate_cad_per_cycle, delta)
-        return LimitedSoi(lim.clip(soi_prev_cad + delta), saturated=saturated, rate_limited=rate_limited)

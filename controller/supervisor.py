@@ -35,18 +35,10 @@ from pathlib import Path
 from typing import Any
 
 from common.yamlfile import read_yaml
-from controller.laws import (
-    AdaptiveLaw,
-    Ca50Feedback,
-    FeedforwardLaw,
-    Law,
-    Measurements,
-    PidGains,
-    PidLaw,
-    SoiLimiter,
-    SoiLimits,
-)
+from controller.laws import AdaptiveLaw, Ca50Feedback, FeedforwardLaw, Law, Measurements
+from controller.limiter import SoiLimiter, SoiLimits
 from controller.model import CYLINDERS, ControlModel
+from controller.pid import PidGains, PidLaw
 
 __all__ = [
     "Ca50Input",

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 
 import can
 
+from common.ratelimit import limit_step
 from dbc import Codec, CodecError, E2EReceiver
 from dbc.codec import unwrap_counter
 
@@ -111,12 +112,9 @@ class SoiIntake:
         value = self.ecu.clamp(soi_cad)
         if value != soi_cad:
             self.adjustments["clamped"] += 1
-        if last_soi_cad is not None:
-            step = self.ecu.soi_rate_cad_per_cycle
-            limited = min(max(value, last_soi_cad - step), last_soi_cad + step)
-            if limited != value:
-                self.adjustments["rate_limited"] += 1
-            value = limited
+        value, limited = limit_step(value, last_soi_cad, self.ecu.soi_rate_cad_per_cycle)
+        if limited:
+            self.adjustments["rate_limited"] += 1
         return value
 
     @property

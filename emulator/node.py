@@ -50,7 +50,6 @@ from .intake import SoiIntake
 from .plant import CombustionResult, Engine, Targets
 from .scenario import Scenario
 
-N_CYL = 6
 TX_BATCH = 64  #: lockstep: frames queued before a flush (a wait for a command always flushes first)
 SILENT_WAIT_S = 0.05  #: lockstep: the wait for a command while the controller counts as silent, s
 
@@ -125,13 +124,15 @@ class EngineNode:
         self.t = 0.0
         self._theta = 0.0
         self._wall0 = 0.0
-        self._schedule = crank.CrankSchedule(ecu.latch_advance_cad)
+        layout = crank.CrankLayout.from_geometry(engine.cfg.geometry)  # the engine file's firing order
+        self._schedule = crank.CrankSchedule(ecu.latch_advance_cad, layout)
+        self._cylinders = tuple(range(1, layout.n_cyl + 1))
         self._latched: dict[int, _Latched] = {}
-        self._next_cycle = {c: 1 for c in range(1, N_CYL + 1)}
-        self._misses_in_row = {c: 0 for c in range(1, N_CYL + 1)}
+        self._next_cycle = {c: 1 for c in self._cylinders}
+        self._misses_in_row = {c: 0 for c in self._cylinders}
         self._last_valid: dict[int, float] = {}
         self._last_applied: dict[int, float] = {}
-        self._imep = {c: 0.0 for c in range(1, N_CYL + 1)}
+        self._imep = {c: 0.0 for c in self._cylinders}
         self._report_sent_wall: dict[tuple[int, int], float] = {}
         self._cycle = 0
         self._targets: dict[str, float] = {}
@@ -200,7 +201,7 @@ class EngineNode:
             "commands_rejected": dict(sorted(self.intake.rejections.items())),
             "command_adjustments": dict(sorted(self.intake.adjustments.items())),
             "missed_commands": {str(k): v for k, v in sorted(stats.missed_commands.items())},
-            "base_map_cylinders": [c for c in range(1, N_CYL + 1) if self._on_base_map(c)],
+            "base_map_cylinders": [c for c in self._cylinders if self._on_base_map(c)],
             "lateness_ms": {
                 "cyclic": percentiles_ms(stats.lateness_cyclic_s),
                 "combustion": percentiles_ms(stats.lateness_combustion_s),
@@ -314,7 +315,7 @@ class EngineNode:
 
     def _extra(self, name: str, sensors: Any) -> dict[str, float]:
         if name == "EEC1":
-            return {"imep_bar": sum(self._imep.values()) / N_CYL}
+            return {"imep_bar": sum(self._imep.values()) / len(self._cylinders)}
         if name == "IC1":
             return {"t_em_K": float(self.engine.air.out.T_em)}
         if name == "BENCH_CMD":
@@ -326,7 +327,7 @@ class EngineNode:
                 "egr": self._targets["egr"],
             }
         if name == "ENGINE_STATUS":
-            mask = sum(1 << (c - 1) for c in range(1, N_CYL + 1) if self._on_base_map(c))
+            mask = sum(1 << (c - 1) for c in self._cylinders if self._on_base_map(c))
             return {
                 "cycle": self._cycle,
                 "fallback_mask": mask,
@@ -389,7 +390,7 @@ class EngineNode:
                 else:
                     latched = _Latched(self._last_valid[cylinder], HELD_LAST_VALID, fueled=True)
         self._latched[slot] = latched
-        self._latched.pop(slot - 12, None)
+        self._latched.pop(slot - 2 * len(self._cylinders), None)
         self._next_cycle[cylinder] = cycle + 1
 
     def _wait_for_command(self, cylinder: int, cycle: int) -> None:

@@ -1,4 +1,5 @@
-"""Tests of controller.laws: hand arithmetic, the Appendix contraction, limiter boundaries, anti-windup."""
+"""Tests of controller.laws, .pid and .limiter: hand arithmetic, the Appendix contraction, limiter
+boundaries, anti-windup."""
 
 from __future__ import annotations
 
@@ -7,16 +8,9 @@ import math
 import pytest
 
 from controller import model as M
-from controller.laws import (
-    AdaptiveLaw,
-    Ca50Feedback,
-    FeedforwardLaw,
-    Measurements,
-    PidGains,
-    PidLaw,
-    SoiLimiter,
-    SoiLimits,
-)
+from controller.laws import AdaptiveLaw, Ca50Feedback, FeedforwardLaw, Measurements
+from controller.limiter import SoiLimiter, SoiLimits
+from controller.pid import PidGains, PidLaw
 
 MEAS = Measurements(
     speed_rpm=1200.0, p_im_bar=2.0, t_im_K=300.0, x_o2_amb=0.21, x_o2_int=0.17, x_o2_exh=0.05, phi=0.7

@@ -9,7 +9,8 @@ from pathlib import Path
 import pytest
 
 from controller import model as M
-from controller.laws import AdaptiveLaw, Ca50Feedback, Measurements, PidGains
+from controller.laws import AdaptiveLaw, Ca50Feedback, Measurements
+from controller.pid import PidGains
 from controller.supervisor import (
     Ca50Input,
     ConfigError,

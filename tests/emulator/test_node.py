@@ -9,7 +9,6 @@ import dataclasses
 
 import pytest
 
-from emulator.crank import FIRING_ORDER
 from emulator.ecu import EcuConfig
 from emulator.frames import (
     BASE_MAP_STARTUP,
@@ -20,6 +19,8 @@ from emulator.frames import (
     UNFUELLED,
 )
 from emulator.node import SimMode
+
+FIRING_ORDER = (1, 5, 3, 6, 2, 4)  #: the shipped engine file's geometry.firing_order
 
 DURATION_10_S = 10.0
 
