@@ -1,14 +1,23 @@
 """The engine ECU's injection-command rules: safe window, rate limit, timeout, base map, lockstep wait.
 
 Read from the optional ``ecu:`` section of the engine configuration file; every key has a
-documented default (see :class:`EcuConfig`).
+documented default and its allowed range next to it (see :class:`EcuConfig`, :mod:`common.config`).
 """
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Any
+
+from common.config import Invalid, load, param
+
+SOI_LIMITS_CAD = (-30.0, 10.9)  #: the widest SOI the emulated injector accepts, CAD aTDC
+_WINDOW = "[min, max] with -30 <= min < max <= 10.9 CAD"
+_AXIS = "a list of numbers, strictly ascending (an axis of the base_soi_cad table)"
+_TABLE = (
+    "a number, or a table of numbers with one row per base_map_speed_rpm entry and one column per "
+    "base_map_boost_bar entry (axes of numbers, strictly ascending)"
+)
 
 
 class EcuConfigError(ValueError):
@@ -36,17 +45,50 @@ class EcuConfig:
         and SOI commands are ignored (not waited for in lockstep); ``None`` (default) = off.
     """
 
-    controller_address: int = 0x27
-    soi_window_cad: tuple[float, float] = (-20.0, 5.0)
-    soi_rate_cad_per_cycle: float = 5.0
-    cmd_timeout_cycles: int = 3
-    latch_advance_cad: float = 25.0
-    command_horizon_cycles: int = 2
-    lockstep_wait_s: float = 1.0
-    base_soi_cad: float | tuple[tuple[float, ...], ...] = -6.0
-    base_map_speed_rpm: tuple[float, ...] = ()
-    base_map_boost_bar: tuple[float, ...] = ()
-    soi_override_cad: float | None = None
+    controller_address: int = param(0, 253, default=0x27)
+    soi_window_cad: tuple[float, float] = param(
+        *SOI_LIMITS_CAD, "CAD", default=(-20.0, 5.0), expected=_WINDOW
+    )
+    soi_rate_cad_per_cycle: float = param(0.01, 40.0, "CAD", default=5.0)
+    cmd_timeout_cycles: int = param(1, 1000, default=3)
+    latch_advance_cad: float = param(1.0, 100.0, "CAD", default=25.0)
+    command_horizon_cycles: int = param(1, 100, default=2)
+    lockstep_wait_s: float = param(0.001, 60.0, "s", default=1.0)
+    base_soi_cad: float | tuple[tuple[float, ...], ...] = param(default=-6.0, expected=_TABLE)
+    base_map_speed_rpm: tuple[float, ...] = param(default=(), expected=_AXIS)
+    base_map_boost_bar: tuple[float, ...] = param(default=(), expected=_AXIS)
+    soi_override_cad: float | None = param(*SOI_LIMITS_CAD, "CAD", default=None)
+
+    def validate(self) -> None:
+        """Cross-field rules: window order, table shape and axes, base map inside the window, latch."""
+        lo, hi = self.soi_window_cad
+        if not lo < hi:
+            raise Invalid("soi_window_cad", f"expected {_WINDOW}, got {list(self.soi_window_cad)!r}")
+        if isinstance(self.base_soi_cad, tuple):
+            for name in ("base_map_speed_rpm", "base_map_boost_bar"):
+                axis = getattr(self, name)
+                if not all(a < b for a, b in zip(axis, axis[1:], strict=False)):
+                    raise Invalid(name, f"expected {_AXIS}, got {list(axis)!r}")
+            rows, cols = len(self.base_map_speed_rpm), len(self.base_map_boost_bar)
+            if not rows or not cols or len(self.base_soi_cad) != rows or any(
+                len(row) != cols for row in self.base_soi_cad
+            ):
+                raise Invalid("base_soi_cad", f"expected {_TABLE}, got {len(self.base_soi_cad)} rows "
+                                              f"for {rows} speeds x {cols} boosts")  # fmt: skip
+            bases = [v for row in self.base_soi_cad for v in row]
+        else:
+            bases = [self.base_soi_cad]
+        if not all(lo <= v <= hi for v in bases):
+            raise Invalid(
+                "base_soi_cad",
+                f"expected values inside soi_window_cad {lo:g}..{hi:g} CAD, got {self.base_soi_cad!r}",
+            )
+        if self.latch_advance_cad < -lo:
+            raise Invalid(
+                "latch_advance_cad",
+                f"expected >= {-lo:g} CAD (the earliest SOI of the safe window), "
+                f"got {self.latch_advance_cad:g}",
+            )
 
     def clamp(self, soi_cad: float) -> float:
         lo, hi = self.soi_window_cad
@@ -75,116 +117,12 @@ def _locate(axis: tuple[float, ...], x: float) -> tuple[int, float]:
     return len(axis) - 1, 0.0
 
 
-def _real(value: Any) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
-
-
-def _axis(values: Any) -> bool:
-    return (
-        isinstance(values, list)
-        and len(values) >= 1
-        and all(_real(v) for v in values)
-        and all(a < b for a, b in zip(values, values[1:], strict=False))
-    )
-
-
 def parse_ecu_config(raw: Any, source: str = "<engine>") -> EcuConfig:
-    """Validate an ``ecu:`` mapping.
+    """Validate an ``ecu:`` mapping (``None``: the defaults).
 
-    :raises EcuConfigError: unknown key, wrong type, or a value outside its range.
+    :raises EcuConfigError: ``"<source>: ecu.<key>: ..."`` for an unknown key, a wrong type, or a value
+        outside its range.
     """
     if raw is None:
         return EcuConfig()
-    if not isinstance(raw, dict):
-        raise EcuConfigError(f"{source}: ecu: expected a mapping, but got {raw!r}")
-    known = {f.name for f in fields(EcuConfig)}
-    for key in raw:
-        if key not in known:
-            raise EcuConfigError(f"{source}: ecu.{key}: unknown key; allowed: {', '.join(sorted(known))}")
-
-    def num(key: str, lo: float, hi: float) -> float | None:
-        if key not in raw:
-            return None
-        value = raw[key]
-        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-            raise EcuConfigError(
-                f"{source}: ecu.{key}: expected a number in {lo:g}..{hi:g}, but got {value!r}"
-            )
-        if not lo <= value <= hi:
-            raise EcuConfigError(f"{source}: ecu.{key}: expected {lo:g}..{hi:g}, but got {value}")
-        return float(value)
-
-    out: dict[str, Any] = {}
-    address = num("controller_address", 0, 253)
-    if address is not None:
-        out["controller_address"] = int(address)
-    if "soi_window_cad" in raw:
-        window = raw["soi_window_cad"]
-        if (
-            not isinstance(window, list | tuple)
-            or len(window) != 2
-            or not all(_real(v) and -30 <= v <= 10.9 for v in window)
-            or window[0] >= window[1]
-        ):
-            raise EcuConfigError(
-                f"{source}: ecu.soi_window_cad: expected [min, max] with -30 <= min < max <= 10.9 CAD, "
-                f"but got {window!r}"
-            )
-        out["soi_window_cad"] = (float(window[0]), float(window[1]))
-    for key, lo, hi in (
-        ("soi_override_cad", -30.0, 10.9),
-        ("soi_rate_cad_per_cycle", 0.01, 40.0),
-        ("latch_advance_cad", 1.0, 100.0),
-        ("lockstep_wait_s", 0.001, 60.0),
-    ):
-        value = num(key, lo, hi)
-        if value is not None:
-            out[key] = value
-    for key, lo, hi in (("cmd_timeout_cycles", 1, 1000), ("command_horizon_cycles", 1, 100)):
-        value = num(key, lo, hi)
-        if value is not None:
-            out[key] = int(value)
-    if "base_soi_cad" in raw:
-        base = raw["base_soi_cad"]
-        if _real(base):
-            out["base_soi_cad"] = float(base)
-        else:
-            speeds = raw.get("base_map_speed_rpm")
-            boosts = raw.get("base_map_boost_bar")
-            ok = (
-                isinstance(base, list)
-                and _axis(speeds)
-                and _axis(boosts)
-                and len(base) == len(speeds) >= 1  # type: ignore[arg-type]
-                and all(
-                    isinstance(row, list) and len(row) == len(boosts) and all(_real(v) for v in row)  # type: ignore[arg-type]
-                    for row in base
-                )
-            )
-            if not ok:
-                raise EcuConfigError(
-                    f"{source}: ecu.base_soi_cad: expected a number, or a table of numbers with one row per "
-                    "base_map_speed_rpm entry and one column per base_map_boost_bar entry (axes of numbers, "
-                    "strictly ascending)"
-                )
-            out["base_soi_cad"] = tuple(tuple(float(v) for v in row) for row in base)
-            out["base_map_speed_rpm"] = tuple(float(v) for v in speeds)
-            out["base_map_boost_bar"] = tuple(float(v) for v in boosts)
-    config = EcuConfig(**out)
-    lo, hi = config.soi_window_cad
-    bases = (
-        [config.base_soi_cad]
-        if isinstance(config.base_soi_cad, float)
-        else [v for r in config.base_soi_cad for v in r]
-    )
-    if not all(lo <= v <= hi for v in bases):
-        raise EcuConfigError(
-            f"{source}: ecu.base_soi_cad: expected values inside soi_window_cad {lo:g}..{hi:g} CAD, "
-            f"but got {raw['base_soi_cad']!r}"
-        )
-    if config.latch_advance_cad < -config.soi_window_cad[0]:
-        raise EcuConfigError(
-            f"{source}: ecu.latch_advance_cad: expected >= {-config.soi_window_cad[0]:g} CAD (the earliest "
-            f"SOI of the safe window), but got {config.latch_advance_cad:g}"
-        )
-    return config
+    return load(EcuConfig, raw, source=source, error=EcuConfigError, where="ecu")

@@ -24,23 +24,48 @@ from __future__ import annotations
 
 import math
 from collections import Counter
-from dataclasses import dataclass, field, replace
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from enum import StrEnum
 from typing import Any
 
 import numpy as np
 
+from common.config import Invalid, convert, load, param
 from dbc import Codec, profile2_crc
 from dbc.codec import E2E_SIGNALS
 
-KINDS = ("drop", "delay", "freeze", "corrupt_crc", "corrupt_counter", "stop", "signal")
+
+class FaultKind(StrEnum):
+    """What a fault does to its message (see the module docstring)."""
+
+    DROP = "drop"
+    DELAY = "delay"
+    FREEZE = "freeze"
+    CORRUPT_CRC = "corrupt_crc"
+    CORRUPT_COUNTER = "corrupt_counter"
+    STOP = "stop"
+    SIGNAL = "signal"
+
+
+class CounterMode(StrEnum):
+    """How ``corrupt_counter`` corrupts the alive counter."""
+
+    REPEAT = "repeat"  #: send the previous counter again
+    JUMP = "jump"  #: skip 5 values
+
+
+KINDS = tuple(kind.value for kind in FaultKind)
+_COMMON_KEYS = ("type", "message", "start_s", "end_s")
+#: The keys each kind takes besides :data:`_COMMON_KEYS`.
 _KEYS = {
-    "drop": {"probability"},
-    "delay": {"delay_s"},
-    "freeze": set(),
-    "corrupt_crc": {"probability"},
-    "corrupt_counter": {"mode"},
-    "stop": set(),
-    "signal": {"signal", "bias", "noise_std", "stuck"},
+    FaultKind.DROP: ("probability",),
+    FaultKind.DELAY: ("delay_s",),
+    FaultKind.FREEZE: (),
+    FaultKind.CORRUPT_CRC: ("probability",),
+    FaultKind.CORRUPT_COUNTER: ("mode",),
+    FaultKind.STOP: (),
+    FaultKind.SIGNAL: ("signal", "bias", "noise_std", "stuck"),
 }
 
 
@@ -50,92 +75,74 @@ class FaultError(ValueError):
 
 @dataclass(frozen=True)
 class Fault:
-    kind: str
-    message: str
-    start_s: float = 0.0
-    end_s: float = math.inf
-    probability: float = 1.0
-    delay_s: float = 0.0
-    mode: str = "repeat"
+    """One fault: ``kind`` (``type:`` in a file) on ``message`` during ``[start_s, end_s)`` of simulated
+    time, with the settings of its kind (the others keep their defaults)."""
+
+    kind: FaultKind = param(key="type")
+    message: str = ""
+    start_s: float = param(0.0, 1e6, "s", default=0.0)
+    end_s: float = param(0.0, None, "s", default=math.inf, finite=False)
+    probability: float = param(0.0, 1.0, default=1.0)
+    delay_s: float = param(0.0, 60.0, "s", default=0.0)
+    mode: CounterMode = CounterMode.REPEAT
     signal: str | None = None
-    bias: float = 0.0
-    noise_std: float = 0.0
+    bias: float = param(-1e6, 1e6, "(signal unit)", default=0.0)
+    noise_std: float = param(0.0, 1e6, "(signal unit)", default=0.0)
     stuck: bool = False
 
     def active(self, t_s: float) -> bool:
         return self.start_s <= t_s < self.end_s
 
+    def validate(self) -> None:
+        """The window must not be empty."""
+        if self.end_s <= self.start_s:
+            raise Invalid("end_s", f"expected a time after start_s = {self.start_s:g} s, got {self.end_s:g}")
 
-def parse_fault(raw: Any, where: str, codec: Codec) -> Fault:
-    """Validate one fault mapping.
 
-    :raises FaultError: unknown kind/key/message/signal or a value out of range.
+def parse_fault(raw: Any, where: str, codec: Codec, source: str | None = None) -> Fault:
+    """Validate one fault mapping; ``where`` is its key path (``faults[2]``), ``source`` names the input.
+
+    :raises FaultError: unknown kind/key/message/signal or a value out of range, one line
+        ``"[<source>: ]<where>.<key>: ..."``.
     """
-    if not isinstance(raw, dict):
-        raise FaultError(f"{where}: expected a mapping with type, message, start_s, end_s ...")
-    kind = raw.get("type")
-    if kind not in KINDS:
-        raise FaultError(f"{where}.type: expected one of {', '.join(KINDS)}, but got {kind!r}")
-    allowed = {"type", "message", "start_s", "end_s"} | _KEYS[kind]
+    if not isinstance(raw, Mapping):
+        raise _error(source, where, "expected a mapping with type, message, start_s, end_s ...")
+    kind = convert(FaultKind, raw.get("type"), source=source, error=FaultError, where=_at(where, "type"))
+    allowed = _COMMON_KEYS + _KEYS[kind]
     for key in raw:
         if key not in allowed:
-            raise FaultError(
-                f"{where}.{key}: unknown key for a {kind} fault; allowed: {', '.join(sorted(allowed))}"
-            )
+            problem = f"unknown key for a {kind} fault; allowed: {', '.join(sorted(allowed))}"
+            raise _error(source, _at(where, key), problem)
     message = raw.get("message")
     if message not in codec.specs:
-        raise FaultError(
-            f"{where}.message: expected a DBC message ({', '.join(sorted(codec.specs))}), but got {message!r}"
-        )
+        problem = f"expected a DBC message ({', '.join(sorted(codec.specs))}), got {message!r}"
+        raise _error(source, _at(where, "message"), problem)
     spec = codec.spec(message)
-
-    def number(key: str, lo: float, hi: float, default: float) -> float:
-        value = raw.get(key, default)
-        if isinstance(value, bool) or not isinstance(value, int | float) or not lo <= value <= hi:
-            raise FaultError(f"{where}.{key}: expected a number in {lo:g}..{hi:g}, but got {value!r}")
-        return float(value)
-
-    start = number("start_s", 0.0, 1e6, 0.0)
-    end = number("end_s", 0.0, math.inf, math.inf) if "end_s" in raw else math.inf
-    if end <= start:
-        raise FaultError(f"{where}.end_s: expected a time after start_s = {start:g} s, but got {end:g}")
-    fault = Fault(kind=kind, message=message, start_s=start, end_s=end)
-    if kind in ("drop", "corrupt_crc"):
-        fault = _replace(fault, probability=number("probability", 0.0, 1.0, 1.0))
-    if kind in ("corrupt_crc", "corrupt_counter") and not spec.is_protected:
-        raise FaultError(f"{where}: {kind} needs an E2E-protected message, but {message} has no CRC/Counter")
-    if kind == "delay":
-        fault = _replace(fault, delay_s=number("delay_s", 0.0, 60.0, 0.0))
-    if kind == "corrupt_counter":
-        mode = raw.get("mode", "repeat")
-        if mode not in ("repeat", "jump"):
-            raise FaultError(f"{where}.mode: expected repeat or jump, but got {mode!r}")
-        fault = _replace(fault, mode=mode)
-    if kind == "signal":
+    if kind in (FaultKind.CORRUPT_CRC, FaultKind.CORRUPT_COUNTER) and not spec.is_protected:
+        problem = f"{kind} needs an E2E-protected message, but {message} has no CRC/Counter"
+        raise _error(source, where, problem)
+    if kind is FaultKind.SIGNAL:
         if spec.sender == "CONTROLLER":  # received by the engine, never encoded by it
-            raise FaultError(
-                f"{where}: a signal fault acts on frames the engine sends, before encoding; {message} is "
-                f"sent by {spec.sender} (use drop, delay, freeze, corrupt_crc or corrupt_counter on it)"
+            problem = (
+                f"a signal fault acts on frames the engine sends, before encoding; {message} is sent by "
+                f"{spec.sender} (use drop, delay, freeze, corrupt_crc or corrupt_counter on it)"
             )
-        signal = raw.get("signal")
+            raise _error(source, where, problem)
         measured = measured_signals(codec, message)
-        if signal not in measured:
-            allowed = ", ".join(measured) if measured else "none: it carries no measured signal"
-            raise FaultError(
-                f"{where}.signal: expected a measured signal of {message} ({allowed}), but got {signal!r}"
-            )
-        stuck = raw.get("stuck", False)
-        if not isinstance(stuck, bool):
-            raise FaultError(f"{where}.stuck: expected true or false, but got {stuck!r}")
-        fault = _replace(
-            fault, signal=signal, bias=number("bias", -1e6, 1e6, 0.0),
-            noise_std=number("noise_std", 0.0, 1e6, 0.0), stuck=stuck,
-        )  # fmt: skip
-    return fault
+        if raw.get("signal") not in measured:
+            listed = ", ".join(measured) if measured else "none: it carries no measured signal"
+            problem = f"expected a measured signal of {message} ({listed}), got {raw.get('signal')!r}"
+            raise _error(source, _at(where, "signal"), problem)
+    return load(Fault, raw, source=source, error=FaultError, where=where)
 
 
-def _replace(fault: Fault, **changes: Any) -> Fault:
-    return replace(fault, **changes)
+def _at(where: str, key: str) -> str:
+    return f"{where}.{key}" if where else key
+
+
+def _error(source: str | None, where: str, problem: str) -> FaultError:
+    text = f"{where}: {problem}" if where else problem
+    return FaultError(f"{source}: {text}" if source else text)
 
 
 def measured_signals(codec: Codec, message: str) -> tuple[str, ...]:
@@ -168,7 +175,7 @@ def parse_cli_fault(text: str, codec: Codec) -> Fault:
                 raw[key] = float(value)
             except ValueError:
                 raw[key] = value
-    return parse_fault(raw, f"--fault {text}", codec)
+    return parse_fault(raw, "", codec, source=f"--fault {text}")
 
 
 @dataclass
@@ -197,7 +204,7 @@ class FaultInjector:
         sensor frame saturates."""
         original = values
         for index, fault in self._by_message.get(name, ()):
-            if fault.kind != "signal":
+            if fault.kind is not FaultKind.SIGNAL:
                 continue
             if not fault.active(t_s):
                 self._stuck.pop(index, None)
@@ -222,31 +229,31 @@ class FaultInjector:
             return msg
         spec = self.codec.spec(name)
         for index, fault in faults:
-            if fault.kind == "signal":
+            if fault.kind is FaultKind.SIGNAL:
                 continue
             if not fault.active(t_s):
                 self._frozen.pop(index, None)
                 continue
             kind = fault.kind
-            if kind in ("drop", "stop") and (kind == "stop" or self._rng.random() < fault.probability):
+            stop = kind is FaultKind.STOP
+            if kind in (FaultKind.DROP, FaultKind.STOP) and (stop or self._rng.random() < fault.probability):
                 self.applied[f"{kind}:{name}"] += 1
                 return None
-            if kind == "freeze":
+            if kind is FaultKind.FREEZE:
                 msg.data = bytearray(self._frozen.setdefault(index, bytes(msg.data)))
                 self.applied[f"freeze:{name}"] += 1
-            elif kind == "corrupt_crc" and self._rng.random() < fault.probability:
+            elif kind is FaultKind.CORRUPT_CRC and self._rng.random() < fault.probability:
                 msg.data[0] ^= 0xA5
                 self.applied[f"corrupt_crc:{name}"] += 1
-            elif kind == "corrupt_counter":
+            elif kind is FaultKind.CORRUPT_COUNTER:
                 counter = msg.data[1] & 0x0F
-                bad = (
-                    self._last_counter.get(name, counter) if fault.mode == "repeat" else (counter + 5) & 0x0F
-                )
+                repeat = fault.mode is CounterMode.REPEAT
+                bad = self._last_counter.get(name, counter) if repeat else (counter + 5) & 0x0F
                 msg.data[1] = (msg.data[1] & 0xF0) | bad
                 assert spec.e2e_data_id is not None
                 msg.data[0] = profile2_crc(msg.data, spec.e2e_data_id)  # a well-formed frame, wrong counter
                 self.applied[f"corrupt_counter:{name}"] += 1
-            elif kind == "delay" and fault.delay_s > 0:
+            elif kind is FaultKind.DELAY and fault.delay_s > 0:
                 self._seq += 1
                 self._delayed.append((t_s + fault.delay_s, self._seq, name, msg))
                 self.applied[f"delay:{name}"] += 1

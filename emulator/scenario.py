@@ -19,41 +19,111 @@ it is raised before any bus is opened.
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
+from typing import Any
 
+from common.config import Bounds, Invalid, load, param
 from common.yamlfile import read_yaml
 from dbc import Codec
 
 from .faults import Fault, FaultError, parse_fault
 
-#: Setpoint keys, their allowed range and unit. The envelope is the paper's Table 2 widened a little
-#: (the plant's own limits are wider still; see emulator/plant/README.md).
-SETPOINT_KEYS: dict[str, tuple[float, float, str]] = {
-    "speed_rpm": (800.0, 2000.0, "rpm"),
-    "charge_temp_K": (280.0, 345.0, "K"),
-    "boost_bar": (1.0, 3.2, "bar absolute"),
-    "phi": (0.3, 1.0, ""),
-    "egr": (0.0, 0.6, "fraction"),
-    "ca50_ref": (-5.0, 25.0, "CAD aTDC"),
-}
-NOISE_KEYS: dict[str, tuple[float, float, str]] = {
-    "ca50_ccv_std": (0.0, 5.0, "CAD"),
-    "ca50_meas_std": (0.0, 5.0, "CAD"),
-}
-BIAS_KEYS: dict[str, tuple[float, float, str]] = {
-    "pim_bar": (-0.5, 0.5, "bar"),
-    "tim_K": (-20.0, 20.0, "K"),
-    "egr": (-0.2, 0.2, "fraction"),
-    "phi": (-0.2, 0.2, ""),
-    "xr": (-0.05, 0.05, "fraction"),
-}
-TOP_KEYS = {"name", "duration_s", "seed", "noise", "bias", "setpoints", "faults", "description"}
-
 
 class ScenarioError(ValueError):
     """A scenario file is malformed or leaves the envelope; the text is one line for the user."""
+
+
+#: The operating envelope of a setpoint is the paper's Table 2 widened a little (the plant's own limits
+#: are wider still; see emulator/plant/README.md).
+@dataclass(frozen=True)
+class SetpointEntry:
+    """One ``setpoints`` entry as written: its time, its ramp(s), and the keys it changes."""
+
+    t: float = param(0.0, 36000.0, "s")
+    ramp_s: float | dict[str, float] = param(0.0, 600.0, "s", default=0.0)
+    speed_rpm: float | None = param(800.0, 2000.0, "rpm", default=None)
+    charge_temp_K: float | None = param(280.0, 345.0, "K", default=None)
+    boost_bar: float | None = param(1.0, 3.2, "bar absolute", default=None)
+    phi: float | None = param(0.3, 1.0, default=None)
+    egr: float | None = param(0.0, 0.6, "fraction", default=None)
+    ca50_ref: float | None = param(-5.0, 25.0, "CAD aTDC", default=None)
+
+    def values(self) -> dict[str, float]:
+        """The setpoint keys this entry names."""
+        return {k: getattr(self, k) for k in SETPOINT_KEYS if getattr(self, k) is not None}
+
+    def validate(self) -> None:
+        """A ramp per key may only name keys the entry sets."""
+        if isinstance(self.ramp_s, dict):
+            values = self.values()
+            for key in self.ramp_s:
+                if key not in values:
+                    raise Invalid(f"ramp_s.{key}", f"expected a key this entry sets ({', '.join(values)})")
+
+
+SETPOINT_KEYS = tuple(f.name for f in fields(SetpointEntry) if f.name not in ("t", "ramp_s"))
+
+
+@dataclass(frozen=True)
+class Noise:
+    """Combustion noise, standard deviations in CAD."""
+
+    ca50_ccv_std: float = param(0.0, 5.0, "CAD", default=0.0)
+    ca50_meas_std: float = param(0.0, 5.0, "CAD", default=0.0)
+
+
+@dataclass(frozen=True)
+class Bias:
+    """Constant sensor bias (the paper's Table 11 studies)."""
+
+    pim_bar: float = param(-0.5, 0.5, "bar", default=0.0)
+    tim_K: float = param(-20.0, 20.0, "K", default=0.0)
+    egr: float = param(-0.2, 0.2, "fraction", default=0.0)
+    phi: float = param(-0.2, 0.2, default=0.0)
+    xr: float = param(-0.05, 0.05, "fraction", default=0.0)
+
+
+@dataclass(frozen=True)
+class ScenarioFile:
+    """A scenario file as written (see the module docstring); ``faults`` are checked by
+    :func:`emulator.faults.parse_fault` against the DBC."""
+
+    name: str
+    duration_s: float = param(0.1, 36000.0, "s")
+    setpoints: tuple[SetpointEntry, ...] = param()
+    seed: int | None = param(0, None, default=None)
+    noise: Noise | None = None
+    bias: Bias | None = None
+    faults: tuple[Any, ...] | None = None
+    description: Any = None
+
+    def validate(self) -> None:
+        """Setpoint order and coverage: the first at t = 0 names every key with no ramp; the others
+        follow in time up to ``duration_s`` and name at least one key."""
+        if not self.name.strip():
+            raise Invalid("name", f"expected a non-empty string, got {self.name!r}")
+        if not self.setpoints:
+            raise Invalid("setpoints", "expected a non-empty list of mappings")
+        last_t = -1.0
+        for index, entry in enumerate(self.setpoints):
+            where = f"setpoints[{index}]"
+            Bounds(0.0, self.duration_s, "s").check(f"{where}.t", entry.t)
+            if index == 0 and entry.t != 0.0:
+                raise Invalid(f"{where}.t", f"expected 0 for the first setpoint, got {entry.t!r}")
+            if entry.t <= last_t:
+                raise Invalid(f"{where}.t", f"expected a time after {last_t:g} s, got {entry.t!r}")
+            last_t = entry.t
+            values = entry.values()
+            if index == 0:
+                missing = [k for k in SETPOINT_KEYS if k not in values]
+                if missing:
+                    raise Invalid(where, f"missing {', '.join(missing)} (the first setpoint names every key)")
+                if entry.ramp_s:
+                    problem = f"expected 0 for the first setpoint, got {entry.ramp_s!r}"
+                    raise Invalid(f"{where}.ramp_s", problem)
+            elif not values:
+                raise Invalid(where, f"names no setpoint key ({', '.join(SETPOINT_KEYS)})")
 
 
 @dataclass(frozen=True)
@@ -104,44 +174,14 @@ class Scenario:
         return [entry.t_s for entry in self.setpoints[1:]]
 
 
-def _number(source: str, where: str, value: object, lo: float, hi: float, unit: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(float(value)):
-        raise ScenarioError(
-            f"{source}: {where}: expected a number in {lo:g}..{hi:g} {unit}, but got {value!r}"
-        )
-    if not lo <= float(value) <= hi:
-        raise ScenarioError(f"{source}: {where}: expected {lo:g}..{hi:g} {unit}, but got {value}".rstrip())
-    return float(value)
-
-
-def _section(
-    source: str, raw: object, name: str, keys: dict[str, tuple[float, float, str]]
-) -> dict[str, float]:
-    if raw is None:
-        return {}
-    if not isinstance(raw, dict):
-        raise ScenarioError(f"{source}: {name}: expected a mapping of {sorted(keys)}, but got {raw!r}")
-    out = {}
-    for key, value in raw.items():
-        if key not in keys:
-            raise ScenarioError(f"{source}: {name}.{key}: unknown key; allowed: {', '.join(sorted(keys))}")
-        out[key] = _number(source, f"{name}.{key}", value, *keys[key])
-    return out
-
-
-def _ramps(source: str, where: str, raw: object, values: dict[str, float]) -> dict[str, float]:
+def _setpoint(entry: SetpointEntry) -> Setpoint:
     """``ramp_s``: one number for every key of the entry, or a mapping key -> seconds (others step)."""
-    if isinstance(raw, dict):
-        out = {}
-        for key, seconds in raw.items():
-            if key not in values:
-                raise ScenarioError(
-                    f"{source}: {where}.ramp_s.{key}: expected a key this entry sets ({', '.join(values)})"
-                )
-            out[key] = _number(source, f"{where}.ramp_s.{key}", seconds, 0.0, 600.0, "s")
-        return out
-    seconds = _number(source, f"{where}.ramp_s", raw, 0.0, 600.0, "s")
-    return {key: seconds for key in values} if seconds > 0 else {}
+    values = entry.values()
+    if isinstance(entry.ramp_s, dict):
+        ramps = dict(entry.ramp_s)
+    else:
+        ramps = {key: entry.ramp_s for key in values} if entry.ramp_s > 0 else {}
+    return Setpoint(entry.t, ramps, values)
 
 
 def parse_scenario(data: object, source: str = "<scenario>") -> Scenario:
@@ -149,83 +189,22 @@ def parse_scenario(data: object, source: str = "<scenario>") -> Scenario:
 
     :raises ScenarioError: naming ``source``, the key and the allowed range.
     """
-    if not isinstance(data, dict):
-        raise ScenarioError(f"{source}: expected a YAML mapping with keys {sorted(TOP_KEYS)}")
-    for key in data:
-        if key not in TOP_KEYS:
-            raise ScenarioError(f"{source}: {key}: unknown key; allowed: {', '.join(sorted(TOP_KEYS))}")
-    for key in ("name", "duration_s", "setpoints"):
-        if key not in data:
-            raise ScenarioError(f"{source}: {key}: missing (required keys: name, duration_s, setpoints)")
-    name = data["name"]
-    if not isinstance(name, str) or not name.strip():
-        raise ScenarioError(f"{source}: name: expected a non-empty string, but got {name!r}")
-    duration = _number(source, "duration_s", data["duration_s"], 0.1, 36000.0, "s")
-    seed = data.get("seed")
-    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
-        raise ScenarioError(f"{source}: seed: expected a non-negative integer, but got {seed!r}")
-    raw_points = data["setpoints"]
-    if not isinstance(raw_points, list) or not raw_points:
-        raise ScenarioError(f"{source}: setpoints: expected a non-empty list of mappings")
-    points: list[Setpoint] = []
-    last_t = -1.0
-    for index, raw in enumerate(raw_points):
-        where = f"setpoints[{index}]"
-        if not isinstance(raw, dict):
-            raise ScenarioError(f"{source}: {where}: expected a mapping, but got {raw!r}")
-        allowed = set(SETPOINT_KEYS) | {"t", "ramp_s"}
-        for key in raw:
-            if key not in allowed:
-                raise ScenarioError(
-                    f"{source}: {where}.{key}: unknown key; allowed: {', '.join(sorted(allowed))}"
-                )
-        if "t" not in raw:
-            raise ScenarioError(f"{source}: {where}.t: missing (seconds from the start)")
-        t_s = _number(source, f"{where}.t", raw["t"], 0.0, duration, "s")
-        if index == 0 and t_s != 0.0:
-            raise ScenarioError(f"{source}: {where}.t: expected 0 for the first setpoint, but got {raw['t']}")
-        if t_s <= last_t:
-            raise ScenarioError(
-                f"{source}: {where}.t: expected a time after {last_t:g} s, but got {raw['t']}"
-            )
-        last_t = t_s
-        raw_ramp = raw.get("ramp_s", 0.0)
-        values = {
-            k: _number(source, f"{where}.{k}", v, *SETPOINT_KEYS[k])
-            for k, v in raw.items()
-            if k in SETPOINT_KEYS
-        }
-        if index == 0:
-            missing = [k for k in SETPOINT_KEYS if k not in values]
-            if missing:
-                raise ScenarioError(
-                    f"{source}: {where}: missing {', '.join(missing)} (the first setpoint names every key)"
-                )
-            if raw_ramp:
-                raise ScenarioError(
-                    f"{source}: {where}.ramp_s: expected 0 for the first setpoint, but got {raw_ramp!r}"
-                )
-        elif not values:
-            raise ScenarioError(f"{source}: {where}: names no setpoint key ({', '.join(SETPOINT_KEYS)})")
-        points.append(Setpoint(t_s, _ramps(source, where, raw_ramp, values), values))
-    raw_faults = data.get("faults") or []
-    if not isinstance(raw_faults, list):
-        raise ScenarioError(f"{source}: faults: expected a list, but got {raw_faults!r}")
+    raw = load(ScenarioFile, data, source=source, error=ScenarioError)
     try:
-        faults = [parse_fault(raw, f"faults[{i}]", Codec.default()) for i, raw in enumerate(raw_faults)]
+        codec = Codec.default()
+        faults = [parse_fault(f, f"faults[{i}]", codec, source) for i, f in enumerate(raw.faults or ())]
     except FaultError as exc:
-        raise ScenarioError(f"{source}: {exc}") from None
-    scenario = Scenario(
-        name=name,
-        duration_s=duration,
-        setpoints=tuple(points),
-        seed=seed,
-        noise=_section(source, data.get("noise"), "noise", NOISE_KEYS),
-        bias=_section(source, data.get("bias"), "bias", BIAS_KEYS),
+        raise ScenarioError(str(exc)) from None
+    return Scenario(
+        name=raw.name,
+        duration_s=raw.duration_s,
+        setpoints=tuple(_setpoint(entry) for entry in raw.setpoints),
+        seed=raw.seed,
+        noise=asdict(raw.noise or Noise()),
+        bias=asdict(raw.bias or Bias()),
         faults=tuple(faults),
         source=source,
     )
-    return scenario
 
 
 def load_scenario(path: str | Path) -> Scenario:

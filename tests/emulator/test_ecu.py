@@ -19,7 +19,7 @@ TABLE = {"base_map_speed_rpm": [1200, 1500], "base_map_boost_bar": [1.5, 2.5]}
         ({"base_soi_cad": [[-5, -5]], **TABLE}, "ecu.base_soi_cad: expected a number, or a table"),
         (
             {"base_soi_cad": [[-5], [-5]], "base_map_speed_rpm": ["a", 1500], "base_map_boost_bar": [2.0]},
-            "ecu.base_soi_cad: expected a number, or a table",
+            "ecu.base_map_speed_rpm: expected a list of numbers, strictly ascending",
         ),
         (
             {"base_soi_cad": [[-5], [-5]], "base_map_speed_rpm": [1500, 1500], "base_map_boost_bar": [2.0]},
@@ -27,7 +27,9 @@ TABLE = {"base_map_speed_rpm": [1200, 1500], "base_map_boost_bar": [1.5, 2.5]}
         ),
         ({"soi_window_cad": [math.nan, 1.0]}, "ecu.soi_window_cad: expected [min, max]"),
         ({"soi_window_cad": [True, 3]}, "ecu.soi_window_cad: expected [min, max]"),
-        ({"cmd_timeout_cycles": True}, "ecu.cmd_timeout_cycles: expected a number"),
+        ({"cmd_timeout_cycles": True}, "ecu.cmd_timeout_cycles: expected an integer in 1..1000, got True"),
+        ({"soi_rate_cad_per_cycle": 50}, "ecu.soi_rate_cad_per_cycle: expected 0.01..40 CAD, got 50"),
+        ({"soi_window_cad": [3, -3]}, "ecu.soi_window_cad: expected [min, max] with -30 <= min < max"),
         ({"latch_advance_cad": 10.0}, "ecu.latch_advance_cad: expected >= 20 CAD"),
         ({"bogus": 1}, "ecu.bogus: unknown key"),
     ],

@@ -86,13 +86,14 @@ BAD = [
     ("signal:COMBUSTION:CRC:bias=1", "signal: expected a measured signal of COMBUSTION"),
     ("signal:COMBUSTION:Cylinder:bias=3", "signal: expected a measured signal of COMBUSTION"),
     ("signal:SIM_TRUTH:EGR:bias=0.01", "SIM_TRUTH (none: it carries no measured signal)"),
-    ("drop:COMBUSTION:probability=1.5", "probability: expected a number in 0..1"),
+    ("drop:COMBUSTION:probability=1.5", "probability: expected 0..1, got 1.5"),
     ("drop:COMBUSTION:probability=often", "probability: expected a number in 0..1"),
     ("drop:COMBUSTION:start_s=5:end_s=3", "end_s: expected a time after start_s = 5"),
     ("drop:COMBUSTION:start_s=5:end_s=5", "end_s: expected a time after start_s = 5"),
     ("corrupt_crc:AIRPATH", "corrupt_crc needs an E2E-protected message, but AIRPATH has no CRC"),
     ("corrupt_counter:EEC1", "corrupt_counter needs an E2E-protected message"),
-    ("corrupt_counter:COMBUSTION:mode=sideways", "mode: expected repeat or jump"),
+    ("corrupt_counter:COMBUSTION:mode=sideways", "mode: expected one of repeat, jump, got 'sideways'"),
+    ("delay:SOI_CMD:delay_s=90", "delay_s: expected 0..60 s, got 90"),
     ("drop:COMBUSTION:delay_s=1", "delay_s: unknown key for a drop fault"),
     ("signal:SOI_CMD:SOI:bias=1", "a signal fault acts on frames the engine sends"),
     ("signal:AIRPATH:IntakeO2Fraction:stuck=maybe", "stuck: expected true or false"),
@@ -170,4 +171,4 @@ def test_python_m_emulator_exits_2_on_a_bad_fault_without_opening_a_bus() -> Non
     assert proc.returncode == 2, proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: --fault drop:COMBUSTION:probability=2")
-    assert "probability: expected a number in 0..1, but got 2" in lines[0]
+    assert "probability: expected 0..1, got 2" in lines[0]

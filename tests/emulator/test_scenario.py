@@ -34,6 +34,16 @@ BAD_FILES = [
         GOOD.replace("speed_rpm: 1200", "speed_rpm: 5000"),
         ["setpoints[0].speed_rpm", "800..2000 rpm", "5000"],
     ),
+    (
+        "noise_out_of_range",
+        GOOD + "noise: {ca50_ccv_std: 9}\n",
+        ["noise.ca50_ccv_std", "0..5 CAD", "9"],
+    ),
+    (
+        "setpoint_after_the_end",
+        GOOD.replace("{t: 1,", "{t: 3,"),
+        ["setpoints[1].t", "0..2 s", "3"],
+    ),
     ("bad_yaml", "name: t\nsetpoints: [ {t: 0\n", ["bad YAML", "line"]),
     ("missing_file", None, ["no such scenario file"]),
 ]
