@@ -40,7 +40,9 @@ from typing import Any, TypeVar
 
 from .yamlfile import read_yaml
 
-__all__ = ["Bounds", "Invalid", "Rule", "bounds", "convert", "load", "load_file", "param", "spelling"]
+__all__ = [
+    "Bounds", "Invalid", "Rule", "bounds", "check", "convert", "load", "load_file", "param", "spelling",
+]  # fmt: skip
 
 T = TypeVar("T")
 _META = "common.config"
@@ -200,6 +202,8 @@ def _convert(tp: Any, value: Any, where: str, rule: Rule) -> Any:
     if tp is Any:
         return value
     if dataclasses.is_dataclass(tp):
+        if isinstance(value, tp):  # type: ignore[arg-type]
+            return value  # already built (and checked when it was)
         return _build(tp, value, where)  # type: ignore[arg-type]
     origin = typing.get_origin(tp)
     if origin is typing.Union or origin is types.UnionType:
@@ -279,6 +283,17 @@ def _file_key(f: dataclasses.Field[Any]) -> str:
     return rule.key or f.name
 
 
+def _field(f: dataclasses.Field[Any], tp: Any, value: Any, at: str) -> Any:
+    """One field's value, converted and checked by its rule (``expected`` replaces any message)."""
+    rule = f.metadata.get(_META, _NO_RULE)
+    try:
+        return _convert(tp, value, at, rule)
+    except Invalid:
+        if rule.expected is None:
+            raise
+        raise Invalid(at, f"expected {rule.expected}, got {value!r}") from None
+
+
 def _build(cls: type[T], data: Any, where: str, keys: Collection[str] | None = None) -> T:
     fields = [f for f in dataclasses.fields(cls) if f.init]  # type: ignore[arg-type]
     names = [_file_key(f) for f in fields]
@@ -298,14 +313,7 @@ def _build(cls: type[T], data: Any, where: str, keys: Collection[str] | None = N
         key = _file_key(f)
         if key not in data:
             continue
-        rule = f.metadata.get(_META, _NO_RULE)
-        at = _join(where, key)
-        try:
-            kw[f.name] = _convert(hints[f.name], data[key], at, rule)
-        except Invalid:
-            if rule.expected is None:
-                raise
-            raise Invalid(at, f"expected {rule.expected}, got {data[key]!r}") from None
+        kw[f.name] = _field(f, hints[f.name], data[key], _join(where, key))
     try:
         obj = cls(**kw)
         check = getattr(obj, "validate", None)
@@ -316,6 +324,21 @@ def _build(cls: type[T], data: Any, where: str, keys: Collection[str] | None = N
     except ValueError as exc:  # a __post_init__ of the class's own
         raise Invalid(where, str(exc)) from None
     return obj
+
+
+def check(obj: Any) -> None:
+    """Apply the field rules and the ``validate`` hook to an already-built dataclass instance, so a
+    class can call it from ``__post_init__`` and refuse bad direct construction too.
+
+    :raises Invalid: naming the field.
+    """
+    hints = typing.get_type_hints(type(obj))
+    for f in dataclasses.fields(obj):
+        if f.init:
+            _field(f, hints[f.name], getattr(obj, f.name), _file_key(f))
+    validate = getattr(obj, "validate", None)
+    if callable(validate):
+        validate()
 
 
 def _raise(error: type[Exception], source: str | None, exc: Invalid) -> typing.NoReturn:

@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from common.config import check, param
 from controller.laws import Ca50Feedback, FeedbackOnce, Measurements
 
 __all__ = ["PidGains", "PidLaw"]
@@ -36,15 +37,12 @@ class PidGains:
         Derivative gain, CAD SOI per CAD CA50 change per cycle.
     """
 
-    kp: float = 0.05
-    ki: float = 0.1
-    kd: float = 0.0
+    kp: float = param(0.0, None, "CAD/CAD", default=0.05)
+    ki: float = param(0.0, None, "CAD/CAD/cycle", default=0.1)
+    kd: float = param(0.0, None, "CAD/(CAD/cycle)", default=0.0)
 
     def __post_init__(self) -> None:
-        for name in ("kp", "ki", "kd"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v >= 0.0):
-                raise ValueError(f"Expected pid.{name} to be a finite number >= 0, but got {v!r}")
+        check(self)
 
 
 class PidLaw:

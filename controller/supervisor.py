@@ -28,17 +28,15 @@ which the limiter turns into "hold last SOI" with :attr:`Fault.SATURATED`.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
-from enum import IntEnum, IntFlag, StrEnum
-from pathlib import Path
-from typing import Any
+from collections.abc import Sequence
+from dataclasses import dataclass
 
-from common.yamlfile import read_yaml
+from controller.config import ConfigError, ControllerConfig, load_controller_config
 from controller.laws import AdaptiveLaw, Ca50Feedback, FeedforwardLaw, Law, Measurements
-from controller.limiter import SoiLimiter, SoiLimits
+from controller.limiter import SoiLimiter
 from controller.model import CYLINDERS, ControlModel
-from controller.pid import PidGains, PidLaw
+from controller.modes import Fault, LawName, Mode
+from controller.pid import PidLaw
 
 __all__ = [
     "Ca50Input",
@@ -54,189 +52,8 @@ __all__ = [
 ]
 
 
-class Mode(IntEnum):
-    """Control mode of one cylinder (values are on the wire; do not renumber)."""
-
-    NONE = 0
-    ADAPTIVE = 1
-    FEEDFORWARD = 2
-    PID = 3
-    FF_FALLBACK = 4
-    HOLD = 5
-
-
-class Fault(IntFlag):
-    """Fault bits of one cylinder's command (values are on the wire; do not renumber)."""
-
-    NONE = 0
-    SENSOR_STALE = 1
-    CA50_STALE = 2
-    CA50_E2E = 4
-    SATURATED = 8
-    RATE_LIMITED = 16
-
-
-class LawName(StrEnum):
-    """Selectable law."""
-
-    ADAPTIVE = "adaptive"
-    FEEDFORWARD = "feedforward"
-    PID = "pid"
-
-
 _LAW_MODE = {LawName.ADAPTIVE: Mode.ADAPTIVE, LawName.FEEDFORWARD: Mode.FEEDFORWARD, LawName.PID: Mode.PID}
 _CLOSED_LOOP = (LawName.ADAPTIVE, LawName.PID)
-
-
-class ConfigError(ValueError):
-    """A controller config file is malformed or has an unknown/invalid key."""
-
-
-@dataclass(frozen=True)
-class ControllerConfig:
-    """Controller configuration (YAML keys have the same names).
-
-    Parameters
-    ----------
-    law : LawName
-        Default law (``adaptive``).
-    soi_window_cad : tuple of float
-        SOI window ``(min, max)`` in CAD aTDC, default (-12.0, 2.0).
-    soi_rate_cad_per_cycle : float
-        SOI rate limit in CAD per engine cycle, default 2.0.
-    observer_gain : float
-        Adaptive observer gain, paper 0.3 (Eq. (31)); 0 < g < 2.
-    x_r_mean : float
-        Mean residual gas fraction for Eqs. (16), (35), default 0.0642.
-    pid : PidGains
-        PID gains, default kp 0.05, ki 0.1, kd 0.0.
-    ca50_ref_default_cad : float
-        CA50 reference when none is commanded, CAD aTDC, default 8.0.
-    ca50_timeout_cycles : int
-        CA50 feedback is stale after more than this many cycles without a new sample, default 3.
-    sensor_timeout_s : float
-        Engine measurements are stale when older than this, s, default 0.5.
-    source_address : int
-        Controller's J1939 source address, default 0x27.
-    base_soi_cad : float
-        Starting SOI (first "previous SOI", PID base, NONE-mode command), CAD aTDC, default -6.0.
-    model_file : str or None
-        Model coefficient file for :func:`controller.model.load_model` (``None`` = its default).
-        A relative path in a config file is resolved against the config file's directory.
-    """
-
-    law: LawName = LawName.ADAPTIVE
-    soi_window_cad: tuple[float, float] = (-12.0, 2.0)
-    soi_rate_cad_per_cycle: float = 2.0
-    observer_gain: float = 0.3
-    x_r_mean: float = 0.0642
-    pid: PidGains = field(default_factory=PidGains)
-    ca50_ref_default_cad: float = 8.0
-    ca50_timeout_cycles: int = 3
-    sensor_timeout_s: float = 0.5
-    source_address: int = 0x27
-    base_soi_cad: float = -6.0
-    model_file: str | None = None
-
-    def __post_init__(self) -> None:
-        lo, hi = self.soi_window_cad
-        SoiLimits(lo, hi, self.soi_rate_cad_per_cycle)  # validates window and rate
-        if not (lo <= self.base_soi_cad <= hi):
-            raise ValueError(f"Expected base_soi_cad inside soi_window_cad, but got {self.base_soi_cad!r}")
-        if not (0.0 < self.observer_gain < 2.0):
-            raise ValueError(f"Expected 0 < observer_gain < 2, but got {self.observer_gain!r}")
-        if not (0.0 <= self.x_r_mean < 1.0):
-            raise ValueError(f"Expected 0 <= x_r_mean < 1, but got {self.x_r_mean!r}")
-        if not math.isfinite(self.ca50_ref_default_cad):
-            raise ValueError(f"Expected a finite ca50_ref_default_cad, but got {self.ca50_ref_default_cad!r}")
-        if self.ca50_timeout_cycles < 0:
-            raise ValueError(f"Expected ca50_timeout_cycles >= 0, but got {self.ca50_timeout_cycles!r}")
-        if not (math.isfinite(self.sensor_timeout_s) and self.sensor_timeout_s > 0.0):
-            raise ValueError(f"Expected sensor_timeout_s > 0, but got {self.sensor_timeout_s!r}")
-        if not (0 <= self.source_address <= 253):
-            raise ValueError(f"Expected source_address in 0..253, but got {self.source_address!r}")
-
-    @property
-    def limits(self) -> SoiLimits:
-        """The SOI window and rate as :class:`SoiLimits`."""
-        return SoiLimits(self.soi_window_cad[0], self.soi_window_cad[1], self.soi_rate_cad_per_cycle)
-
-
-def _cfg_err(path: Path | str, key: str, msg: str) -> ConfigError:
-    return ConfigError(f"{path}: {key}: {msg}")
-
-
-def _float(path: Path | str, key: str, v: Any) -> float:
-    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-        raise _cfg_err(path, key, f"Expected a finite number, but got {v!r}")
-    return float(v)
-
-
-def _int(path: Path | str, key: str, v: Any) -> int:
-    if isinstance(v, bool) or not isinstance(v, int):
-        raise _cfg_err(path, key, f"Expected an integer, but got {v!r}")
-    return v
-
-
-def load_controller_config(path: str | Path | None = None) -> ControllerConfig:
-    """Load a :class:`ControllerConfig` from YAML; ``None`` returns the defaults.
-
-    Every key is optional (defaults as in :class:`ControllerConfig`); ``pid`` is a mapping with
-    optional ``kp``, ``ki``, ``kd``; ``soi_window_cad`` is ``[min, max]``.
-
-    Raises
-    ------
-    ConfigError
-        File unreadable or not a YAML mapping, unknown key, wrong type or invalid value; the
-        message names the file and the key.
-    """
-    if path is None:
-        return ControllerConfig()
-    path = Path(path)
-    data = read_yaml(path, "controller config file", ConfigError)
-    if data is None:
-        data = {}
-    if not isinstance(data, Mapping):
-        raise _cfg_err(path, "<top>", f"Expected a mapping, but got {type(data).__name__}")
-    known = ControllerConfig.__dataclass_fields__
-    kw: dict[str, Any] = {}
-    for key, v in data.items():
-        if key not in known:
-            raise _cfg_err(path, str(key), f"Unknown key; expected one of {sorted(known)}")
-        if key == "law":
-            try:
-                kw[key] = LawName(v)
-            except ValueError as exc:
-                allowed = [n.value for n in LawName]
-                raise _cfg_err(path, key, f"Expected one of {allowed}, but got {v!r}") from exc
-        elif key == "soi_window_cad":
-            if not isinstance(v, list | tuple) or len(v) != 2:
-                raise _cfg_err(path, key, f"Expected [min, max], but got {v!r}")
-            kw[key] = (_float(path, f"{key}[0]", v[0]), _float(path, f"{key}[1]", v[1]))
-        elif key == "pid":
-            if not isinstance(v, Mapping):
-                raise _cfg_err(path, key, f"Expected a mapping with kp, ki, kd, but got {v!r}")
-            gains = {}
-            for gk, gv in v.items():
-                if gk not in ("kp", "ki", "kd"):
-                    raise _cfg_err(path, f"pid.{gk}", "Unknown key; expected one of ['kd', 'ki', 'kp']")
-                gains[gk] = _float(path, f"pid.{gk}", gv)
-            try:
-                kw[key] = PidGains(**gains)
-            except ValueError as exc:
-                raise _cfg_err(path, key, str(exc)) from exc
-        elif key in ("ca50_timeout_cycles", "source_address"):
-            kw[key] = _int(path, key, v)
-        elif key == "model_file":
-            if v is not None and not isinstance(v, str):
-                raise _cfg_err(path, key, f"Expected a path string or null, but got {v!r}")
-            kw[key] = None if v is None else str((path.parent / v) if not Path(v).is_absolute() else Path(v))
-        else:
-            kw[key] = _float(path, key, v)
-    try:
-        return ControllerConfig(**kw)
-    except ValueError as exc:
-        raise ConfigError(f"{path}: {exc}") from exc
 
 
 # --------------------------------------------------------------------------------------------- runtime

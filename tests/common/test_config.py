@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from common.config import Bounds, Invalid, bounds, convert, load, load_file, param
+from common.config import Bounds, Invalid, bounds, check, convert, load, load_file, param
 
 
 class LoadError(ValueError):
@@ -210,3 +210,19 @@ def test_an_empty_file_gives_the_defaults_when_allowed(tmp_path: Path) -> None:
     assert load_file(Inner, path, what="f", error=LoadError, empty_ok=True) == Inner()
     with pytest.raises(LoadError, match="expected a mapping"):
         load_file(Inner, path, what="f", error=LoadError)
+
+
+@dataclass(frozen=True)
+class SelfChecked:
+    gain: float = param(0.0, 2.0, default=1.0)
+
+    def __post_init__(self) -> None:
+        check(self)
+
+
+def test_check_refuses_a_bad_direct_construction_too() -> None:
+    with pytest.raises(Invalid, match=r"^gain: expected 0..2, got 5$"):
+        SelfChecked(gain=5)
+    assert load(SelfChecked, {"gain": 1.5}, source="s", error=LoadError).gain == 1.5
+    with pytest.raises(LoadError, match=r"^s: gain: expected 0..2, got 5$"):
+        load(SelfChecked, {"gain": 5}, source="s", error=LoadError)

@@ -119,6 +119,18 @@ def test_config_from_file(tmp_path: Path) -> None:
     )
 
 
+def test_the_firing_order_is_a_controller_setting_with_the_maxxforce_default(tmp_path: Path) -> None:
+    assert ControllerConfig().firing_order == (1, 5, 3, 6, 2, 4)
+    p = tmp_path / "ctl.yaml"
+    p.write_text("firing_order: [1, 4, 2, 6, 3, 5]\n", encoding="utf-8")
+    assert load_controller_config(p).firing_order == (1, 4, 2, 6, 3, 5)
+
+
+def test_a_bad_direct_construction_is_refused_as_well() -> None:
+    with pytest.raises(ValueError, match="observer_gain"):
+        ControllerConfig(observer_gain=2.5)
+
+
 @pytest.mark.parametrize(
     ("text", "key"),
     [
@@ -127,13 +139,16 @@ def test_config_from_file(tmp_path: Path) -> None:
         ("pid: {kq: 1}\n", "pid.kq"),
         ("pid: {kp: -1}\n", "pid"),
         ("soi_window_cad: [1]\n", "soi_window_cad"),
-        ("soi_window_cad: [2, -12]\n", "min_cad"),
+        ("soi_window_cad: [2, -12]\n", "soi_window_cad: expected [min, max] with min < max"),
         ("observer_gain: 2.5\n", "observer_gain"),
         ("ca50_timeout_cycles: 2.5\n", "ca50_timeout_cycles"),
         ("sensor_timeout_s: .nan\n", "sensor_timeout_s"),
         ("source_address: 300\n", "source_address"),
         ("base_soi_cad: 5\n", "base_soi_cad"),
-        ("- 1\n", "<top>"),
+        ("- 1\n", "expected a mapping"),
+        ("firing_order: [1, 5, 3, 6, 2]\n", "firing_order: expected 6 values"),
+        ("firing_order: [1, 5, 3, 6, 2, 2]\n", "firing_order: expected each cylinder 1..6 once"),
+        ("sensor_timeout_s: 0\n", "sensor_timeout_s: expected > 0 s, got 0"),
     ],
 )
 def test_bad_config_names_file_and_key(tmp_path: Path, text: str, key: str) -> None:
