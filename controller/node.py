@@ -19,6 +19,8 @@ from the EGR fraction W_egr / (W_egr + W_air) (EGF1) and the exhaust O2 (AT1IG1)
 
 from __future__ import annotations
 
+import dataclasses
+import logging
 import math
 import threading
 import time
@@ -33,12 +35,14 @@ from common.stats import percentiles_ms
 from dbc import Codec, CodecError, E2EReceiver
 from dbc.codec import unwrap_counter
 
+from .config import DEFAULT_FIRING_ORDER
+from .firing import FiringOrderCheck
 from .laws import Ca50Feedback, Measurements
 from .model import ControlModel
+from .modes import Fault
 from .supervisor import Ca50Input, ControllerConfig, CylinderCommand, CylinderController, LawName
 
-FIRING_ORDER = (1, 5, 3, 6, 2, 4)
-POSITION = {c: i for i, c in enumerate(FIRING_ORDER)}
+FIRING_ORDER = DEFAULT_FIRING_ORDER  #: the configuration's default (``ControllerConfig.firing_order``)
 X_O2_AMB = 0.2314  #: O2 mass fraction of ambient air
 AFR_STOICH = 14.57  #: stoichiometric air/fuel mass ratio of diesel
 DIESEL_DENSITY_KG_L = 0.832
@@ -49,8 +53,7 @@ ENGINE_SILENT_S = 1.0
 RESYNC_SLOTS = 6 * 50  #: a COMBUSTION frame further ahead than this must be confirmed by the next one
 
 
-def slot_of(cylinder: int, cycle: int) -> int:
-    return 6 * (cycle - 1) + POSITION[cylinder]
+log = logging.getLogger("controller")
 
 
 @dataclass
@@ -98,17 +101,21 @@ class ControllerNode:
         self.listener = listener
         self.stop = stop or threading.Event()
         self.clock = clock
-        self.cylinders = {c: CylinderController(c, model, config) for c in FIRING_ORDER}
+        self.firing_order = config.firing_order
+        self._n = len(self.firing_order)
+        self._position = {c: i for i, c in enumerate(self.firing_order)}
+        self.firing_check = FiringOrderCheck(self.firing_order)
+        self.cylinders = {c: CylinderController(c, model, config) for c in self.firing_order}
         self.stats = ControllerStats()
         self._cycle_modulo = codec.modulo("COMBUSTION", "Cycle")
         self._e2e = E2EReceiver()
         self._latest: dict[str, _Latest] = {}
         self._slot = -1
         self._feedback: dict[int, Ca50Feedback] = {}
-        self._e2e_bad: dict[int, bool] = {c: False for c in FIRING_ORDER}
+        self._e2e_bad: dict[int, bool] = {c: False for c in self.firing_order}
         self._bad_since_valid = 0  #: COMBUSTION frames rejected since the last valid one
         self._resync_slot: int | None = None  #: an unconfirmed far jump ahead of the engine position
-        self._commanded_cycle: dict[int, int] = {c: FIRST_COMMANDED_CYCLE - 1 for c in FIRING_ORDER}
+        self._commanded_cycle: dict[int, int] = {c: FIRST_COMMANDED_CYCLE - 1 for c in self.firing_order}
         self._ref: float | None = None
         self._ref_slot = -1
         self._last_combustion_wall: float | None = None
@@ -171,19 +178,26 @@ class ControllerNode:
     def _expected_next_cylinder(self) -> int:
         """The cylinder a rejected COMBUSTION frame most likely belonged to: the next firing slot
         after the last valid frame and the frames rejected since."""
-        position = (self._slot + 1 + self._bad_since_valid) % 6 if self._slot >= 0 else 0
-        return FIRING_ORDER[position]
+        position = (self._slot + 1 + self._bad_since_valid) % self._n if self._slot >= 0 else 0
+        return self.firing_order[position]
 
     def _on_combustion(self, signals: dict[str, float]) -> None:
         cylinder = int(signals["Cylinder"])
-        if cylinder not in POSITION:
+        if cylinder not in self._position:
             self.stats.ignored["COMBUSTION.cylinder"] += 1
             return
         self._last_combustion_wall = self.clock()
         self._silent = False
         cycle = self._unwrap(int(signals["Cycle"]), cylinder)
-        slot = slot_of(cylinder, cycle)
-        if slot <= self._slot - 6:
+        slot = self.firing_check.slot(cylinder, cycle)
+        if self.firing_check.observe(cylinder, cycle):
+            observed = self.firing_check.observed_order()
+            seen = "-".join(map(str, observed)) if observed else "another order"
+            log.error(
+                "controller: fault FIRING_ORDER: COMBUSTION frames arrive in the order %s, but the "
+                "configured firing_order is %s", seen, "-".join(map(str, self.firing_order)),
+            )  # fmt: skip
+        if slot <= self._slot - self._n:
             self.stats.ignored["COMBUSTION.old"] += 1
             return
         if self._slot >= 0 and slot > self._slot + RESYNC_SLOTS:
@@ -191,7 +205,7 @@ class ControllerNode:
             # (1 in ~1400 random payloads); one such frame must not move the engine position
             # away for good. Accept the jump once the next frame confirms it.
             pending, self._resync_slot = self._resync_slot, slot
-            if pending is None or not 0 < slot - pending <= 6:
+            if pending is None or not 0 < slot - pending <= self._n:
                 self.stats.ignored["COMBUSTION.ahead"] += 1
                 return
         self._resync_slot = None
@@ -200,7 +214,7 @@ class ControllerNode:
         self._e2e_bad[cylinder] = False
         if int(signals["CA50Valid"]) == 1:
             self._feedback[cylinder] = Ca50Feedback(float(signals["CA50"]), float(signals["SOI"]), cycle)
-        for other in FIRING_ORDER:
+        for other in self.firing_order:
             latest_cycle = self._latest_cycle(other)
             target = latest_cycle + 1
             if target >= FIRST_COMMANDED_CYCLE and self._commanded_cycle[other] < target:
@@ -208,13 +222,13 @@ class ControllerNode:
 
     def _latest_cycle(self, cylinder: int) -> int:
         """Engine cycle of ``cylinder``'s most recent firing slot at or before the current slot."""
-        cycle = self._slot // 6 + 1
-        return cycle if POSITION[cylinder] <= self._slot % 6 else cycle - 1
+        cycle = self._slot // self._n + 1
+        return cycle if self._position[cylinder] <= self._slot % self._n else cycle - 1
 
     def _unwrap(self, field_value: int, cylinder: int) -> int:
         if self._slot < 0:
             return field_value if field_value > 0 else self._cycle_modulo
-        return unwrap_counter(field_value, self._slot // 6 + 1, self._cycle_modulo)
+        return unwrap_counter(field_value, self._slot // self._n + 1, self._cycle_modulo)
 
     # -- control ---------------------------------------------------------------------------------
     def measurements(self) -> tuple[Measurements | None, float]:
@@ -295,6 +309,8 @@ class ControllerNode:
             ca50=self._ca50_input(cylinder),
             ca50_ref_cad=ref,
         )
+        if self.firing_check.mismatch:
+            command = dataclasses.replace(command, faults=command.faults | Fault.FIRING_ORDER)
         self._commanded_cycle[cylinder] = cycle
         self.last_commands[cylinder] = command
         self.stats.commands[command.mode.name] += 1
@@ -362,4 +378,9 @@ class ControllerNode:
             "engine_silent_now": self._silent,
             "send_failures": stats.send_failures,
             "reference_stale_commands": stats.reference_stale_commands,
+            "firing_order": {
+                "configured": list(self.firing_order),
+                "mismatch": self.firing_check.mismatch,
+                "observed": list(self.firing_check.observed_order() or ()) or None,
+            },
         }

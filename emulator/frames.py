@@ -8,6 +8,7 @@ frame does instead of failing the encode.
 from __future__ import annotations
 
 from collections.abc import Callable
+from enum import IntEnum
 
 from dbc import Codec
 
@@ -19,8 +20,22 @@ _O2_MASS_TO_VOLUME = 28.9 / 32.0
 REFERENCE_TORQUE_NM = 2300.0
 _DISPLACEMENT_M3 = 0.01242
 
-SoiSource = int  # DBC value table of COMBUSTION.SoiSource
-COMMANDED, BASE_MAP_TIMEOUT, HELD_LAST_VALID, UNFUELLED, BASE_MAP_STARTUP, OVERRIDE = 0, 1, 2, 3, 4, 5
+
+
+class SoiSource(IntEnum):
+    """Where the applied SOI came from: the DBC's value table of ``COMBUSTION.SoiSource`` (member names
+    are its names in UPPER_SNAKE case; a test reads the DBC and checks it)."""
+
+    COMMANDED = 0
+    BASE_MAP_TIMEOUT = 1
+    HELD_LAST_VALID = 2
+    UNFUELLED = 3
+    BASE_MAP_STARTUP = 4
+    OVERRIDE = 5
+
+
+#: The members under their short names (the bench and older tests use them).
+COMMANDED, BASE_MAP_TIMEOUT, HELD_LAST_VALID, UNFUELLED, BASE_MAP_STARTUP, OVERRIDE = SoiSource
 
 
 class FrameBuilder:
@@ -53,7 +68,7 @@ class FrameBuilder:
                 "CA50": result.ca50_cad if fired else self._no_ca50,
                 "SOI": result.soi_cad,
                 "CA50Valid": 1 if fired else 0,
-                "SoiSource": source,
+                "SoiSource": int(source),
             },
         )
 

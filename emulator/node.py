@@ -36,16 +36,7 @@ from transport import ResilientBus
 from . import crank
 from .ecu import EcuConfig
 from .faults import FaultInjector
-from .frames import (
-    BASE_MAP_STARTUP,
-    BASE_MAP_TIMEOUT,
-    COMMANDED,
-    CYCLIC_MESSAGES,
-    HELD_LAST_VALID,
-    OVERRIDE,
-    UNFUELLED,
-    FrameBuilder,
-)
+from .frames import CYCLIC_MESSAGES, FrameBuilder, SoiSource
 from .intake import SoiIntake
 from .plant import CombustionResult, Engine, Targets
 from .scenario import Scenario
@@ -62,7 +53,7 @@ class SimMode(enum.IntEnum):
 @dataclass
 class _Latched:
     soi_cad: float
-    source: int
+    source: SoiSource
     fueled: bool
     result: CombustionResult | None = None
 
@@ -366,12 +357,12 @@ class EngineNode:
             self._flush()
             self._drain()
         if cycle == 1:
-            latched = _Latched(self._base_soi(), UNFUELLED, fueled=False)
+            latched = _Latched(self._base_soi(), SoiSource.UNFUELLED, fueled=False)
         elif self.ecu.soi_override_cad is not None:
             self.intake.take(cylinder, cycle)  # commands are ignored (and not kept) under the override
-            latched = _Latched(self.ecu.clamp(self.ecu.soi_override_cad), OVERRIDE, fueled=True)
+            latched = _Latched(self.ecu.clamp(self.ecu.soi_override_cad), SoiSource.OVERRIDE, fueled=True)
         elif cycle == 2:
-            latched = _Latched(self._base_soi(), BASE_MAP_STARTUP, fueled=True)
+            latched = _Latched(self._base_soi(), SoiSource.BASE_MAP_STARTUP, fueled=True)
         else:
             if self.mode is SimMode.LOCKSTEP and not self.intake.has(cylinder, cycle):
                 if not self._on_base_map(cylinder):  # timed out already: do not stall for it again
@@ -381,14 +372,14 @@ class EngineNode:
                 soi = self.intake.apply_limits(command.soi_cad, self._last_applied.get(cylinder))
                 self._misses_in_row[cylinder] = 0
                 self._last_valid[cylinder] = soi
-                latched = _Latched(soi, COMMANDED, fueled=True)
+                latched = _Latched(soi, SoiSource.COMMANDED, fueled=True)
             else:
                 self.stats.missed_commands[cylinder] += 1
                 self._misses_in_row[cylinder] += 1
                 if self._on_base_map(cylinder) or cylinder not in self._last_valid:
-                    latched = _Latched(self._base_soi(), BASE_MAP_TIMEOUT, fueled=True)
+                    latched = _Latched(self._base_soi(), SoiSource.BASE_MAP_TIMEOUT, fueled=True)
                 else:
-                    latched = _Latched(self._last_valid[cylinder], HELD_LAST_VALID, fueled=True)
+                    latched = _Latched(self._last_valid[cylinder], SoiSource.HELD_LAST_VALID, fueled=True)
         self._latched[slot] = latched
         self._latched.pop(slot - 2 * len(self._cylinders), None)
         self._next_cycle[cylinder] = cycle + 1
