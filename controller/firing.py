@@ -59,6 +59,10 @@ class FiringOrderCheck:
 
     def observed_order(self) -> tuple[int, ...] | None:
         """The cylinders of the last ``n`` frames in arrival order, if they are ``n`` different ones
-        (a rotation of the engine's actual firing order when no frame was lost); else ``None``."""
+        (the engine's actual firing order when no frame was lost), written from cylinder 1 on, as
+        firing orders are; else ``None``."""
         recent = tuple(self._recent)
-        return recent if len(set(recent)) == self._n else None
+        if len(set(recent)) != self._n:
+            return None
+        first = recent.index(min(recent))
+        return recent[first:] + recent[:first]

@@ -117,10 +117,12 @@ def engine_stream(
             yield msg
 
 
-def make_node(law: LawName = LawName.ADAPTIVE) -> tuple[ControllerNode, MemoryBus]:
+def make_node(
+    law: LawName = LawName.ADAPTIVE, config: ControllerConfig | None = None
+) -> tuple[ControllerNode, MemoryBus]:
     bus = MemoryBus()
     codec = Codec()
-    return ControllerNode(bus, codec, load_model(), ControllerConfig(), law), bus
+    return ControllerNode(bus, codec, load_model(), config or ControllerConfig(), law), bus
 
 
 def feed(node: ControllerNode, frames) -> None:
@@ -231,3 +233,67 @@ def test_sim_truth_frames_are_counted_as_ignored_and_never_decoded() -> None:
     truth_id = node.codec.spec("SIM_TRUTH").frame_id
     node.on_frame(can.Message(arbitration_id=truth_id, data=bytes(8)))
     assert node.stats.ignored["SIM_TRUTH"] == 1 and bus.sent == []
+
+
+# ------------------------------------------------------------------------------------- firing order
+
+
+def _firing_order_bits(node: ControllerNode, bus: MemoryBus) -> list[bool]:
+    return [bool(int(row["Faults"]) & Fault.FIRING_ORDER) for row in sent(node, bus, "CTRL_STATUS")]
+
+
+def test_the_configured_firing_order_matching_the_engines_raises_no_fault() -> None:
+    node, bus = make_node()
+    feed(node, engine_stream(node.codec, 12))
+    assert not any(_firing_order_bits(node, bus))
+    summary = node.summary(1.0)
+    assert summary["firing_order"] == {
+        "configured": [1, 5, 3, 6, 2, 4], "mismatch": False, "observed": [1, 5, 3, 6, 2, 4],
+    }  # fmt: skip
+    assert "FIRING_ORDER" not in summary["fault_bits_raised"]
+
+
+@pytest.mark.parametrize("configured", [(1, 2, 3, 4, 5, 6), (5, 3, 6, 2, 4, 1), (1, 5, 3, 6, 4, 2)])
+def test_a_configured_firing_order_other_than_the_engines_is_detected_within_a_few_cycles(
+    configured: tuple[int, ...], caplog: pytest.LogCaptureFixture
+) -> None:
+    node, bus = make_node(config=ControllerConfig(firing_order=configured))
+    feed(node, engine_stream(node.codec, 10))
+    bits = _firing_order_bits(node, bus)
+    assert bits[-1] and node.summary(1.0)["firing_order"]["mismatch"]
+    first_cycle_flagged = bits.index(True) // 6 + 3  # commands start with cycle 3
+    assert first_cycle_flagged <= 3 + 4
+    assert node.stats.faults["FIRING_ORDER"] >= 1
+    assert node.summary(1.0)["fault_bits_raised"]["FIRING_ORDER"] == node.stats.faults["FIRING_ORDER"]
+    lines = [r.getMessage() for r in caplog.records if "FIRING_ORDER" in r.getMessage()]
+    assert len(lines) == 1 and "1-5-3-6-2-4" in lines[0] and "-".join(map(str, configured)) in lines[0]
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_lost_combustion_frames_do_not_raise_a_firing_order_fault(seed: int) -> None:
+    import random
+
+    rng = random.Random(seed)
+    lost = {(c, k) for c in FIRING_ORDER for k in range(1, 40) if rng.random() < 0.4}
+    node, bus = make_node()
+
+    def keep(name: str, cylinder: int, cycle: int) -> bool:
+        return not (name == "COMBUSTION" and (cylinder, cycle) in lost)
+
+    feed(node, engine_stream(node.codec, 40, keep=keep))
+    assert not node.firing_check.mismatch and node.firing_check.descents == 0
+    assert not any(_firing_order_bits(node, bus))
+
+
+def test_a_single_out_of_order_frame_is_not_enough_for_a_firing_order_fault() -> None:
+    node, _ = make_node()
+    check = node.firing_check
+    for cycle in range(1, 10):
+        order = list(FIRING_ORDER)
+        if cycle == 5:
+            order[1], order[2] = order[2], order[1]  # one pair of frames swapped in transit
+        for cylinder in order:
+            check.observe(cylinder, cycle)
+        if cycle == 5:
+            assert check.descents == 1
+    assert not check.mismatch and check.descents == 0  # three clean cycles cleared the evidence
