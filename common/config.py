@@ -137,22 +137,14 @@ def param(
     *,
     default: Any = MISSING,
     default_factory: Any = MISSING,
-    lo_open: bool = False,
-    hi_open: bool = False,
-    length: int | tuple[int, int] | None = None,
-    finite: bool = True,
-    expected: str | None = None,
-    key: str | None = None,
+    **rule: Any,
 ) -> Any:
-    """A dataclass field with its rule: ``x: float = param(0.0, 1.0, "s", default=0.5)``.
+    """A dataclass field with its rule: ``x: float = param(0.0, 1.0, "s", default=0.5)``; ``rule`` takes
+    the keywords of :func:`bounds` (``lo_open``, ``hi_open``, ``length``, ``finite``, ``expected``, ``key``).
 
     Without ``default``/``default_factory`` the key is required in the file.
     """
-    meta = bounds(
-        lo, hi, unit, lo_open=lo_open, hi_open=hi_open, length=length, finite=finite, expected=expected,
-        key=key,
-    )  # fmt: skip
-    return field(default=default, default_factory=default_factory, metadata=meta)
+    return field(default=default, default_factory=default_factory, metadata=bounds(lo, hi, unit, **rule))
 
 
 def spelling(member: enum.Enum) -> str:
