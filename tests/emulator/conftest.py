@@ -21,7 +21,7 @@ from emulator.config import load_engine_file
 from emulator.ecu import EcuConfig
 from emulator.faults import FaultInjector
 from emulator.node import EngineNode, SimMode
-from emulator.plant import Engine
+from emulator.plant import Engine, EngineConfig
 from emulator.scenario import Scenario, parse_scenario
 
 CONTROLLER_ADDRESS = 0x27
@@ -174,9 +174,11 @@ def run_engine() -> Callable[..., Run]:
         duration_s: float | None = None,
         seed: int = 0,
         faults: FaultInjector | None = None,
+        plant: EngineConfig | None = None,
     ) -> Run:
         codec = Codec()  # fresh alive counters per run
-        plant, shipped_ecu = load_engine_file()
+        shipped_plant, shipped_ecu = load_engine_file()
+        plant = plant or shipped_plant
         clock = FakeClock()
         if responder is None:
             responder = Commander(codec, commander_soi)

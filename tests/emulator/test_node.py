@@ -9,6 +9,7 @@ import dataclasses
 
 import pytest
 
+from emulator.config import load_engine_file
 from emulator.ecu import EcuConfig
 from emulator.frames import (
     BASE_MAP_STARTUP,
@@ -56,6 +57,14 @@ def test_combustion_reports_one_frame_per_cylinder_per_cycle_in_firing_order_1_5
     assert cylinders == [FIRING_ORDER[i % 6] for i in range(len(rows))]
     cycles = [int(s["Cycle"]) for s in rows]
     assert cycles == [i // 6 + 1 for i in range(len(rows))]
+
+
+def test_the_firing_order_is_the_engine_files(make_scenario, run_engine) -> None:
+    shipped, _ = load_engine_file()
+    geometry = dataclasses.replace(shipped.geometry, firing_order=(1, 4, 2, 6, 3, 5))
+    plant = dataclasses.replace(shipped, geometry=geometry)
+    rows = run_engine(scenario=make_scenario(duration_s=0.5), plant=plant).combustion()
+    assert [int(s["Cylinder"]) for s in rows[:12]] == [1, 4, 2, 6, 3, 5] * 2
 
 
 def test_each_cylinders_cycle_field_increments_by_one_per_engine_cycle(make_scenario, run_engine) -> None:
