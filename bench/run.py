@@ -1,20 +1,23 @@
-"""``hil run``: the emulator and the controller as two processes on one bus, recorded and scored.
+"""``hil run``: the emulator and the controller on one bus, recorded and scored.
 
-The bus is the user's python-can configuration when given; otherwise ``socketcan vcan0`` when it
-exists, else an embedded hub this process starts on a free loopback port. The emulator records
-every frame of the run (its own and everything it receives) into ``DIR/bus.blf`` (Vector BLF,
-read and written by python-can), stamped with simulated time. The controller is started first and
-must report that its bus is open before the emulator starts.
+Two runners, one result (:class:`RunResult`, the same files in the output directory):
+
+- *processes* (the default of ``hil run``): two OS processes on a real bus. The bus is the user's
+  python-can configuration when given; otherwise ``socketcan vcan0`` when it exists, else an
+  embedded hub this process starts on a free loopback port. The controller is started first and must
+  report ``ready`` on its status channel (:mod:`common.status`) before the emulator starts; the
+  emulator's ``progress`` events are shown, its ``done`` event ends the run.
+- *in process* (``in_process=True``; lockstep only): both real nodes in this process on an in-memory
+  bus (:mod:`bench.inprocess`); deterministic, no processes, faster.
+
+The emulator records every frame of the run (its own and everything it receives) into
+``DIR/bus.blf`` (Vector BLF, read and written by python-can), stamped with simulated time.
 """
 
 from __future__ import annotations
 
 import json
-import os
 import signal
-import subprocess
-import sys
-import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,19 +26,11 @@ from typing import Any, TextIO
 from transport import describe, hub_config, vcan_available
 from transport.hub import Hub
 
+from .nodes import LOG_NAME, NodeProcess, RunError, RunSpec, show_progress
 from .plots import plot_run
 from .score import load_run, score, write_metrics
 
-LOG_NAME = "bus.blf"
-READY_TIMEOUT_S = 30.0
-
-
-class RunError(Exception):
-    """A process of the run failed; ``exit_code`` is its exit code."""
-
-    def __init__(self, message: str, exit_code: int) -> None:
-        super().__init__(message)
-        self.exit_code = exit_code
+__all__ = ["LOG_NAME", "RunError", "RunResult", "bus_args", "format_table", "run_scenario", "score_log"]
 
 
 @dataclass(frozen=True)
@@ -46,6 +41,7 @@ class RunResult:
     plots: list[Path]
     emulator: dict[str, Any]
     controller: dict[str, Any]
+    wall_time_s: float  #: wall seconds from the first node's start to the end of its run
 
 
 def bus_args(config: dict[str, Any]) -> list[str]:
@@ -70,18 +66,6 @@ def default_bus(hub_holder: list[Hub]) -> dict[str, Any]:
     return hub_config(hub.port)
 
 
-def _pump(stream: TextIO, sink: list[str], on_line: Any = None) -> threading.Thread:
-    def run() -> None:
-        for line in stream:
-            sink.append(line.rstrip("\n"))
-            if on_line is not None:
-                on_line(line.rstrip("\n"))
-
-    thread = threading.Thread(target=run, daemon=True)
-    thread.start()
-    return thread
-
-
 def run_scenario(
     scenario_path: str | Path,
     law: str,
@@ -96,121 +80,79 @@ def run_scenario(
     duration_s: float | None = None,
     progress: TextIO | None = None,
     extra_emulator_args: list[str] | None = None,
+    in_process: bool = False,
 ) -> RunResult:
     """Run one scenario end to end and score it (see the module docstring).
 
-    :raises RunError: a process failed (message and its exit code).
+    :param duration_s: simulated seconds (default: the scenario's).
+    :param in_process: both nodes in this process (lockstep only; ``bus`` must be ``None``).
+    :raises RunError: a node failed or its input was bad (message and exit code).
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    spec = RunSpec(
+        Path(scenario_path), law, out, mode, engine_file, model_file, controller_config, seed, duration_s,
+        tuple(extra_emulator_args or ()),
+    )  # fmt: skip
+    start = time.perf_counter()
+    if in_process:
+        if bus is not None:
+            raise RunError(f"in process: no bus is used, but got {describe(bus)}", 2)
+        from .inprocess import MEMORY_BUS, run_in_process
+
+        emulator_summary, controller_summary = run_in_process(spec, progress=progress)
+        bus_text = describe(MEMORY_BUS)
+    else:
+        emulator_summary, controller_summary, bus_text = _run_processes(spec, bus, progress)
+    wall = time.perf_counter() - start
+    name = emulator_summary.get("scenario", spec.scenario.stem)
+    metrics, plots = score_log(spec.log, out, scenario=name, law=law)
+    runner = "in-process" if in_process else "processes"
+    meta = {"scenario": name, "law": law, "mode": mode, "runner": runner, "bus": bus_text,
+            "wall_time_s": round(wall, 3)}  # fmt: skip
+    (out / "run.json").write_text(json.dumps(meta, indent=2) + "\n", encoding="utf-8")
+    return RunResult(out, spec.log, metrics, plots, emulator_summary, controller_summary, wall)
+
+
+def _run_processes(
+    spec: RunSpec, bus: dict[str, Any] | None, progress: TextIO | None
+) -> tuple[dict[str, Any], dict[str, Any], str]:
+    """Both nodes as processes on ``bus`` (default: vcan0 or a fresh hub); (emulator summary,
+    controller summary, bus description)."""
     hubs: list[Hub] = []
     config = dict(bus) if bus is not None else default_bus(hubs)
-    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
-    python = sys.executable
-    ctrl_cmd = [python, "-m", "controller", "--law", law, "--summary", str(out / "controller.json")]
-    ctrl_cmd += (["--model", model_file] if model_file else []) + (
-        ["--config", controller_config] if controller_config else []
-    )
-    ctrl_cmd += bus_args(config)
-    emu_cmd = [
-        python, "-m", "emulator", "--scenario", str(scenario_path), "--mode", mode,
-        "--log", str(out / LOG_NAME), "--summary", str(out / "emulator.json"), "--progress",
-    ]  # fmt: skip
-    emu_cmd += (["--engine", engine_file] if engine_file else []) + (
-        ["--seed", str(seed)] if seed is not None else []
-    )
-    emu_cmd += (["--duration", str(duration_s)] if duration_s is not None else []) + (
-        extra_emulator_args or []
-    )
-    emu_cmd += bus_args(config)
-    ctrl_lines: list[str] = []
-    emu_lines: list[str] = []
-    ready = threading.Event()
-    controller = subprocess.Popen(
-        ctrl_cmd, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True, env=env
-    )
-    emulator: subprocess.Popen[str] | None = None
+    controller = NodeProcess("controller", spec.controller_argv() + bus_args(config))
+    emulator: NodeProcess | None = None
     try:
-        _pump(
-            controller.stderr,
-            ctrl_lines,
-            lambda line: ready.set() if line.startswith("controller: law ") else None,
-        )  # type: ignore[arg-type]
-        deadline = time.monotonic() + READY_TIMEOUT_S
-        while not ready.wait(0.05):
-            if controller.poll() is not None or time.monotonic() > deadline:
-                code = controller.poll()
-                raise RunError(
-                    f"controller failed to start (exit {code}): " + " | ".join(ctrl_lines[-3:]), code or 1
-                )
+        ready = controller.wait_for("ready")
         if progress is not None:
             progress.write(
-                f"hil: bus {describe(config)}; controller up ({law}); starting emulator ({mode})\n"
+                f"hil: bus {ready['bus']}; controller up ({ready['law']}); starting emulator ({spec.mode})\n"
             )
-
-        tty = progress is not None and progress.isatty()
-
-        def show(line: str) -> None:
-            if progress is None or not line.startswith("emulator: t ="):
-                return
-            if tty:
-                progress.write("\r" + line)
-            elif round(float(line.split()[3])) % 5 == 0:  # "emulator: t = 15.0 / 20.0 s"
-                progress.write(line + "\n")
-            progress.flush()
-
-        emulator = subprocess.Popen(
-            emu_cmd, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True, env=env
-        )
-        pump = _pump(emulator.stderr, emu_lines, show)  # type: ignore[arg-type]
-        while emulator.poll() is None:
-            if controller.poll() is not None:
-                _stop(emulator)
-                raise RunError(
-                    f"controller died during the run (exit {controller.returncode}): "
-                    + " | ".join(ctrl_lines[-3:]),
-                    controller.returncode or 1,
-                )
-            time.sleep(0.05)
-        pump.join(2.0)
-        if tty and progress is not None:
+        emulator = NodeProcess(
+            "emulator", spec.emulator_argv() + bus_args(config),
+            on_progress=lambda t_s, d_s: show_progress(progress, t_s, d_s),
+        )  # fmt: skip
+        emulator.wait_for("ready")
+        done = emulator.wait_for("done", timeout_s=None, watch=controller.check_alive)
+        if progress is not None and progress.isatty():
             progress.write("\n")
-        if emulator.returncode != 0:
-            raise RunError(
-                f"emulator failed (exit {emulator.returncode}): " + " | ".join(emu_lines[-3:]),
-                emulator.returncode,
-            )
     finally:
         if emulator is not None:
-            _stop(emulator)  # first: it writes the log
-        _stop(controller)
+            emulator.stop()  # first: it writes the log
+        controller_code = controller.stop()
         for hub in hubs:
             hub.stop()
-    (out / "emulator.log").write_text("\n".join(emu_lines) + "\n", encoding="utf-8")
-    (out / "controller.log").write_text("\n".join(ctrl_lines) + "\n", encoding="utf-8")
-    if controller.returncode not in (0, -signal.SIGINT):
-        raise RunError(f"controller exited with {controller.returncode}: " + " | ".join(ctrl_lines[-3:]), 1)
-    emulator_summary = json.loads((out / "emulator.json").read_text(encoding="utf-8"))
-    controller_summary = json.loads((out / "controller.json").read_text(encoding="utf-8"))
-    name = emulator_summary.get("scenario", Path(scenario_path).stem)
-    metrics, plots = score_log(out / LOG_NAME, out, scenario=name, law=law)
-    (out / "run.json").write_text(
-        json.dumps({"scenario": name, "law": law, "mode": mode, "bus": describe(config)}, indent=2) + "\n",
-        encoding="utf-8",
-    )
-    return RunResult(out, out / LOG_NAME, metrics, plots, emulator_summary, controller_summary)
-
-
-def _stop(proc: subprocess.Popen[str], grace_s: float = 10.0) -> None:
-    """SIGINT (the nodes stop cleanly and flush their logs), then kill after ``grace_s``."""
-    if proc.poll() is not None:
-        return
-    proc.send_signal(signal.SIGINT)
-    try:
-        proc.wait(grace_s)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        proc.wait()
+        if emulator is not None:
+            emulator.write_log(spec.out / "emulator.log")
+        controller.write_log(spec.out / "controller.log")
+    if controller_code not in (0, -signal.SIGINT):
+        last = " | ".join(controller.stderr_lines[-3:])
+        raise RunError(f"controller exited with {controller_code}: {last}", 1)
+    controller_summary = controller.events.get("done", {}).get("summary")
+    if controller_summary is None:  # stopped by a signal before it could report
+        controller_summary = json.loads((spec.out / "controller.json").read_text(encoding="utf-8"))
+    return done["summary"], controller_summary, describe(config)
 
 
 def score_log(

@@ -2,6 +2,11 @@
 
 Nothing here knows about the emulator: the same command runs on ``socketcan can0`` or a USB adapter.
 Exit codes: 0 stopped cleanly, 1 runtime failure (bus), 2 usage or input error.
+With ``--status-fd N`` the node also reports ``ready``, ``done`` and ``error`` as JSON lines on that
+descriptor (format: :mod:`common.status`).
+
+:func:`prepare` (validated inputs, no bus) and :meth:`ControllerSetup.node` are what ``main`` runs
+before and after opening the bus; the bench's in-process runner uses the same two steps.
 """
 
 from __future__ import annotations
@@ -11,10 +16,13 @@ import json
 import sys
 import threading
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import can
 
+from common.status import StatusFdError, StatusWriter, check_status_fd, report_error
 from dbc import Codec
 from transport import (
     BusConfigError,
@@ -28,9 +36,16 @@ from transport import (
     stop_on_signals,
 )
 
-from .model import ModelFileError, load_model
+from .model import ControlModel, ModelFileError, load_model
 from .node import ControllerNode
-from .supervisor import ConfigError, LawName, load_controller_config
+from .supervisor import ConfigError, ControllerConfig, LawName, load_controller_config
+
+#: The law names the controller accepts (``--law``), in its own order.
+LAW_NAMES: tuple[str, ...] = tuple(law.value for law in LawName)
+
+
+class UsageError(Exception):
+    """Bad command-line or file input (exit code 2)."""
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -38,9 +53,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="maxxforce-controller",
         description="Cylinder-specific CA50 control (adaptive, feedforward or PID) over CAN.",
     )
-    parser.add_argument(
-        "--law", choices=[law.value for law in LawName], help="control law (default: config's)"
-    )
+    parser.add_argument("--law", choices=LAW_NAMES, help="control law (default: config's)")
     parser.add_argument("--model", metavar="FILE", help="model coefficient YAML (default: calibrated model)")
     parser.add_argument(
         "--config", metavar="FILE", help="controller YAML (window, rate, gains, timeouts, address)"
@@ -48,6 +61,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--log", metavar="FILE", help="record every frame seen and sent (python-can format)")
     parser.add_argument("--summary", metavar="FILE", help="write the exit summary as JSON")
     parser.add_argument("--duration", type=float, metavar="S", help="stop after S wall seconds")
+    parser.add_argument(
+        "--status-fd", type=int, metavar="N", help="write status events as JSON lines to descriptor N"
+    )
     add_bus_arguments(parser)
     return parser
 
@@ -57,8 +73,64 @@ def _stderr(text: str) -> None:
     sys.stderr.flush()
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+@dataclass
+class ControllerSetup:
+    """Everything the controller needs except the bus: validated by :func:`prepare`."""
+
+    config: ControllerConfig
+    model: ControlModel
+    law: LawName
+    bus_config: dict[str, Any]
+
+    def node(
+        self, bus: Any, *, listener: can.Listener | None = None, stop: threading.Event | None = None
+    ) -> ControllerNode:
+        """The controller node on ``bus``."""
+        return ControllerNode(bus, Codec.default(), self.model, self.config, self.law, listener=listener,
+                              stop=stop)  # fmt: skip
+
+    def banner(self) -> str:
+        """The human line printed when the node starts."""
+        return (
+            f"controller: law {self.law.value}, model {self.model.source}, "
+            f"address 0x{self.config.source_address:02X}, on {describe(self.bus_config)}"
+        )
+
+    def ready_fields(self) -> dict[str, Any]:
+        """The ``ready`` status event's fields (see :mod:`common.status`)."""
+        return {
+            "law": self.law.value,
+            "bus": describe(self.bus_config),
+            "model": str(self.model.source),
+            "address": self.config.source_address,
+        }
+
+
+def finish(summary: dict[str, Any], bus: Any) -> dict[str, Any]:
+    """The node's summary plus its transport's error counters."""
+    summary["transport"] = {
+        "send_errors": bus.send_errors,
+        "recv_errors": bus.recv_errors,
+        "reopens": bus.reopens,
+    }
+    return summary
+
+
+def format_summary(summary: dict[str, Any]) -> str:
+    """The human line printed when the node stops."""
+    return (
+        f"controller: stopped; commands {summary['commands_by_mode']}, "
+        f"faults {summary['fault_bits_raised']}, "
+        f"e2e rejected {summary['e2e_rejected']}, ignored {summary['frames_ignored']}, "
+        f"processing ms {summary['processing_ms']}, engine silent events {summary['engine_silent_events']}"
+    )
+
+
+def prepare(args: argparse.Namespace) -> ControllerSetup:
+    """Validate every input (no bus is opened).
+
+    :raises UsageError: any bad input; the text names the option or file and what is allowed.
+    """
     try:
         config = load_controller_config(args.config)
         model_path = args.model or config.model_file
@@ -70,14 +142,28 @@ def main(argv: Sequence[str] | None = None) -> int:
             check_log_file(args.log)
         if args.summary:
             check_output_file(args.summary, "--summary")
+        check_status_fd(getattr(args, "status_fd", None))
         bus_config = resolve_config(args)
-    except (ConfigError, ModelFileError, BusConfigError) as exc:
-        _stderr(f"error: {exc}")
-        return 2
+    except (ConfigError, ModelFileError, BusConfigError, StatusFdError) as exc:
+        raise UsageError(str(exc)) from None
+    return ControllerSetup(config, model, law, bus_config)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
     try:
-        bus = ResilientBus(bus_config)
+        setup = prepare(args)
+    except UsageError as exc:
+        _stderr(f"error: {exc}")
+        report_error("controller", args.status_fd, str(exc), 2)
+        return 2
+    status = StatusWriter("controller", args.status_fd)
+    try:
+        bus = ResilientBus(setup.bus_config)
     except TransportError as exc:
         _stderr(f"error: {exc}")
+        status.emit("error", message=str(exc), exit_code=1)
+        status.close()
         return 1
     stop = stop_on_signals()
     if args.duration is not None:
@@ -85,30 +171,21 @@ def main(argv: Sequence[str] | None = None) -> int:
         timer.daemon = True
         timer.start()
     listener = can.Logger(args.log) if args.log else None
-    node = ControllerNode(bus, Codec.default(), model, config, law, listener=listener, stop=stop)
-    _stderr(
-        f"controller: law {law.value}, model {model.source}, address 0x{config.source_address:02X}, "
-        f"on {describe(bus_config)}"
-    )
+    node = setup.node(bus, listener=listener, stop=stop)
+    _stderr(setup.banner())
+    status.emit("ready", **setup.ready_fields())
     try:
         summary = node.run()
     finally:
         if listener is not None:
             listener.stop()
         bus.shutdown()
-    summary["transport"] = {
-        "send_errors": bus.send_errors,
-        "recv_errors": bus.recv_errors,
-        "reopens": bus.reopens,
-    }
-    _stderr(
-        f"controller: stopped; commands {summary['commands_by_mode']}, "
-        f"faults {summary['fault_bits_raised']}, "
-        f"e2e rejected {summary['e2e_rejected']}, ignored {summary['frames_ignored']}, "
-        f"processing ms {summary['processing_ms']}, engine silent events {summary['engine_silent_events']}"
-    )
+    summary = finish(summary, bus)
+    _stderr(format_summary(summary))
     if args.summary:
         Path(args.summary).write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    status.emit("done", summary=summary)
+    status.close()
     return 0
 
 

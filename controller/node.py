@@ -120,11 +120,18 @@ class ControllerNode:
         """Serve until :attr:`stop` is set; returns the summary."""
         start = self.clock()
         while not self.stop.is_set():
-            msg = self.bus.recv(0.1)
-            self._watchdog()  # also while other frames keep coming: a dead analyser is noticed
-            if msg is not None:
-                self.on_frame(msg)
+            self.poll(0.1)
         return self.summary(self.clock() - start)
+
+    def poll(self, timeout_s: float = 0.0) -> bool:
+        """One step of the loop: receive at most one frame (waiting up to ``timeout_s`` seconds; 0
+        does not wait), check the engine watchdog, handle the frame. Returns whether a frame came.
+        A driver that owns the bus (the bench's in-process runner) calls it until it returns False."""
+        msg = self.bus.recv(timeout_s)
+        self._watchdog()  # also while other frames keep coming: a dead analyser is noticed
+        if msg is not None:
+            self.on_frame(msg)
+        return msg is not None
 
     def _watchdog(self) -> None:
         last = self._last_combustion_wall

@@ -1,6 +1,11 @@
 """``python -m emulator`` / ``maxxforce-emulator``: the engine process on a CAN bus.
 
 Exit codes: 0 done, 1 runtime failure (e.g. the bus cannot be opened), 2 usage or input error.
+With ``--status-fd N`` the node also reports ``ready``, ``progress``, ``done`` and ``error`` as JSON
+lines on that descriptor (format: :mod:`common.status`).
+
+:func:`prepare` (validated inputs, no bus) and :meth:`EmulatorSetup.node` are what ``main`` runs
+before and after opening the bus; the bench's in-process runner uses the same two steps.
 """
 
 from __future__ import annotations
@@ -8,11 +13,15 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from collections.abc import Sequence
+import threading
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import can
 
+from common.status import StatusFdError, StatusWriter, check_status_fd, report_error
 from dbc import Codec
 from transport import (
     BusConfigError,
@@ -27,11 +36,12 @@ from transport import (
 )
 
 from .config import EngineFileError, load_engine_file
+from .ecu import EcuConfig
 from .faults import FaultError, FaultInjector, parse_cli_fault
 from .node import EngineNode, SimMode
 from .plant import Engine, NoiseConfig, SensorBias
 from .plant.errors import PlantInputError
-from .scenario import ScenarioError, load_scenario
+from .scenario import Scenario, ScenarioError, load_scenario
 
 
 class UsageError(Exception):
@@ -53,6 +63,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--summary", metavar="FILE", help="write the exit summary as JSON")
     parser.add_argument(
         "--progress", action="store_true", help="print simulated time to stderr once a second"
+    )
+    parser.add_argument(
+        "--status-fd", type=int, metavar="N", help="write status events as JSON lines to descriptor N"
     )
     parser.add_argument(
         "--fault",
@@ -86,9 +99,75 @@ def format_summary(summary: dict) -> str:
     return "\n".join(lines)
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+@dataclass
+class EmulatorSetup:
+    """Everything a run needs except the bus: validated by :func:`prepare`."""
+
+    scenario: Scenario
+    ecu: EcuConfig
+    engine: Engine
+    codec: Codec
+    faults: FaultInjector | None
+    seed: int
+    mode: SimMode
+    time_scale: float
+    duration_s: float | None
+    bus_config: dict[str, Any]
+
+    def node(
+        self,
+        bus: Any,
+        *,
+        listener: can.Listener | None = None,
+        stop: threading.Event | None = None,
+        progress: Callable[[float, float], None] | None = None,
+        ecu: EcuConfig | None = None,
+    ) -> EngineNode:
+        """The engine node on ``bus`` (``ecu`` replaces the configured ECU settings)."""
+        return EngineNode(
+            bus,
+            self.codec,
+            self.engine,
+            self.scenario,
+            ecu or self.ecu,
+            mode=self.mode,
+            time_scale=self.time_scale,
+            duration_s=self.duration_s,
+            listener=listener,
+            stop=stop,
+            progress=progress,
+            faults=self.faults,
+        )
+
+    def banner(self) -> str:
+        """The human line printed when the node starts."""
+        return (
+            f"emulator: {self.scenario.name} on {describe(self.bus_config)}, {self.mode.name.lower()}, "
+            f"seed {self.seed}"
+        )
+
+    def ready_fields(self) -> dict[str, Any]:
+        """The ``ready`` status event's fields (see :mod:`common.status`)."""
+        return {
+            "scenario": self.scenario.name,
+            "mode": self.mode.name.lower(),
+            "seed": self.seed,
+            "duration_s": self.scenario.duration_s if self.duration_s is None else self.duration_s,
+            "bus": describe(self.bus_config),
+        }
+
+    def finish(self, summary: dict[str, Any], stopped_early: bool) -> dict[str, Any]:
+        """The node's summary plus what only the CLI knows (the scenario's name, an early stop)."""
+        summary["scenario"] = self.scenario.name
+        summary["stopped_early"] = stopped_early
+        return summary
+
+
+def prepare(args: argparse.Namespace) -> EmulatorSetup:
+    """Validate every input of a run (no bus is opened).
+
+    :raises UsageError: any bad input; the text names the option or file and what is allowed.
+    """
     try:
         scenario = load_scenario(args.scenario)
         plant_cfg, ecu = load_engine_file(args.engine)
@@ -109,48 +188,60 @@ def main(argv: Sequence[str] | None = None) -> int:
             check_log_file(args.log)
         if args.summary:
             check_output_file(args.summary, "--summary")
+        check_status_fd(getattr(args, "status_fd", None))
         codec = Codec.default()
         faults = list(scenario.faults) + [parse_cli_fault(text, codec) for text in args.fault]
         injector = FaultInjector(codec, tuple(faults), seed=seed) if faults else None
         config = resolve_config(args)
-    except (ScenarioError, EngineFileError, UsageError, PlantInputError, FaultError, BusConfigError) as exc:
-        _stderr(f"error: {exc}")
-        return 2
+    except (ScenarioError, EngineFileError, PlantInputError, FaultError, BusConfigError,
+            StatusFdError) as exc:  # fmt: skip
+        raise UsageError(str(exc)) from None
+    return EmulatorSetup(
+        scenario, ecu, engine, codec, injector, seed, SimMode[args.mode.upper()], time_scale,
+        args.duration, config,
+    )  # fmt: skip
 
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
     try:
-        bus = ResilientBus(config)
+        setup = prepare(args)
+    except UsageError as exc:
+        _stderr(f"error: {exc}")
+        report_error("emulator", args.status_fd, str(exc), 2)
+        return 2
+    status = StatusWriter("emulator", args.status_fd)
+    try:
+        bus = ResilientBus(setup.bus_config)
     except TransportError as exc:
         _stderr(f"error: {exc}")
+        status.emit("error", message=str(exc), exit_code=1)
+        status.close()
         return 1
     stop = stop_on_signals()
     listener = can.Logger(args.log) if args.log else None
-    progress = (lambda t, d: _stderr(f"emulator: t = {t:6.1f} / {d:.1f} s")) if args.progress else None
-    node = EngineNode(
-        bus,
-        codec,
-        engine,
-        scenario,
-        ecu,
-        mode=SimMode[args.mode.upper()],
-        time_scale=time_scale,
-        duration_s=args.duration,
-        listener=listener,
-        stop=stop,
-        progress=progress,
-        faults=injector,
-    )
-    _stderr(f"emulator: {scenario.name} on {describe(config)}, {args.mode}, seed {seed}")
+
+    def progress(t_s: float, duration_s: float) -> None:
+        if args.progress:
+            _stderr(f"emulator: t = {t_s:6.1f} / {duration_s:.1f} s")
+        status.emit("progress", t_s=round(t_s, 6), duration_s=duration_s)
+
+    node = setup.node(bus, listener=listener, stop=stop, progress=progress)
+    _stderr(setup.banner())
+    status.emit("ready", **setup.ready_fields())
     try:
         summary = node.run()
     finally:
         if listener is not None:
             listener.stop()
         bus.shutdown()
-    summary["scenario"] = scenario.name
-    summary["stopped_early"] = stop.is_set()
+    summary = setup.finish(summary, stop.is_set())
     _stderr(format_summary(summary))
     if args.summary:
         Path(args.summary).write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    status.emit("done", summary=summary)
+    status.close()
     return 0
 
 
