@@ -1,5 +1,7 @@
-"""``hil``: the bench command line (run, score, paper, sweep, calibrate, hub).
+"""``hil``: the bench command line (run, score, paper, studies, bench, sweep, calibrate, hub).
 
+``hil run`` starts the two nodes as processes on a bus unless ``--in-process``; ``hil paper`` and
+``hil studies`` run lockstep in process unless ``--processes`` (runs only for their numbers).
 Errors are one line ``error: ...`` (exit 2 for usage and input errors, otherwise the failing
 process's exit code); ``--debug`` shows the traceback.
 """
@@ -9,7 +11,6 @@ from __future__ import annotations
 import argparse
 import json
 import signal
-import subprocess
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -18,13 +19,33 @@ from emulator.config import EngineFileError, load_engine_file
 from emulator.scenario import ScenarioError, load_scenario
 from transport import BusConfigError, TransportError, add_bus_arguments, open_bus, resolve_config
 
+from .nodes import LAW_NAMES
 from .run import RunError, format_table, run_scenario, score_log
 
-LAWS = ("adaptive", "feedforward", "pid")
+PROCESSES_HELP = (
+    "run the nodes as two processes on a bus (the bus options apply); default: lockstep in this process"
+)
 
 
 class UsageError(Exception):
     """Bad input; exit code 2."""
+
+
+def _bus_given(args: argparse.Namespace) -> bool:
+    """Bus options on the command line (``-i``, ``-c``, ``-b``, ``--bus-kwargs``)."""
+    keys = ("interface", "channel", "bitrate", "bus_kwargs")
+    return any(getattr(args, key, None) not in (None, {}) for key in keys)
+
+
+def _in_process(args: argparse.Namespace, requested: bool, option: str) -> bool:
+    """Whether a command runs both nodes in this process; a bus option with it is a usage error."""
+    if not requested:
+        return False
+    if args.mode != "lockstep":
+        raise UsageError(f"--mode {args.mode}: needs the nodes as processes on a bus ({option})")
+    if _bus_given(args):
+        raise UsageError(f"bus options (-i/-c/-b/--bus-kwargs): only with the nodes as processes ({option})")
+    return True
 
 
 def _user_bus(args: argparse.Namespace) -> dict | None:
@@ -49,12 +70,14 @@ def _do_run(args: argparse.Namespace) -> int:
     for option, path in (("--model", args.model), ("--controller-config", args.controller_config)):
         if path is not None and not Path(path).is_file():
             raise UsageError(f"{option}: no such file {path}")
+    in_process = _in_process(args, args.in_process, "without --in-process")
     result = run_scenario(
         args.scenario,
         args.law,
         args.out,
         mode=args.mode,
-        bus=_user_bus(args),
+        bus=None if in_process else _user_bus(args),
+        in_process=in_process,
         engine_file=args.engine,
         model_file=args.model,
         controller_config=args.controller_config,
@@ -87,30 +110,52 @@ def _do_score(args: argparse.Namespace) -> int:
 def _do_paper(args: argparse.Namespace) -> int:
     from .paper import run_paper
 
-    bus = _user_bus(args)
-    run_paper(args.out, mode=args.mode, bus=bus, model_file=args.model, progress=sys.stderr)
+    if args.studies:
+        _check_sweep(args)
+    in_process = args.mode == "lockstep" and _in_process(args, not args.processes, "with --processes")
+    bus = None if in_process else _user_bus(args)
+    run_paper(
+        args.out, mode=args.mode, bus=bus, model_file=args.model, progress=sys.stderr, in_process=in_process
+    )
     sys.stdout.write((Path(args.out) / "paper.md").read_text(encoding="utf-8"))
     if args.studies:
         from .studies import run_studies
 
-        run_studies(args.out, sweep_dir=args.sweep, bus=bus, progress=sys.stderr)
+        run_studies(args.out, sweep_dir=args.sweep, bus=bus, progress=sys.stderr, in_process=in_process)
         sys.stdout.write("\n" + (Path(args.out) / "studies.md").read_text(encoding="utf-8"))
     sys.stdout.write(f"\npaper.json and paper.md in {args.out}\n")
     return 0
 
 
+def _check_sweep(args: argparse.Namespace) -> None:
+    """``--sweep DIR`` must hold a readable sweep (checked before any run)."""
+    if getattr(args, "sweep", None) is None:
+        return
+    from .calibration.fit import CalibrationError, read_sweep
+
+    try:
+        read_sweep(args.sweep)
+    except (CalibrationError, OSError) as exc:
+        raise UsageError(f"--sweep: {exc}") from None
+
+
 def _do_studies(args: argparse.Namespace) -> int:
     from .studies import run_studies
 
-    run_studies(args.out, sweep_dir=args.sweep, bus=_user_bus(args), progress=sys.stderr)
+    _check_sweep(args)
+    args.mode = "lockstep"
+    in_process = _in_process(args, not args.processes, "with --processes")
+    bus = None if in_process else _user_bus(args)
+    run_studies(args.out, sweep_dir=args.sweep, bus=bus, progress=sys.stderr, in_process=in_process)
     sys.stdout.write((Path(args.out) / "studies.md").read_text(encoding="utf-8"))
     return 0
 
 
 def _do_calibrate(args: argparse.Namespace) -> int:
-    command = [sys.executable, "-m", "bench.calibration.fit", args.sweep_dir, "--out", args.out_model]
-    command += ["--seed", str(args.seed), "--holdout", str(args.holdout)]
-    return subprocess.call(command)
+    from .calibration import fit
+
+    return fit.main([args.sweep_dir, "--out", args.out_model, "--seed", str(args.seed),
+                     "--holdout", str(args.holdout)])  # fmt: skip
 
 
 def _do_sweep(args: argparse.Namespace) -> int:
@@ -146,7 +191,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     run = sub.add_parser("run", help="run a scenario: emulator + controller on one bus, record, score, plot")
     run.add_argument("scenario", help="scenario YAML")
-    run.add_argument("--law", choices=LAWS, required=True)
+    run.add_argument("--law", choices=LAW_NAMES, required=True)
     run.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
     run.add_argument("--out", required=True, metavar="DIR")
     run.add_argument("--engine", metavar="FILE", help="engine configuration YAML")
@@ -154,6 +199,11 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--controller-config", metavar="FILE", help="controller configuration YAML")
     run.add_argument("--seed", type=int)
     run.add_argument("--duration", type=float, metavar="S")
+    run.add_argument(
+        "--in-process",
+        action="store_true",
+        help="both nodes in this process on an in-memory bus (lockstep only; deterministic, faster)",
+    )
     add_bus_arguments(run)
     run.set_defaults(func=_do_run)
 
@@ -174,6 +224,7 @@ def build_parser() -> argparse.ArgumentParser:
     paper.add_argument(
         "--sweep", metavar="DIR", help="with --studies: a sweep for Table 11 (default: run one)"
     )
+    paper.add_argument("--processes", action="store_true", help=PROCESSES_HELP)
     add_bus_arguments(paper)
     paper.set_defaults(func=_do_paper)
 
@@ -182,6 +233,7 @@ def build_parser() -> argparse.ArgumentParser:
     studies.add_argument(
         "--sweep", metavar="DIR", help="a sweep for Table 11 (default: run one, about 1 min)"
     )
+    studies.add_argument("--processes", action="store_true", help=PROCESSES_HELP)
     add_bus_arguments(studies)
     studies.set_defaults(func=_do_studies)
 

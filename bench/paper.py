@@ -8,7 +8,7 @@ from typing import Any, TextIO
 from .report import write_paper
 from .run import run_scenario
 
-SCENARIO_DIR = Path(__file__).resolve().parents[2] / "scenarios"
+SCENARIO_DIR = Path(__file__).resolve().parents[1] / "scenarios"
 
 #: (scenario file, law) of every paper run, in the paper's order.
 PAPER_RUNS: tuple[tuple[str, str], ...] = (
@@ -32,8 +32,12 @@ def run_paper(
     scenario_dir: str | Path | None = None,
     model_file: str | None = None,
     progress: TextIO | None = None,
+    in_process: bool = False,
 ) -> list[dict[str, Any]]:
-    """Run every paper case; write ``paper.json`` and ``paper.md`` into ``out_dir``."""
+    """Run every paper case; write ``paper.json`` and ``paper.md`` into ``out_dir``.
+
+    :param in_process: both nodes in this process (lockstep only, see :mod:`bench.inprocess`).
+    """
     out = Path(out_dir)
     scenarios = Path(scenario_dir) if scenario_dir is not None else SCENARIO_DIR
     docs = []
@@ -48,6 +52,7 @@ def run_paper(
             bus=bus,
             model_file=model_file,
             progress=progress,
+            in_process=in_process,
         )
         docs.append(result.metrics)
     write_paper(docs, out)

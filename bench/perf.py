@@ -6,7 +6,8 @@ Measured, per transport (the embedded hub; ``vcan0`` when this machine has it):
   matching SOI_CMD (both stamps on the emulator side), realtime run at 1200 rpm, controller attached;
 - ``lateness_ms``: how late cyclic and COMBUSTION frames leave against their scheduled instants,
   realtime at 1200 and 1500 rpm;
-- ``lockstep_speedup``: simulated seconds per wall second of a lockstep run with the controller;
+- ``lockstep_speedup``: simulated seconds per wall second of a lockstep run with the controller, per
+  transport, and ``in_process`` (both nodes in one process on an in-memory bus, :mod:`bench.inprocess`);
 - ``plant_speedup``: the plant alone (``benchmarks/bench_plant.py``), and engine cycles per second;
 - ``bus_load``: frames per second by message and the share of a 250 and a 500 kbit/s bus, for an
   extended data frame of 8 bytes: 131 bits without stuffing, 159 with worst-case bit stuffing.
@@ -32,7 +33,7 @@ from transport.hub import Hub
 
 from .run import run_scenario
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[1]
 BENCHMARKS = ROOT / "benchmarks"
 FRAME_BITS = 131  #: extended (29-bit) data frame, 8 data bytes, no stuffing, incl. 3-bit interframe space
 FRAME_BITS_STUFFED = 159  #: the same with worst-case bit stuffing
@@ -100,6 +101,16 @@ def _script(name: str, *args: str) -> dict[str, Any]:
     return json.loads(out.strip().splitlines()[-1])
 
 
+def _lockstep_figures(emulator: dict[str, Any]) -> dict[str, Any]:
+    """A lockstep run's speed from the emulator's summary (wall seconds, simulated s per wall s)."""
+    return {
+        "speedup": emulator["speedup"],
+        "engine_cycles_per_s": round(emulator["engine_cycles"] / emulator["wall_time_s"], 1),
+        "lockstep_wait_s": emulator["lockstep_wait_s"],
+        "wall_time_s": emulator["wall_time_s"],
+    }
+
+
 def run_bench(
     transports: list[str], *, progress: TextIO | None = None, realtime_s: float = 5.0
 ) -> dict[str, Any]:
@@ -139,17 +150,15 @@ def run_bench(
                 result = run_scenario(
                     ROOT / "scenarios" / "case1.yaml", "adaptive", work / f"{transport}-ls", bus=bus
                 )
-                doc.setdefault("lockstep_speedup", {})[transport] = {
-                    "speedup": result.emulator["speedup"],
-                    "engine_cycles_per_s": round(
-                        result.emulator["engine_cycles"] / result.emulator["wall_time_s"], 1
-                    ),
-                    "lockstep_wait_s": result.emulator["lockstep_wait_s"],
-                    "wall_time_s": result.emulator["wall_time_s"],
-                }
+                doc.setdefault("lockstep_speedup", {})[transport] = _lockstep_figures(result.emulator)
             finally:
                 if hub is not None:
                     hub.stop()
+        if progress:
+            progress.write("hil bench: in process: lockstep case1 (20 s simulated)\n")
+        case1 = ROOT / "scenarios" / "case1.yaml"
+        result = run_scenario(case1, "adaptive", work / "in-process", in_process=True)
+        doc.setdefault("lockstep_speedup", {})["in_process"] = _lockstep_figures(result.emulator)
     if progress:
         progress.write("hil bench: plant alone and controller processing\n")
     doc["plant_speedup"] = _script("bench_plant.py", "--seconds", "20")

@@ -5,14 +5,13 @@
   start-up transient included, as in the paper.
 - Table 11: the calibrated model's CA50 prediction error with one sensor error at a time, over a
   calibration sweep (``--sweep DIR``; a fresh 288-point sweep is run when none is given). It is
-  computed by ``python -m bench.calibration.sensitivity`` (the controller's model; the bench only starts it).
+  computed by :func:`bench.calibration.sensitivity.error_response` with the controller's default model
+  (``table11.json``, as ``python -m bench.calibration.sensitivity`` writes it).
 """
 
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -40,11 +39,14 @@ def _noise_scenario(directory: Path, noise_cad: float) -> Path:
     return path
 
 
-def table12(out: Path, *, bus: dict[str, Any] | None, progress: TextIO | None) -> list[dict[str, Any]]:
+def table12(
+    out: Path, *, bus: dict[str, Any] | None, progress: TextIO | None, in_process: bool = True
+) -> list[dict[str, Any]]:
+    """Table 12's rows: the whole-run std of CA50 - reference (CAD) per cylinder, both noise levels."""
     stds = {}
     for noise in (0.0, TABLE12_NOISE_CAD):
         run = run_scenario(_noise_scenario(out, noise), "adaptive", out / f"table12-noise{noise:g}", bus=bus,
-                           progress=progress)  # fmt: skip
+                           progress=progress, in_process=in_process)  # fmt: skip
         stds[noise] = whole_run_err_std(load_run(run.log))
     return [
         {
@@ -59,16 +61,21 @@ def table12(out: Path, *, bus: dict[str, Any] | None, progress: TextIO | None) -
 
 
 def table11(out: Path, sweep_dir: Path | None, progress: TextIO | None) -> list[dict[str, Any]]:
+    """Table 11's rows (CAD), ours next to the paper's."""
     if sweep_dir is None:
         from .calibration.sweep import run_sweep
 
         sweep_dir = run_sweep(288, out / "sweep", seed=0).parent
-    target = out / "table11.json"
-    subprocess.run(
-        [sys.executable, "-m", "bench.calibration.sensitivity", str(sweep_dir), "--out", str(target)],
-        check=True, stdout=subprocess.DEVNULL,
-    )  # fmt: skip
-    ours = json.loads(target.read_text(encoding="utf-8"))["rows"]
+    from controller.model import load_model
+
+    from .calibration.fit import read_sweep
+    from .calibration.sensitivity import error_response
+
+    model = load_model(None)
+    ours = error_response(read_sweep(sweep_dir), model)
+    (out / "table11.json").write_text(
+        json.dumps({"model": model.source, "rows": ours}, indent=2) + "\n", encoding="utf-8"
+    )
     return [
         {**row, "paper_std": paper[2], "paper_max": paper[3]}
         for row, paper in zip(ours, TABLE11, strict=True)
@@ -81,13 +88,18 @@ def run_studies(
     sweep_dir: str | Path | None = None,
     bus: dict[str, Any] | None = None,
     progress: TextIO | None = None,
+    in_process: bool = True,
 ) -> dict[str, Any]:
-    """Run both studies; writes ``studies.json`` and ``studies.md`` into ``out_dir``."""
+    """Run both studies; writes ``studies.json`` and ``studies.md`` into ``out_dir``.
+
+    :param in_process: Table 12's runs with both nodes in this process (default), else as processes
+        on ``bus``.
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     doc = {
         "table11": table11(out, Path(sweep_dir) if sweep_dir else None, progress),
-        "table12": table12(out, bus=bus, progress=progress),
+        "table12": table12(out, bus=bus, progress=progress, in_process=in_process),
     }
     (out / "studies.json").write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
     (out / "studies.md").write_text(studies_markdown(doc), encoding="utf-8")
