@@ -205,7 +205,13 @@ class NodeProcess:
             )
 
     def stop(self, grace_s: float = STOP_GRACE_S) -> int:
-        """SIGINT (the node stops cleanly and flushes its log), kill after ``grace_s``; the exit code."""
+        """SIGINT (the node stops cleanly and flushes its log), kill after ``grace_s``; the exit code.
+        A node that reported ``done`` is first given ``grace_s`` to exit on its own."""
+        if "done" in self.events:
+            try:
+                self.proc.wait(grace_s)
+            except subprocess.TimeoutExpired:
+                pass
         if self.proc.poll() is None:
             self.proc.send_signal(signal.SIGINT)
             try:

@@ -78,3 +78,23 @@ def test_hil_sweep_help_and_bad_points_go_to_the_sweeps_own_parser(capsys) -> No
     assert info.value.code == 0 and "usage: hil sweep" in capsys.readouterr().out
     assert main(["sweep", "--points", "0", "--out", "/tmp/unused-sweep"]) == 2
     assert "points: expected an integer in 1..10000, but got 0" in capsys.readouterr().err
+
+
+def test_in_process_with_realtime_is_a_usage_error_with_exit_code_2(tmp_path: Path, capsys) -> None:
+    code = main(["run", CASE2, "--law", "pid", "--in-process", "--mode", "realtime", "--out", str(tmp_path)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and err[0].startswith("error: --mode realtime:")
+
+
+def test_in_process_with_a_bus_option_is_a_usage_error_with_exit_code_2(tmp_path: Path, capsys) -> None:
+    code = main(["run", CASE2, "--law", "pid", "--in-process", "-i", "socketcan", "-c", "vcan0",
+                 "--out", str(tmp_path)])  # fmt: skip
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "bus options" in err[0]
+
+
+def test_studies_with_a_sweep_that_is_not_one_is_a_usage_error_before_any_run(tmp_path: Path, capsys) -> None:
+    code = main(["studies", "--sweep", str(tmp_path / "none"), "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and err[0].startswith("error: --sweep:")
+    assert not (tmp_path / "o").exists()

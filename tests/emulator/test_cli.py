@@ -1,10 +1,9 @@
 """``python -m emulator`` command line: usage errors, SIGINT during a realtime run, and lockstep
-determinism of an emulator and a controller process over the embedded hub."""
+determinism of an emulator and a controller process over the embedded hub (readiness and the end of
+a run from the status channel, as the bench reads them)."""
 
 from __future__ import annotations
 
-import signal
-import subprocess
 import time
 from pathlib import Path
 
@@ -12,9 +11,9 @@ import can
 import pytest
 
 import emulator.__main__ as emulator_cli
+from bench.nodes import NodeProcess
 from bench.run import bus_args
 from dbc import Codec
-from tests.helpers import spawn, wait_for_line
 
 REPO = Path(__file__).resolve().parents[2]
 SCENARIO = str(REPO / "scenarios" / "case1.yaml")
@@ -45,21 +44,19 @@ def test_sigint_during_a_realtime_run_stops_cleanly_flushes_the_log_and_prints_t
     hub_config: dict, tmp_path: Path, extension: str
 ) -> None:
     log = tmp_path / f"run{extension}"
-    proc = spawn(
+    node = NodeProcess(
         "emulator", ["--scenario", SCENARIO, "--mode", "realtime", "--log", str(log)] + bus_args(hub_config)
     )
     try:
-        wait_for_line(proc, "emulator: case1")
+        node.wait_for("ready")
         time.sleep(1.0)  # some simulated time on the bus
-        proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=30)
     finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    assert proc.returncode == 0, err
+        code = node.stop()
+    err = "\n".join(node.stderr_lines)
+    assert code == 0, err
     assert "Traceback" not in err
     assert "emulator: realtime" in err and "engine cycles" in err
+    assert node.events["done"]["summary"]["stopped_early"] is True
     with can.LogReader(str(log)) as reader:
         frames = list(reader)
     assert len(frames) > 50  # about 1 s of cyclic traffic at least
@@ -69,34 +66,18 @@ def test_sigint_during_a_realtime_run_stops_cleanly_flushes_the_log_and_prints_t
 
 def _lockstep_run(hub_config: dict, tmp_path: Path, tag: str) -> list[tuple[int, int, float, float]]:
     log = tmp_path / f"{tag}.asc"
-    controller = spawn("controller", bus_args(hub_config))
+    controller = NodeProcess("controller", bus_args(hub_config))
     try:
-        wait_for_line(controller, "controller: law")
-        emulator = spawn(
+        controller.wait_for("ready")
+        emulator = NodeProcess(
             "emulator",
-            [
-                "--scenario",
-                SCENARIO,
-                "--mode",
-                "lockstep",
-                "--duration",
-                "2",
-                "--seed",
-                "7",
-                "--log",
-                str(log),
-            ]
-            + bus_args(hub_config),
+            ["--scenario", SCENARIO, "--mode", "lockstep", "--duration", "2", "--seed", "7"]
+            + ["--log", str(log), *bus_args(hub_config)],
         )
-        _, err = emulator.communicate(timeout=60)
-        assert emulator.returncode == 0, err
+        emulator.wait_for("done", timeout_s=60)
+        assert emulator.stop() == 0
     finally:
-        controller.send_signal(signal.SIGINT)
-        try:
-            controller.communicate(timeout=15)
-        except subprocess.TimeoutExpired:
-            controller.kill()
-            controller.wait()
+        controller.stop()
     codec = Codec.default()
     rows = []
     with can.LogReader(str(log)) as reader:
