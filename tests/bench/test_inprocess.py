@@ -20,7 +20,7 @@ import yaml
 
 from bench.inprocess import MemoryBus, memory_bus_pair
 from bench.run import RunError, run_scenario
-from dbc import Codec
+from tests.helpers import combustion_rows
 
 ROOT = Path(__file__).resolve().parents[2]
 CASE2 = ROOT / "scenarios" / "case2.yaml"
@@ -39,17 +39,6 @@ def scores(doc: dict[str, Any]) -> dict[str, float | int | None]:
     for cyl, value in doc["summary"]["whole_run_err_std"].items():
         out[f"whole-run std {cyl}"] = value
     return out
-
-
-def combustion_rows(log: Path) -> list[tuple[int, int, float, float]]:
-    codec = Codec.default()
-    rows = []
-    with can.LogReader(str(log)) as reader:
-        for msg in reader:
-            if codec.name_of(msg.arbitration_id) == "COMBUSTION":
-                s = codec.decode(msg).signals
-                rows.append((int(s["Cylinder"]), int(s["Cycle"]), float(s["CA50"]), float(s["SOI"])))
-    return rows
 
 
 def _noisy_scenario(tmp_path: Path) -> Path:
@@ -155,8 +144,10 @@ def test_sigint_during_an_in_process_run_keeps_the_log_and_the_summaries(tmp_pat
         cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     try:
-        assert proc.stderr is not None
-        assert proc.stderr.readline().startswith("emulator: t =")  # the run has started
+        deadline = time.monotonic() + 60
+        while not (out / "bus.blf").exists():  # the log is opened just before the run starts
+            assert proc.poll() is None and time.monotonic() < deadline, "the run did not start"
+            time.sleep(0.05)
         time.sleep(1.0)
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=30)

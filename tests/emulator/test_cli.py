@@ -14,6 +14,7 @@ import emulator.__main__ as emulator_cli
 from bench.nodes import NodeProcess
 from bench.run import bus_args
 from dbc import Codec
+from tests.helpers import combustion_rows
 
 REPO = Path(__file__).resolve().parents[2]
 SCENARIO = str(REPO / "scenarios" / "case1.yaml")
@@ -78,14 +79,7 @@ def _lockstep_run(hub_config: dict, tmp_path: Path, tag: str) -> list[tuple[int,
         assert emulator.stop() == 0
     finally:
         controller.stop()
-    codec = Codec.default()
-    rows = []
-    with can.LogReader(str(log)) as reader:
-        for msg in reader:
-            if codec.name_of(msg.arbitration_id) == "COMBUSTION":
-                s = codec.decode(msg).signals
-                rows.append((int(s["Cylinder"]), int(s["Cycle"]), float(s["CA50"]), float(s["SOI"])))
-    return rows
+    return combustion_rows(log)
 
 
 def test_two_lockstep_runs_with_the_same_seed_give_identical_combustion_values(
