@@ -100,6 +100,8 @@ def run_scenario(
             raise RunError(f"in process: no bus is used, but got {describe(bus)}", 2)
         from .inprocess import MEMORY_BUS, run_in_process
 
+        if progress is not None:
+            progress.write("hil: both nodes in this process on an in-memory bus, lockstep\n")
         emulator_summary, controller_summary = run_in_process(spec, progress=progress)
         bus_text = describe(MEMORY_BUS)
     else:

@@ -117,7 +117,7 @@ def test_a_node_that_exits_before_it_is_ready_is_a_one_line_error_naming_it(tmp_
         node.wait_for("ready")
     node.stop()
     message = str(info.value)
-    assert info.value.exit_code == 2
+    assert info.value.exit_code == 2 and node.events["error"]["exit_code"] == 2  # said on the channel
     assert message.startswith("controller: ") and str(model) in message and "\n" not in message
 
 
