@@ -15,8 +15,6 @@ import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from emulator.config import EngineFileError, load_engine_file
-from emulator.scenario import ScenarioError, load_scenario
 from transport import BusConfigError, TransportError, add_bus_arguments, open_bus, resolve_config
 
 from .nodes import LAW_NAMES
@@ -62,14 +60,6 @@ def _user_bus(args: argparse.Namespace) -> dict | None:
 
 
 def _do_run(args: argparse.Namespace) -> int:
-    load_scenario(args.scenario)  # validate the bench's own inputs before any process or bus
-    try:
-        load_engine_file(args.engine)
-    except EngineFileError as exc:
-        raise UsageError(str(exc)) from None
-    for option, path in (("--model", args.model), ("--controller-config", args.controller_config)):
-        if path is not None and not Path(path).is_file():
-            raise UsageError(f"{option}: no such file {path}")
     in_process = _in_process(args, args.in_process, "without --in-process")
     result = run_scenario(
         args.scenario,
@@ -277,7 +267,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     previous = signal.signal(signal.SIGTERM, _terminate)
     try:
         return func(args)
-    except (UsageError, ScenarioError, BusConfigError) as exc:
+    except (UsageError, BusConfigError) as exc:
         sys.stderr.write(f"error: {exc}\n")
         if args.debug:
             raise

@@ -39,7 +39,7 @@ import can
 import controller.__main__ as controller_cli
 import emulator.__main__ as emulator_cli
 
-from .nodes import RunError, RunSpec, show_progress
+from .nodes import RunError, RunSpec, prepare_nodes, show_progress
 
 #: What the nodes' banners and ``ready`` fields name as their bus in process.
 MEMORY_BUS = {"interface": "memory", "channel": "in-process"}
@@ -113,12 +113,8 @@ def _stop_on_signals(stop: threading.Event) -> Iterator[None]:
 
 
 def _setups(spec: RunSpec) -> tuple[emulator_cli.EmulatorSetup, controller_cli.ControllerSetup]:
-    """Both nodes' inputs, validated by the nodes' own parsers and checks (exit code 2 when bad)."""
-    try:
-        emu = emulator_cli.prepare(emulator_cli.build_parser().parse_args(spec.emulator_argv()))
-        ctrl = controller_cli.prepare(controller_cli.build_parser().parse_args(spec.controller_argv()))
-    except (emulator_cli.UsageError, controller_cli.UsageError) as exc:
-        raise RunError(str(exc), 2) from None
+    """Both nodes' inputs as the nodes check them, on the memory bus (lockstep only)."""
+    emu, ctrl = prepare_nodes(spec)
     if emu.mode.name != "LOCKSTEP":
         raise RunError("in process: only --mode lockstep (realtime needs two processes on a bus)", 2)
     return (dataclasses.replace(emu, bus_config=MEMORY_BUS), dataclasses.replace(ctrl, bus_config=MEMORY_BUS))

@@ -9,6 +9,7 @@ themselves, not from copies.
 
 from __future__ import annotations
 
+import argparse
 import os
 import queue
 import signal
@@ -21,10 +22,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TextIO
 
+import controller.__main__ as controller_cli
+import emulator.__main__ as emulator_cli
 from common.status import StatusFormatError, parse_status_line
 from controller.__main__ import LAW_NAMES
 
-__all__ = ["LAW_NAMES", "NodeProcess", "RunError", "RunSpec", "show_progress"]
+__all__ = ["LAW_NAMES", "NodeProcess", "RunError", "RunSpec", "prepare_nodes", "show_progress"]
 
 LOG_NAME = "bus.blf"
 READY_TIMEOUT_S = 30.0  #: wall seconds a node may take from start to its ``ready`` event
@@ -61,21 +64,46 @@ class RunSpec:
     def log(self) -> Path:
         return self.out / LOG_NAME
 
-    def controller_argv(self) -> list[str]:
-        """``python -m controller`` arguments, without the bus and the status channel."""
-        argv = ["--law", self.law, "--summary", str(self.out / "controller.json")]
+    def controller_argv(self, outputs: bool = True) -> list[str]:
+        """``python -m controller`` arguments, without the bus and the status channel (and without
+        the output files when not ``outputs``)."""
+        argv = ["--law", self.law] + (["--summary", str(self.out / "controller.json")] if outputs else [])
         argv += ["--model", self.model_file] if self.model_file else []
         argv += ["--config", self.controller_config] if self.controller_config else []
         return argv
 
-    def emulator_argv(self) -> list[str]:
-        """``python -m emulator`` arguments, without the bus and the status channel."""
-        argv = ["--scenario", str(self.scenario), "--mode", self.mode, "--log", str(self.log)]
-        argv += ["--summary", str(self.out / "emulator.json")]
+    def emulator_argv(self, outputs: bool = True) -> list[str]:
+        """``python -m emulator`` arguments, without the bus and the status channel (and without
+        the output files when not ``outputs``)."""
+        argv = ["--scenario", str(self.scenario), "--mode", self.mode]
+        argv += ["--log", str(self.log), "--summary", str(self.out / "emulator.json")] if outputs else []
         argv += ["--engine", self.engine_file] if self.engine_file else []
         argv += ["--seed", str(self.seed)] if self.seed is not None else []
         argv += ["--duration", str(self.duration_s)] if self.duration_s is not None else []
         return argv + list(self.extra_emulator_args)
+
+
+def prepare_nodes(
+    spec: RunSpec, *, outputs: bool = True
+) -> tuple[emulator_cli.EmulatorSetup, controller_cli.ControllerSetup]:
+    """Both nodes' inputs, parsed and checked by the nodes' own parsers and checks, no bus opened
+    (``outputs=False``: without the output files, e.g. before the output directory exists).
+
+    :raises RunError: exit code 2 and the node's own one-line message for any bad input.
+    """
+    try:
+        emu = emulator_cli.prepare(_parse(emulator_cli.build_parser(), spec.emulator_argv(outputs)))
+        ctrl = controller_cli.prepare(_parse(controller_cli.build_parser(), spec.controller_argv(outputs)))
+    except (emulator_cli.UsageError, controller_cli.UsageError) as exc:
+        raise RunError(str(exc), 2) from None
+    return emu, ctrl
+
+
+def _parse(parser: argparse.ArgumentParser, argv: list[str]) -> argparse.Namespace:
+    try:
+        return parser.parse_args(argv)
+    except SystemExit:  # argparse has written its usage line and reason to stderr
+        raise RunError(f"{parser.prog}: bad arguments: {' '.join(argv)}", 2) from None
 
 
 def show_progress(stream: TextIO | None, t_s: float, duration_s: float) -> None:

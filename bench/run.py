@@ -26,7 +26,7 @@ from typing import Any, TextIO
 from transport import describe, hub_config, vcan_available
 from transport.hub import Hub
 
-from .nodes import LOG_NAME, NodeProcess, RunError, RunSpec, show_progress
+from .nodes import LOG_NAME, NodeProcess, RunError, RunSpec, prepare_nodes, show_progress
 from .plots import plot_run
 from .score import load_run, score, write_metrics
 
@@ -86,14 +86,16 @@ def run_scenario(
 
     :param duration_s: simulated seconds (default: the scenario's).
     :param in_process: both nodes in this process (lockstep only; ``bus`` must be ``None``).
-    :raises RunError: a node failed or its input was bad (message and exit code).
+    :raises RunError: a node failed (its exit code) or an input was bad (exit code 2, before any
+        process, bus or output directory).
     """
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     spec = RunSpec(
         Path(scenario_path), law, out, mode, engine_file, model_file, controller_config, seed, duration_s,
         tuple(extra_emulator_args or ()),
     )  # fmt: skip
+    prepare_nodes(spec, outputs=False)  # every input checked by the nodes, before any process or bus
+    out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     if in_process:
         if bus is not None:

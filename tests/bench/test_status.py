@@ -121,13 +121,18 @@ def test_a_node_that_exits_before_it_is_ready_is_a_one_line_error_naming_it(tmp_
     assert message.startswith("controller: ") and str(model) in message and "\n" not in message
 
 
-def test_hil_run_fails_with_the_controllers_own_error_when_it_cannot_start(tmp_path: Path) -> None:
+def test_hil_run_refuses_bad_node_input_with_the_nodes_own_message_before_anything_starts(
+    tmp_path: Path, monkeypatch
+) -> None:
+    import subprocess
+
+    monkeypatch.setattr(subprocess, "Popen", lambda *a, **k: pytest.fail("a process was started"))
     model = tmp_path / "broken.yaml"
     model.write_text("coefficients: [1, 2\n", encoding="utf-8")
     with pytest.raises(RunError) as info:
         run_scenario(CASE2, "adaptive", tmp_path / "out", model_file=str(model), duration_s=1)
     assert info.value.exit_code == 2 and str(model) in str(info.value)
-    assert not (tmp_path / "out" / "bus.blf").exists()  # the emulator never started
+    assert not (tmp_path / "out").exists()
 
 
 def test_the_bench_offers_exactly_the_controllers_laws() -> None:
