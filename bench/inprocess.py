@@ -17,6 +17,11 @@ scheduler, the intake, the faults, the laws, the supervisor) is the nodes' own c
 their own command-line parsers from the same arguments a process run passes
 (:class:`bench.nodes.RunSpec`).
 
+Why not python-can's ``virtual`` interface: its channels are process-wide by name (two runs in one
+process would hear each other unless every run picks a fresh name), its ``recv`` waits on a queue
+meant for another thread, and with one thread the controller must be pumped anyway; the pair here
+is private to one run and has the same delivery rules (no own frames unless asked, send order).
+
 Compared with two processes in lockstep, the run is the same as long as no wait of the process run
 runs out; the bus log differs only in where the received SOI_CMD frames sit between engine frames.
 Realtime runs need the wall clock and two processes; this runner is lockstep only.

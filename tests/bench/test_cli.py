@@ -98,3 +98,34 @@ def test_studies_with_a_sweep_that_is_not_one_is_a_usage_error_before_any_run(tm
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and err[0].startswith("error: --sweep:")
     assert not (tmp_path / "o").exists()
+
+
+def _record_runner(monkeypatch, module: str, function: str, page: str) -> list[bool]:
+    import importlib
+
+    seen: list[bool] = []
+
+    def fake(out, **kwargs) -> None:
+        seen.append(kwargs["in_process"])
+        Path(out).mkdir(parents=True, exist_ok=True)
+        (Path(out) / page).write_text("table\n", encoding="utf-8")
+
+    monkeypatch.setattr(importlib.import_module(module), function, fake)
+    return seen
+
+
+def test_paper_runs_lockstep_in_process_unless_processes_or_realtime_is_asked(
+    tmp_path: Path, monkeypatch
+) -> None:
+    seen = _record_runner(monkeypatch, "bench.paper", "run_paper", "paper.md")
+    assert main(["paper", "--out", str(tmp_path / "a")]) == 0
+    assert main(["paper", "--processes", "--out", str(tmp_path / "b")]) == 0
+    assert main(["paper", "--mode", "realtime", "--out", str(tmp_path / "c")]) == 0
+    assert seen == [True, False, False]
+
+
+def test_studies_run_in_process_unless_processes_is_asked(tmp_path: Path, monkeypatch) -> None:
+    seen = _record_runner(monkeypatch, "bench.studies", "run_studies", "studies.md")
+    assert main(["studies", "--out", str(tmp_path / "a")]) == 0
+    assert main(["studies", "--processes", "--out", str(tmp_path / "b")]) == 0
+    assert seen == [True, False]
