@@ -25,10 +25,11 @@ from typing import Any, TextIO
 import controller.__main__ as controller_cli
 import emulator.__main__ as emulator_cli
 from common.status import StatusFormatError, parse_status_line
-from controller.__main__ import LAW_NAMES
 
 __all__ = ["LAW_NAMES", "NodeProcess", "RunError", "RunSpec", "prepare_nodes", "show_progress"]
 
+#: The controller's law names (``--law``), from the controller itself.
+LAW_NAMES: tuple[str, ...] = controller_cli.LAW_NAMES
 LOG_NAME = "bus.blf"
 READY_TIMEOUT_S = 30.0  #: wall seconds a node may take from start to its ``ready`` event
 STOP_GRACE_S = 10.0  #: wall seconds a node may take to stop after SIGINT before it is killed
