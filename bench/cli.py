@@ -121,11 +121,12 @@ def _check_sweep(args: argparse.Namespace) -> None:
     """``--sweep DIR`` must hold a readable sweep (checked before any run)."""
     if getattr(args, "sweep", None) is None:
         return
-    from .calibration.fit import CalibrationError, read_sweep
+    from .calibration.fit import CalibrationError
+    from .calibration.table import SweepTableError, read_sweep
 
     try:
         read_sweep(args.sweep)
-    except (CalibrationError, OSError) as exc:
+    except (CalibrationError, SweepTableError, OSError) as exc:
         raise UsageError(f"--sweep: {exc}") from None
 
 
