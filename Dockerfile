@@ -5,6 +5,7 @@ COPY pyproject.toml README.md ./
 COPY dbc ./dbc
 COPY transport ./transport
 COPY common ./common
+COPY engines ./engines
 COPY emulator ./emulator
 COPY controller ./controller
 COPY bench ./bench

@@ -26,9 +26,10 @@ ALLOWED: dict[str, set[str]] = {
     "common": set(),
     "dbc": {"common"},
     "transport": {"common"},
-    "emulator": {"common", "dbc", "transport"},
+    "engines": {"common"},
+    "emulator": {"common", "dbc", "transport", "engines"},
     "controller": {"common", "dbc", "transport"},
-    "bench": {"common", "dbc", "transport", "emulator", "controller"},
+    "bench": {"common", "dbc", "transport", "engines", "emulator", "controller"},
 }
 NOT_PRODUCT = {"tests"}
 FORBIDDEN_IN_PLANT = {

@@ -201,7 +201,7 @@ def test_spoofed_soi_commands_are_never_applied_and_are_counted_by_reason(
 
 def _engine_file(tmp_path: Path, wait_s: float) -> Path:
     """The shipped engine file with a short lockstep wait (the kill test's stall is 18 waits)."""
-    plant_path = REPO / "emulator" / "plant" / "maxxforce13.yaml"
+    plant_path = REPO / "engines" / "maxxforce13.yaml"
     data = yaml.safe_load(plant_path.read_text(encoding="utf-8"))
     data.setdefault("ecu", {})
     data["ecu"] = {**(data["ecu"] or {}), "lockstep_wait_s": wait_s}

@@ -1,6 +1,6 @@
 """Engine configuration: frozen, typed dataclasses parsed once from YAML (unknown keys rejected).
 
-The shipped file is ``maxxforce13.yaml`` next to this module; every value is documented there.
+The default engine file is ``engines/maxxforce13.yaml``; every value is documented there.
 """
 
 from __future__ import annotations
@@ -8,11 +8,10 @@ from __future__ import annotations
 import dataclasses
 import typing
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
-import yaml
+from engines import EngineFileError, read_engine_data
 
 from .errors import PlantConfigError
 
@@ -319,13 +318,15 @@ def parse_engine_config(data: Any) -> EngineConfig:
     return cfg
 
 
-def load_engine_config(path: str | Path | None = None) -> EngineConfig:
-    """Load the engine configuration from YAML.
+def load_engine_config(engine: str | Path | None = None) -> EngineConfig:
+    """Load the plant configuration of an engine.
 
     Parameters
     ----------
-    path : str or Path or None
-        YAML file; ``None`` loads the shipped ``emulator/plant/maxxforce13.yaml``.
+    engine : str or Path or None
+        A shipped engine's name (``engines/``), or a path to an engine file or variant; ``None``
+        loads the default engine (``engines/maxxforce13.yaml``). The file's ``ecu:`` section is
+        the ECU's (``emulator.config.load_engine_file`` reads both).
 
     Returns
     -------
@@ -334,10 +335,14 @@ def load_engine_config(path: str | Path | None = None) -> EngineConfig:
     Raises
     ------
     PlantConfigError
-        On unknown, missing or ill-typed keys.
+        On a missing file, bad YAML, unknown, missing or ill-typed keys (the message names the file).
     """
-    if path is None:
-        text = resources.files(__package__).joinpath("maxxforce13.yaml").read_text(encoding="utf-8")
-    else:
-        text = Path(path).read_text(encoding="utf-8")
-    return parse_engine_config(yaml.safe_load(text))
+    try:
+        source, data = read_engine_data(engine)
+    except EngineFileError as exc:
+        raise PlantConfigError(str(exc)) from None
+    data.pop("ecu", None)
+    try:
+        return parse_engine_config(data)
+    except PlantConfigError as exc:
+        raise PlantConfigError(f"{source}: {exc}") from None

@@ -5,12 +5,12 @@ The inputs are fixed IVC states, so these tests do not move when the air path or
 
 import dataclasses
 import math
-from importlib import resources
 
 import numpy as np
 import pytest
 import yaml
 
+import engines
 from emulator.plant.config import Combustion, Geometry
 from emulator.plant.cylinder import CylinderModel
 
@@ -192,7 +192,7 @@ def _section(cls: type, data: dict) -> object:
 @pytest.fixture(scope="module")
 def model() -> CylinderModel:
     """Cylinder model from the shipped geometry/combustion sections only (independent of the air path)."""
-    text = resources.files("emulator.plant").joinpath("maxxforce13.yaml").read_text(encoding="utf-8")
+    text = engines.resolve(None).read_text(encoding="utf-8")
     data = yaml.safe_load(text)
     return CylinderModel(_section(Geometry, data["geometry"]), _section(Combustion, data["combustion"]))
 

@@ -6,6 +6,7 @@ import pytest
 from conftest import settled_engine
 
 import emulator.plant as plant
+import engines
 from emulator.plant import Engine, NoiseConfig, PlantInputError, Targets, load_engine_config
 from emulator.plant.config import PlantConfigError
 
@@ -53,7 +54,7 @@ def test_soi_out_of_range_raises():
 
 
 def test_unknown_yaml_key_is_rejected(tmp_path):
-    src = (pathlib.Path(plant.__file__).parent / "maxxforce13.yaml").read_text()
+    src = engines.resolve(None).read_text()
     bad = tmp_path / "bad.yaml"
     bad.write_text(src.replace("  grid_cad:", "  grid_cadd: 1.0\n  grid_cad:"))
     with pytest.raises(PlantConfigError, match="unknown key.*grid_cadd"):
