@@ -1,24 +1,37 @@
 """Mean-value air path: Wahlstrom-Eriksson (2011) model with a charge-temperature model and its controller.
 
 States: p_im, p_em (Pa), X_Oim, X_Oem (O2 mass fractions), w_t (turbo speed, rad/s), u_egr1, u_egr2, u_vgt
-(actuator states, %), plus the Seliger one-step memory (T_1, x_r), the charge temperature T_im (K) and its
-coolant trim. Actuator dead times (tau_degr, tau_dvgt) are ring buffers of controller commands. Flows:
-compressor map, turbine with BSR efficiency, EGR valve with the Psi_egr pressure-ratio function, cylinder
-flow with eta_vol; fuel from the requested (oxygen-based) equivalence ratio and the cylinder air.
+(actuator states, %), plus the Seliger one-step memory (T_1, x_r), the mixing-zone EGR fraction x_mz, and the
+charge-temperature states (CAC core, EGR cooler outlet, coolant, coolant trim, manifold T_im). The O2 and
+EGR fractions of the intake live in the mixing zone downstream of the EGR mixer (``mix_volume_m3``; the W-E
+model lumps it into V_im, which stays the pressure volume). Actuator dead times (tau_degr, tau_dvgt) are
+ring buffers of controller commands. Flows: compressor map, turbine with BSR efficiency, EGR valve with the
+Psi_egr pressure-ratio function, cylinder flow with eta_vol; fuel from the requested (oxygen-based)
+equivalence ratio and the cylinder air.
 
-Integration: fixed substep ``substep_s`` (5 ms). Explicit Euler for p_im, X_Oim, X_Oem, w_t, T_im;
+Integration: fixed substep ``substep_s`` (5 ms). Explicit Euler for p_im, X_Oim, x_mz, X_Oem, w_t and the
+thermal states;
 linearly-implicit Euler for p_em (the turbine-flow slope dW_t/dp_em is unbounded as p_em -> p_amb);
 exact exponential discretisation of the linear actuator lags. The PI feedback of
-:class:`~.airpath_control.AirPathController` is evaluated inline every substep.
+:class:`~.airpath_control.AirPathController` is evaluated inline every substep. After every substep the
+callables in ``substep_hooks`` (intake mixing, sensors) receive the new true values.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from .airpath_control import AirPathController, f_vgt
+from .airpath_control import (
+    AirPathController,
+    compressor_constants,
+    compressor_map,
+    cylinder_flow_constants,
+    cylinder_inflow,
+    f_vgt,
+)
 from .config import AirPathControl, AirPathParams, ChargeTemp
 from .errors import PlantStateError
 
@@ -61,15 +74,21 @@ class AirPath:
         Controller gains and limits.
     n_cyl : int
         Number of cylinders.
+    mix_volume_m3 : float, optional
+        Volume of the well-mixed zone downstream of the EGR mixer that carries the intake O2 / EGR fraction
+        dynamics, m3 (default: V_im, the W-E lumped manifold).
 
     Attributes set by the engine: ``n_e`` (rpm), ``phi`` (requested equivalence ratio), ``fuel_frac``
     (fraction of fuelled cylinders), ``boost_Pa``, ``egr_target`` (-), ``T_target`` (K). For open-loop
     studies set ``vgt_open_loop_pct`` / ``egr_open_loop_pct`` (actuator commands, %) and ``fuel_mg`` (fuel per
-    cycle per cylinder, mg) instead of None.
+    cycle per cylinder, mg) instead of None. ``substep_hooks`` are called after every substep as
+    ``f(h, p_im, T_im, W_c, W_egr, W_ei, W_t, T_em, X_Oim, X_Oem, x_mz, T_cac, T_egr)`` (SI units).
     """
 
-    def __init__(self, p: AirPathParams, ct: ChargeTemp, ctl: AirPathControl, n_cyl: int) -> None:
+    def __init__(self, p: AirPathParams, ct: ChargeTemp, ctl: AirPathControl, n_cyl: int,
+                 mix_volume_m3: float | None = None) -> None:
         self.p, self.ct, self.ctl, self.n_cyl = p, ct, ctl, n_cyl
+        self.V_mix = p.V_im if mix_volume_m3 is None else mix_volume_m3
         self.controller = AirPathController(p, ctl)
         h = p.substep_s
         self.h = h
@@ -82,7 +101,14 @@ class AirPath:
         self.u_egr2 = 0.0
         self.u_vgt = 100.0
         self.x_egr = 0.0
+        self.x_mz = 0.0  #: EGR mass fraction of the mixing zone, -
         self.T_im = p.T_amb
+        self.T_core = ct.coolant_K  #: CAC core temperature, K
+        self.T_cool = ct.coolant_K  #: conditioned coolant temperature, K
+        self.T_egr = ct.coolant_K  #: EGR cooler outlet temperature, K
+        self.T_cac = p.T_amb  #: CAC outlet temperature, K
+        self.startup = False  #: boost loop in its start-up mode (switch-on until the target is first reached)
+        self.substep_hooks: list[Callable[..., None]] = []
         self.T1 = p.T_amb
         self.trim_K = 0.0
         self.x_r = 0.0
@@ -115,25 +141,23 @@ class AirPath:
         ga, ge = p.gamma_a, p.gamma_e
         rc = 17.0
         ce1, ce2, ce3 = p.c_egr
-        a0, a1, a2 = p.c_wPsi
-        b0, b1, b2 = p.c_wPhi
-        q11, q12, _q21, q22 = p.Q_c
         m1, m2, m3 = p.c_m
         return (
             h, ga, 1.0 / ga, 1.0 - 1.0 / ga, 1.0 - 1.0 / ge, rc, rc ** (ga - 1.0), rc ** (1.0 - ga),
             p.R_a, p.R_e, p.c_pa, p.c_va, p.c_pe, p.p_amb, p.T_amb, p.X_Oc, p.AFs, p.q_HV, p.x_cv, p.eta_sc,
             p.T_w, p.h_tot * math.pi * p.d_pipe * p.l_pipe * p.n_pipe / p.c_pe,
-            p.R_a / p.V_im, p.R_e / p.V_em, 1.0 / p.J_t,
+            p.R_a / p.V_im, p.R_a / self.V_mix, p.R_e / p.V_em, 1.0 / p.J_t,
             p.A_egrmax * p.egr_area_scale, p.Pi_egropt, 1.0 / (1.0 - p.Pi_egropt), ce1, ce2, ce3,
             -ce2 / (2.0 * ce1),
             p.A_vgtmax * p.vgt_area_scale, p.K_t, p.R_t, p.BSR_opt, p.eta_tmmax, m1, m2, m3, p.w_tlin,
             p.c_mlin / (p.w_tlin - m2),
-            p.p_amb * math.pi * p.R_c**3 / (p.R_a * p.T_amb), 2.0 * p.c_pa * p.T_amb / (p.R_c * p.R_c),
-            a0, a1, a2, b0, b1, b2, q11, q12, q22, p.W_copt, p.pi_copt, p.c_pi, p.eta_cmax,
+            compressor_constants(p),
             1.0 - math.exp(-h / p.tau_egr1), 1.0 - math.exp(-h / p.tau_egr2), p.K_egr,
             1.0 - math.exp(-h / p.tau_vgt), p.u_vgt_min_pct,
-            1.0 - math.exp(-h / ct.tau_s), ct.intercooler_eff, ct.egr_cooler_eff, ct.coolant_K,
-            ct.trim_gain_per_s * h, ct.trim_limit_K,
+            1.0 - math.exp(-h / ct.manifold_tau_s), ct.cac_gas_eff, ct.cac_coolant_W_per_K,
+            h / ct.cac_core_J_per_K, ct.egr_cooler_eff, 1.0 - math.exp(-h / ct.egr_cooler_tau_s),
+            1.0 - math.exp(-h / ct.coolant_tau_s),
+            ct.trim_kp, ct.trim_gain_per_s * h, ct.trim_limit_K,
         )
 
     def _constants2(self) -> tuple[Any, ...]:
@@ -152,7 +176,8 @@ class AirPath:
             p.c_f1, p.c_f2, p.c_vgt1, p.c_vgt2, 1.0 / p.c_vgt1, p.c_vol[0],
             lag(c.ff_filter_s), lag(c.boost_lag_s), lag(c.vgt_ff_lag_s),
             c.boost_kp, c.boost_ki_per_s * h, c.boost_int_limit_bar * 1e5, c.egr_kp, c.egr_ki_per_s * h,
-            c.egr_int_limit, (f_vgt(p, 100.0) - p.c_f2) / p.c_f1, ce1 * ue_max * ue_max + ce2 * ue_max + ce3,
+            c.egr_int_limit, c.startup_boost_kp, c.startup_boost_ki_per_s * h,
+            (f_vgt(p, 100.0) - p.c_f2) / p.c_f1, ce1 * ue_max * ue_max + ce2 * ue_max + ce3,
             ce2 * ce2 - 4.0 * ce1 * ce3, ue_max,
             ct.coolant_K - ct.trim_limit_K, ct.coolant_K + ct.trim_limit_K,
         )
@@ -161,7 +186,6 @@ class AirPath:
         """Constants of the loop that change with the targets (speed, fuel, feedforward, Jacobian)."""
         p = self.p
         n_e = self.n_e
-        _c1, cv2, cv3 = p.c_vol
         if self.fuel_mg is None:
             phi_fuel, W_f_fix = self.phi * self.fuel_frac / (p.AFs * p.X_Oc), -1.0
         else:
@@ -171,7 +195,7 @@ class AirPath:
         cn = self.controller
         if ol_v is None or ol_e is None:
             cn.update_feedforward(n_e, self.phi, p_tg, self.egr_target, self.T_target)
-        return (n_e, cv2 * math.sqrt(n_e) + cv3, n_e * p.V_d / (120.0 * p.R_a), phi_fuel, W_f_fix, p_tg,
+        return (n_e, cylinder_flow_constants(p, n_e), phi_fuel, W_f_fix, p_tg,
                 self.egr_target, self.T_target, ol_v, ol_e, cn.ff_f_vgt, cn.ff_f_egr,
                 cn.ff.p_em_Pa if cn.ff is not None else -1.0, *cn.J)
 
@@ -187,14 +211,15 @@ class AirPath:
         """Integrate ``n`` substeps (tight scalar loop on locals)."""
         (h, ga, iga, kin, kin_e, rc, rc_g1, rc_1g,
          Ra, Re, cpa, cva, cpe, p_amb, T_amb, X_Oc, AFs, qHV, x_cv, eta_sc,
-         T_w, pipe, kim, kem, iJ,
+         T_w, pipe, kim, kmix, kem, iJ,
          A_egr, Piopt, iPiopt, ce1, ce2, ce3, u_pk,
          A_vgt, Kt, Rt, BSRopt, eta_tmax, m1, m2, m3, wtlin, cmlin,
-         kWc, kPsi, a0, a1, a2, b0, b1, b2, q11, q12, q22, Wcopt, picopt, cpi, eta_cmax,
+         kc,
          ae1, ae2, Kegr, av, uvmin,
-         aT, eff_ic, eff_egr, T_cool0, trim_g, trim_lim) = self._const
+         aM, eff_g, UA, hiC, eff_egr, a_egrc, a_cool, trim_kp, trim_g, trim_lim) = self._const
         (q_cv, cv_zero, Kegm1, AFX, cf1, cf2, cvg1, cvg2, icvg1, cv1, a_f, a_b, a_v,
-         kp_b, ki_b, il_b, kp_x, ki_x, il_x, r_vmax, fe_max, ce_d, ue_max, T_cmin, T_cmax) = self._const2
+         kp_b, ki_b, il_b, kp_x, ki_x, il_x, kp_s, ki_s, r_vmax, fe_max, ce_d, ue_max, T_cmin,
+         T_cmax) = self._const2
         cn = self.controller
         sqrt, exp = math.sqrt, math.exp
         key = (self.n_e, self.phi, self.fuel_frac, self.fuel_mg, self.boost_Pa, self.egr_target,
@@ -202,19 +227,20 @@ class AirPath:
         if key != self._tgt_key:
             self._tgt_key = key
             self._tgt = self._target_constants()
-        (n_e, cv23, k_ei, phi_fuel, W_f_fix, p_tg, x_tg, T_tg, ol_v, ol_e, ff_v, ff_e, pem_ff,
+        (n_e, kcyl, phi_fuel, W_f_fix, p_tg, x_tg, T_tg, ol_v, ol_e, ff_v, ff_e, pem_ff,
          Jvp, Jvx, Jep, Jex) = self._tgt
-        hKt, bsr_max, q12x2, cpaT = 0.5 * Kt, 2.0 * BSRopt, 2.0 * q12, cpa * T_amb
+        hKt, bsr_max, cpaT = 0.5 * Kt, 2.0 * BSRopt, cpa * T_amb
         pem_lim = pem_ff * self.ctl.pem_limit_ratio if pem_ff > 0.0 else 1e9
         if pem_ff > self.ctl.boost_sched_pr * p_tg:  # gain schedule: weaker boost loop near the turbine limit
             g_s = (self.ctl.boost_sched_pr * p_tg / pem_ff) ** self.ctl.boost_sched_exp
             kp_b, ki_b = kp_b * g_s, ki_b * g_s
-        ieff_ic, ieff_egr = 1.0 - eff_ic, 1.0 - eff_egr
+        ieff_egr = 1.0 - eff_egr
         if cn.sp_boost_Pa < 0.0:
             # controller switched on with the first targets: the PI setpoints start at the targets, the
             # feedforward moves through its prefilters from the rest positions (VGT open, EGR valve shut)
             cn.sp_boost1_Pa = cn.sp_boost_Pa = p_tg
             cn.sp_egr = x_tg
+            self.startup = ol_v is None or ol_e is None
         pf1, pf, xf, fvf, fef = cn.sp_boost1_Pa, cn.sp_boost_Pa, cn.sp_egr, cn.sp_f_vgt, cn.sp_f_egr
         fv1 = cn.sp_f_vgt1
         I_p, I_x = cn.i_boost_Pa, cn.i_egr
@@ -223,6 +249,9 @@ class AirPath:
         p_im, p_em, X_Oim, X_Oem, w_t = self.p_im, self.p_em, self.X_Oim, self.X_Oem, self.w_t
         u1, u2, uv = self.u_egr1, self.u_egr2, self.u_vgt
         T_im, T1, trim, x_r, x_egr = self.T_im, self.T1, self.trim_K, self.x_r, self.x_egr
+        x_mz, T_core, T_cool, T_egr, T_cac = self.x_mz, self.T_core, self.T_cool, self.T_egr, self.T_cac
+        startup = self.startup
+        hooks = self.substep_hooks
         uv_cmd = ue_cmd = 0.0
         W_c = W_egr = W_ei = W_f = W_t = T_em = T_e = X_Oe = P_c = P_t = 0.0
         for _ in range(n):
@@ -238,7 +267,9 @@ class AirPath:
                 # static model maps to ln(turbine area) and EGR valve area changes
                 e_p = pf - p_im
                 e_x = xf - x_egr
-                vp = kp_b * e_p + I_p
+                if startup and p_im >= p_tg:
+                    startup = False  # boost reached the target once: normal gains from now on
+                vp = (kp_s if startup else kp_b) * e_p + I_p
                 vx = kp_x * e_x + I_x
                 rv = (fvf * exp(Jvp * vp + Jvx * vx) - cf2) / cf1
                 sv = 0
@@ -259,7 +290,7 @@ class AirPath:
                     if ue_cmd > ue_max:
                         ue_cmd, se = ue_max, 1
                 # conditional integration: an integrator stops when it pushes a saturated actuator further
-                d = ki_b * e_p
+                d = (ki_s if startup else ki_b) * e_p
                 if p_em > pem_lim and d > 0.0:  # exhaust-pressure limiter: no further closing of the VGT
                     d = -ki_b * (p_em - pem_lim) * 0.1
                 if not (sv * Jvp * d > 0.0 or se * Jep * d > 0.0):
@@ -290,7 +321,7 @@ class AirPath:
                 ue = 0.0
             uvc = uv if uv > uvmin else uvmin
             # ---- cylinder flows and composition ----
-            W_ei = (cv1 * sqrt(p_im) + cv23) * p_im * k_ei / T_im
+            W_ei = cylinder_inflow(p_im, T_im, kcyl)
             W_f = phi_fuel * W_ei * X_Oim if W_f_fix < 0.0 else W_f_fix
             W_eo = W_f + W_ei
             X_Oe = (W_ei * X_Oim - W_f * AFX) / W_eo
@@ -351,46 +382,46 @@ class AirPath:
             Pi_c = p_im / p_amb
             if Pi_c < 1.0:
                 Pi_c = 1.0
-            pc = Pi_c**kin - 1.0
-            psi = kPsi * pc / (w_t * w_t)
-            arg = 1.0 - ((a0 * w_t + a1) * w_t + a2) * psi * psi
-            W_c = kWc * w_t * sqrt(arg / ((b0 * w_t + b1) * w_t + b2)) if arg > 0.0 else 0.0
-            if W_c < 1e-4:
-                W_c = 1e-4
-            x1 = W_c - Wcopt
-            x2 = (Pi_c - 1.0) ** cpi - picopt
-            eta_c = eta_cmax - (q11 * x1 * x1 + q12x2 * x1 * x2 + q22 * x2 * x2)
-            if eta_c < 0.2:
-                eta_c = 0.2
+            W_c, eta_c, pc = compressor_map(w_t, Pi_c, kc)
             P_c = W_c * cpaT * pc / eta_c
             x_egr = W_egr / (W_c + W_egr)
-            # ---- charge temperature: intercooled air + cooled EGR, trimmed coolant ----
-            T_c = T_amb * (1.0 + pc / eta_c)
+            # ---- charge temperature: CAC core + EGR cooler + manifold lags, conditioned coolant ----
+            T_c = T_amb * (1.0 + pc / eta_c)  # compressor outlet
             wa, we = W_c * cpa, W_egr * cpe
             iw = 1.0 / (wa + we)
-            B = (wa * eff_ic + we * eff_egr) * iw  # T_mix = A + B T_cool (linear in the coolant)
-            A = (wa * ieff_ic * T_c + we * ieff_egr * T_em) * iw
-            trim += trim_g * (T_tg - T_im)
+            G = eff_g * wa
+            eps_ss = eff_g * UA / (G + UA)  # steady CAC effectiveness toward the coolant
+            B = (wa * eps_ss + we * eff_egr) * iw  # steady T_mix = A + B T_cool (linear in the coolant)
+            A = (wa * (1.0 - eps_ss) * T_c + we * ieff_egr * T_em) * iw
+            e_T = T_tg - T_im
+            trim += trim_g * e_T
             trim = trim_lim if trim > trim_lim else (-trim_lim if trim < -trim_lim else trim)
-            T_cool = (T_tg - A) / B + trim  # coolant conditioning: feedforward + integral trim
-            T_cool = T_cmax if T_cool > T_cmax else (T_cmin if T_cool < T_cmin else T_cool)
-            T_mix = A + B * T_cool
+            T_cmd = (T_tg - A) / B + trim_kp * e_T + trim  # coolant conditioning: static inverse + PI
+            T_cmd = T_cmax if T_cmd > T_cmax else (T_cmin if T_cmd < T_cmin else T_cmd)
+            T_cool += (T_cmd - T_cool) * a_cool
+            T_core += (G * (T_c - T_core) - UA * (T_core - T_cool)) * hiC
+            T_cac = T_c - eff_g * (T_c - T_core)
+            T_egr += (T_em - eff_egr * (T_em - T_cool) - T_egr) * a_egrc
+            T_mix = (wa * T_cac + we * T_egr) * iw
             # ---- state update ----
-            kT = kim * T_im
-            X_Oim += h * kT / p_im * ((X_Oem - X_Oim) * W_egr + (X_Oc - X_Oim) * W_c)
-            p_im += h * kT * (W_c + W_egr - W_ei)
+            kT = h * kmix * T_im / p_im  # mixing zone downstream of the EGR mixer
+            X_Oim += kT * ((X_Oem - X_Oim) * W_egr + (X_Oc - X_Oim) * W_c)
+            x_mz += kT * ((1.0 - x_mz) * W_egr - x_mz * W_c)
+            p_im += h * kim * T_im * (W_c + W_egr - W_ei)
             kE = kem * T_em
             X_Oem += h * kE / p_em * (X_Oe - X_Oem) * W_eo
             p_em += h * kE * (W_eo - W_t - W_egr) / (1.0 + h * kE * dWt)
             w_t += h * (P_t - P_c) * iJ / w_t
             if w_t < 500.0:
                 w_t = 500.0
-            T_im += (T_mix - T_im) * aT
+            T_im += (T_mix - T_im) * aM
             if p_em < p_amb:
                 p_em = p_amb
             if p_im < 0.5 * p_amb:
                 p_im = 0.5 * p_amb
-        if not math.isfinite(p_im + p_em + w_t + X_Oim + X_Oem + T_im + T1 + x_r + I_p + I_x):
+            for f in hooks:
+                f(h, p_im, T_im, W_c, W_egr, W_ei, W_t, T_em, X_Oim, X_Oem, x_mz, T_cac, T_egr)
+        if not math.isfinite(p_im + p_em + w_t + X_Oim + X_Oem + T_im + T1 + x_r + I_p + I_x + x_mz + T_core):
             raise PlantStateError("air-path state became non-finite")
         cn.i_boost_Pa, cn.i_egr = I_p, I_x
         cn.sp_boost1_Pa, cn.sp_boost_Pa, cn.sp_egr, cn.sp_f_vgt, cn.sp_f_egr = pf1, pf, xf, fvf, fef
@@ -399,6 +430,8 @@ class AirPath:
         self.p_im, self.p_em, self.X_Oim, self.X_Oem, self.w_t = p_im, p_em, X_Oim, X_Oem, w_t
         self.u_egr1, self.u_egr2, self.u_vgt = u1, u2, uv
         self.T_im, self.T1, self.trim_K, self.x_r, self.x_egr = T_im, T1, trim, x_r, x_egr
+        self.x_mz, self.T_core, self.T_cool, self.T_egr, self.T_cac = x_mz, T_core, T_cool, T_egr, T_cac
+        self.startup = startup
         o = self.out
         o.W_c, o.W_egr, o.W_ei, o.W_f, o.W_t, o.x_egr = W_c, W_egr, W_ei, W_f, W_t, x_egr
         o.T_em, o.T_e, o.x_r, o.X_Oe, o.P_c, o.P_t, o.w_t = T_em, T_e, x_r, X_Oe, P_c, P_t, w_t

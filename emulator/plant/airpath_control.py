@@ -41,22 +41,52 @@ class SteadyPoint:
     reachable: bool
 
 
-def compressor(p: AirPathParams, w_t: float, Pi_c: float) -> tuple[float, float]:
-    """W-E compressor map: mass flow (kg/s) and efficiency (-) at turbo speed ``w_t`` (rad/s), ratio Pi_c."""
-    kin = 1.0 - 1.0 / p.gamma_a
-    pc = Pi_c**kin - 1.0
-    psi = 2.0 * p.c_pa * p.T_amb * pc / (p.R_c * p.R_c * w_t * w_t)
+def compressor_constants(p: AirPathParams) -> tuple[float, ...]:
+    """Constants of :func:`compressor_map` packed once from the W-E parameters."""
     a0, a1, a2 = p.c_wPsi
     b0, b1, b2 = p.c_wPhi
-    c_psi1 = (a0 * w_t + a1) * w_t + a2
-    c_phi1 = (b0 * w_t + b1) * w_t + b2
-    phi_c = math.sqrt(max(0.0, 1.0 - c_psi1 * psi * psi) / c_phi1)
-    w_c = max(1e-4, p.p_amb * math.pi * p.R_c**3 * w_t * phi_c / (p.R_a * p.T_amb))
     q11, q12, _q21, q22 = p.Q_c
-    x1 = w_c - p.W_copt
-    x2 = (Pi_c - 1.0) ** p.c_pi - p.pi_copt
-    eta_c = max(0.2, p.eta_cmax - (q11 * x1 * x1 + 2.0 * q12 * x1 * x2 + q22 * x2 * x2))
+    return (1.0 - 1.0 / p.gamma_a, 2.0 * p.c_pa * p.T_amb / (p.R_c * p.R_c), a0, a1, a2, b0, b1, b2,
+            p.p_amb * math.pi * p.R_c**3 / (p.R_a * p.T_amb), p.W_copt, p.pi_copt, p.c_pi, p.eta_cmax,
+            q11, 2.0 * q12, q22)
+
+
+def compressor_map(w_t: float, Pi_c: float, k: tuple[float, ...]) -> tuple[float, float, float]:
+    """W-E compressor map: (mass flow kg/s, efficiency -, Pi_c^(1-1/gamma_a) - 1) at turbo speed ``w_t``
+    (rad/s) and pressure ratio ``Pi_c`` (>= 1); ``k`` from :func:`compressor_constants`.
+
+    One implementation for the air-path integrator and the static inverse.
+    """
+    kin, kPsi, a0, a1, a2, b0, b1, b2, kWc, Wcopt, picopt, cpi, eta_cmax, q11, q12x2, q22 = k
+    pc = Pi_c**kin - 1.0
+    psi = kPsi * pc / (w_t * w_t)
+    arg = 1.0 - ((a0 * w_t + a1) * w_t + a2) * psi * psi
+    W_c = kWc * w_t * math.sqrt(arg / ((b0 * w_t + b1) * w_t + b2)) if arg > 0.0 else 0.0
+    if W_c < 1e-4:
+        W_c = 1e-4
+    x1 = W_c - Wcopt
+    x2 = (Pi_c - 1.0) ** cpi - picopt
+    eta_c = eta_cmax - (q11 * x1 * x1 + q12x2 * x1 * x2 + q22 * x2 * x2)
+    return W_c, (0.2 if eta_c < 0.2 else eta_c), pc
+
+
+def compressor(p: AirPathParams, w_t: float, Pi_c: float) -> tuple[float, float]:
+    """W-E compressor map: mass flow (kg/s) and efficiency (-) at turbo speed ``w_t`` (rad/s), ratio Pi_c."""
+    w_c, eta_c, _pc = compressor_map(w_t, Pi_c, compressor_constants(p))
     return w_c, eta_c
+
+
+def cylinder_flow_constants(p: AirPathParams, n_e: float) -> tuple[float, float, float]:
+    """Constants of :func:`cylinder_inflow` at engine speed ``n_e`` (rpm)."""
+    cv1, cv2, cv3 = p.c_vol
+    return cv1, cv2 * math.sqrt(n_e) + cv3, n_e * p.V_d / (120.0 * p.R_a)
+
+
+def cylinder_inflow(p_im: float, T_im: float, k: tuple[float, float, float]) -> float:
+    """W-E cylinder inflow W_ei = eta_vol p_im n_e V_d / (120 R_a T_im), kg/s, with
+    eta_vol = c_vol1 sqrt(p_im) + c_vol2 sqrt(n_e) + c_vol3; ``k`` from :func:`cylinder_flow_constants`."""
+    cv1, cv23, k_ei = k
+    return (cv1 * math.sqrt(p_im) + cv23) * p_im * k_ei / T_im
 
 
 def turbine_power(p: AirPathParams, w_t: float, p_em: float, T_em: float, W_t: float) -> float:
@@ -123,9 +153,7 @@ def steady_state_inverse(p: AirPathParams, n_e: float, phi: float, p_im: float, 
     T_im : float
         Intake manifold temperature, K.
     """
-    cv1, cv2, cv3 = p.c_vol
-    eta_vol = cv1 * math.sqrt(p_im) + cv2 * math.sqrt(n_e) + cv3
-    W_ei = eta_vol * p_im * n_e * p.V_d / (120.0 * p.R_a * T_im)
+    W_ei = cylinder_inflow(p_im, T_im, cylinder_flow_constants(p, n_e))
     X_Oim = p.X_Oc
     W_f = 0.0
     for _ in range(40):  # composition fixed point, contraction factor x_egr (1 - phi) < 1
@@ -138,15 +166,16 @@ def steady_state_inverse(p: AirPathParams, n_e: float, phi: float, p_im: float, 
     Pi_c = max(1.0, p_im / p.p_amb)
     # compressor speed for W_c at Pi_c (W_c rises with w_t; the map's c_Phi1 vanishes near 16.5e3 rad/s)
     lo, hi = 500.0, 15000.0
+    kc = compressor_constants(p)
     for _ in range(40):
         mid = 0.5 * (lo + hi)
-        if compressor(p, mid, Pi_c)[0] < W_c:
+        if compressor_map(mid, Pi_c, kc)[0] < W_c:
             lo = mid
         else:
             hi = mid
     w_t = 0.5 * (lo + hi)
-    wc, eta_c = compressor(p, w_t, Pi_c)
-    P_c = wc * p.c_pa * p.T_amb * (Pi_c ** (1.0 - 1.0 / p.gamma_a) - 1.0) / eta_c
+    wc, eta_c, pc = compressor_map(w_t, Pi_c, kc)
+    P_c = wc * p.c_pa * p.T_amb * pc / eta_c
     # exhaust pressure balancing turbine and compressor power: first crossing of a geometric scan (the
     # turbine power has a maximum in p_em because eta_tm falls at low blade-speed ratio), then bisection
     reachable = True

@@ -102,14 +102,62 @@ class AirPathParams:
 
 @dataclass(frozen=True)
 class ChargeTemp:
-    """Charge-air / EGR cooler model driving the intake manifold temperature toward the target."""
+    """Charge-air cooler, EGR cooler and intake manifold thermal dynamics; test-cell coolant conditioning.
 
-    tau_s: float  #: cooler/manifold thermal time constant, s
-    intercooler_eff: float  #: charge-air cooler effectiveness, -
-    egr_cooler_eff: float  #: EGR cooler effectiveness, -
-    coolant_K: float  #: coolant temperature before trim, K
-    trim_gain_per_s: float  #: integral trim gain of the coolant temperature, K per (K s)
-    trim_limit_K: float  #: |trim| limit, K
+    The charge-air cooler (CAC) core is one lumped thermal mass between the charge air and the conditioned
+    coolant; the EGR cooler outlet and the manifold gas temperature are first-order lags. The coolant
+    temperature follows its command (static inverse of the steady mixing law + integral trim) with a lag.
+    """
+
+    cac_gas_eff: float  #: CAC gas-side effectiveness toward the core temperature, -
+    cac_core_J_per_K: float  #: CAC core heat capacity (metal + coolant hold-up), J/K
+    cac_coolant_W_per_K: float  #: CAC core-to-coolant conductance UA, W/K
+    egr_cooler_eff: float  #: EGR cooler effectiveness toward the coolant, -
+    egr_cooler_tau_s: float  #: EGR cooler outlet temperature lag (tube-wall heat capacity), s
+    manifold_tau_s: float  #: intake manifold gas temperature lag behind the mixed cooler outlets, s
+    coolant_K: float  #: nominal conditioned coolant temperature (initial value, centre of the trim range), K
+    coolant_tau_s: float  #: coolant temperature lag behind its command (conditioning loop), s
+    trim_kp: float  #: proportional gain of the coolant command on the T_im error, K/K
+    trim_gain_per_s: float  #: integral trim gain of the coolant command, K per (K s)
+    trim_limit_K: float  #: |coolant command - coolant_K| limit, K
+
+
+@dataclass(frozen=True)
+class IntakeMixing:
+    """EGR mixer, intake rail and runners: mixing zone, plug-flow transport and runner maldistribution."""
+
+    mixer_volume_m3: float  #: well-mixed zone downstream of the EGR mixer (X_O,im and EGR fraction), m3
+    rail_volume_m3: float  #: intake rail from the mixing zone to the last runner (plug flow), m3
+    runner_volume_m3: float  #: one runner (plug flow at 1/n_cyl of the intake flow), m3
+    runner_position: tuple[int, ...]  #: position of cylinder 1..n on the rail, 1 = nearest the EGR inlet
+    near_amp: float  #: near-inlet stratification amplitude (relative EGR offset, nearest +, farthest -), -
+    near_ref_flow_m3_s: float  #: intake volume flow at which the stratification amplitude is near_amp, m3/s
+    near_flow_exp: float  #: stratification amplitude x (Q_ref / Q)^k (less turbulent dispersion at low flow)
+    near_amp_max: float  #: upper limit of the stratification amplitude, -
+    jet_amp: float  #: amplitude of the jet-penetration maldistribution (relative EGR offset), -
+    jet_pattern: Floats  #: per-cylinder sensitivity to the jet penetration (zero mean, max |.| = 1), -
+    jet_J_opt: float  #: EGR/air momentum-flux ratio of complete penetration (best mixing), -
+    jet_J_width: float  #: width of the tanh(ln(J/J_opt)/w) penetration law (decades e-base), -
+    air_duct_diameter_m: float  #: charge-air duct diameter at the mixer, m
+    egr_inlet_diameter_m: float  #: EGR inlet (jet) diameter at the mixer, m
+
+
+@dataclass(frozen=True)
+class SensorParams:
+    """ECU sensor dynamics: first-order lags (t63) and flow-dependent plug-flow transport delays."""
+
+    map_tau_s: float  #: MAP sensor element time constant, s
+    map_ecu_filter_s: float  #: ECU first-order filter on the MAP signal, s
+    maf_tau_s: float  #: hot-film MAF time constant, s
+    tim_tau_ref_s: float  #: intake thermocouple time constant at tim_ref_flow_kg_s, s
+    tim_ref_flow_kg_s: float  #: intake flow of the reference time constant, kg/s
+    tim_flow_exp: float  #: tau x (W_ref / W)^k (forced convection on a cylinder: h ~ Re^0.5)
+    tim_tau_min_s: float  #: lower limit of the thermocouple time constant, s
+    tim_tau_max_s: float  #: upper limit of the thermocouple time constant, s
+    o2_im_t63_s: float  #: intake UEGO response time (63 %), s
+    o2_im_transport_m3: float  #: plug volume from the mixing zone to the intake UEGO cell (boss + tube), m3
+    o2_em_t63_s: float  #: exhaust UEGO response time (63 %), s
+    o2_em_transport_m3: float  #: plug volume from the exhaust manifold to the exhaust UEGO cell, m3
 
 
 @dataclass(frozen=True)
@@ -131,6 +179,9 @@ class AirPathControl:
     pem_limit_ratio: float  #: exhaust-pressure limiter: the boost integrator stops closing the VGT above
     #: this multiple of the feedforward (steady-state) p_em, -
     u_egr_max_pct: float  #: EGR valve command upper limit, % (the W-E f_egr peaks at 80.06 %)
+    startup_boost_kp: float  #: boost loop proportional gain from switch-on until the boost first reaches its
+    #: target (start-up spool-up mode), -
+    startup_boost_ki_per_s: float  #: boost loop integral gain in the start-up mode, 1/s
     ff_filter_s: float  #: first-order prefilter of both targets and both feedforwards, s (0: none)
     vgt_ff_lag_s: float  #: extra first-order lag of the VGT feedforward behind the EGR one, s (0: none)
     boost_lag_s: float  #: extra first-order lag of the boost setpoint (expected turbo response), s (0: none)
@@ -206,6 +257,8 @@ class EngineConfig:
     geometry: Geometry
     airpath: AirPathParams
     charge_temp: ChargeTemp
+    intake_mixing: IntakeMixing
+    sensors: SensorParams
     airpath_control: AirPathControl
     gas_exchange: GasExchange
     combustion: Combustion
@@ -296,14 +349,51 @@ def _validate_airpath(cfg: EngineConfig) -> None:
     if not 0.0 < c.u_egr_max_pct <= 100.0:
         raise PlantConfigError("airpath_control.u_egr_max_pct: expected 0..100 %")
     for name in ("ff_filter_s", "vgt_ff_lag_s", "boost_lag_s", "boost_kp", "boost_ki_per_s",
-                 "boost_int_limit_bar", "egr_kp", "egr_ki_per_s", "egr_int_limit"):
+                 "startup_boost_kp", "startup_boost_ki_per_s", "boost_int_limit_bar", "egr_kp",
+                 "egr_ki_per_s", "egr_int_limit"):
         if not getattr(c, name) >= 0.0:
             raise PlantConfigError(f"airpath_control.{name}: expected >= 0, got {getattr(c, name)!r}")
-    if not t.tau_s > 0.0:
-        raise PlantConfigError("charge_temp.tau_s: expected > 0 s")
-    for name in ("intercooler_eff", "egr_cooler_eff"):
+    for name in ("cac_core_J_per_K", "cac_coolant_W_per_K", "egr_cooler_tau_s", "manifold_tau_s", "coolant_K",
+                 "coolant_tau_s"):
+        if not getattr(t, name) > 0.0:
+            raise PlantConfigError(f"charge_temp.{name}: expected > 0, got {getattr(t, name)!r}")
+    for name in ("cac_gas_eff", "egr_cooler_eff"):
         if not 0.0 <= getattr(t, name) <= 1.0:
             raise PlantConfigError(f"charge_temp.{name}: expected 0..1")
+    for name in ("trim_kp", "trim_gain_per_s", "trim_limit_K"):
+        if not getattr(t, name) >= 0.0:
+            raise PlantConfigError(f"charge_temp.{name}: expected >= 0, got {getattr(t, name)!r}")
+    _validate_mixing_sensors(cfg)
+
+
+def _validate_mixing_sensors(cfg: EngineConfig) -> None:
+    """Range checks of the intake-mixing and sensor sections."""
+    m, s, n = cfg.intake_mixing, cfg.sensors, cfg.geometry.n_cyl
+    for name in ("mixer_volume_m3", "rail_volume_m3", "near_ref_flow_m3_s", "jet_J_opt", "jet_J_width",
+                 "air_duct_diameter_m", "egr_inlet_diameter_m"):
+        if not getattr(m, name) > 0.0:
+            raise PlantConfigError(f"intake_mixing.{name}: expected > 0, got {getattr(m, name)!r}")
+    for name in ("runner_volume_m3", "near_amp", "near_flow_exp", "near_amp_max", "jet_amp"):
+        if not getattr(m, name) >= 0.0:
+            raise PlantConfigError(f"intake_mixing.{name}: expected >= 0, got {getattr(m, name)!r}")
+    if sorted(m.runner_position) != list(range(1, n + 1)):
+        raise PlantConfigError(f"intake_mixing.runner_position: expected a permutation of 1..{n}")
+    if len(m.jet_pattern) != n:
+        raise PlantConfigError(f"intake_mixing.jet_pattern: expected {n} values, got {len(m.jet_pattern)}")
+    if abs(sum(m.jet_pattern)) > 1e-6 or max(abs(v) for v in m.jet_pattern) > 1.0 + 1e-9:
+        raise PlantConfigError("intake_mixing.jet_pattern: expected zero mean and |values| <= 1 (the runner "
+                               "mean must equal the manifold EGR fraction)")
+    if m.near_amp_max + m.jet_amp >= 0.9:
+        raise PlantConfigError("intake_mixing: near_amp_max + jet_amp expected < 0.9")
+    for name in ("map_tau_s", "map_ecu_filter_s", "maf_tau_s", "tim_tau_ref_s", "tim_ref_flow_kg_s",
+                 "tim_tau_min_s", "tim_tau_max_s", "o2_im_t63_s", "o2_em_t63_s"):
+        if not getattr(s, name) > 0.0:
+            raise PlantConfigError(f"sensors.{name}: expected > 0 s, got {getattr(s, name)!r}")
+    for name in ("tim_flow_exp", "o2_im_transport_m3", "o2_em_transport_m3"):
+        if not getattr(s, name) >= 0.0:
+            raise PlantConfigError(f"sensors.{name}: expected >= 0, got {getattr(s, name)!r}")
+    if not s.tim_tau_min_s <= s.tim_tau_max_s:
+        raise PlantConfigError("sensors.tim_tau_min_s: expected <= tim_tau_max_s")
 
 
 def parse_engine_config(data: Any) -> EngineConfig:

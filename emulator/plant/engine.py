@@ -11,6 +11,8 @@ from .airpath import AirPath
 from .config import EngineConfig
 from .cylinder import CylinderModel
 from .errors import PlantInputError, check_range
+from .intake_mixing import IntakeMixing
+from .sensors import SensorModels
 
 DIESEL_DENSITY_KG_L = 0.832
 ENVELOPE = {  # name: (lo, hi, unit)
@@ -65,7 +67,14 @@ class SensorBias:
 
 @dataclass(frozen=True)
 class Sensors:
-    """Production sensor readings (with bias/noise) plus air-path internals for the proprietary frame."""
+    """Production sensor readings (with bias/noise) plus air-path internals for the proprietary frame.
+
+    Sensor dynamics (``emulator/plant/sensors.py``): p_im_kpa / boost_kpa_gauge from the lagged MAP, t_im_K
+    from the manifold thermocouple, x_o2_im / x_o2_em from the UEGOs (transport delay + t63), w_air_kg_h from
+    the hot-film MAF, phi the ECU's oxygen-based estimate from the commanded fuel, the lagged MAF and the
+    UEGO readings. The other fields are true values (speed, EGR flow, fuel, x_r estimate, p_em, turbo,
+    actuators, egr_frac, lambda_o).
+    """
 
     speed_rpm: float
     p_im_kpa: float
@@ -142,7 +151,11 @@ class Engine:
         self.noise = noise or NoiseConfig()
         self.bias = bias or SensorBias()
         self.rng = np.random.default_rng(seed)
-        self.air = AirPath(cfg.airpath, cfg.charge_temp, cfg.airpath_control, cfg.geometry.n_cyl)
+        self.air = AirPath(cfg.airpath, cfg.charge_temp, cfg.airpath_control, cfg.geometry.n_cyl,
+                           mix_volume_m3=cfg.intake_mixing.mixer_volume_m3)
+        self.mixing = IntakeMixing(cfg.intake_mixing, cfg.geometry.n_cyl, cfg.airpath.R_a)
+        self.sens = SensorModels(cfg.sensors, cfg.airpath, cfg.airpath.substep_s)
+        self.air.substep_hooks = [self.mixing.step, self.sens.step]  # both advance only inside advance()
         self.cyl = CylinderModel(cfg.geometry, cfg.combustion)
         self.time_s = 0.0
         self._fueled = [False] * cfg.geometry.n_cyl
@@ -168,7 +181,7 @@ class Engine:
         )
 
     def advance(self, dt_s: float) -> None:
-        """Integrate the air path by ``dt_s`` seconds (>= 0)."""
+        """Integrate the air path, the intake mixing and the sensors by ``dt_s`` seconds (>= 0)."""
         dt = float(dt_s)
         if not (dt >= 0.0 and math.isfinite(dt)):
             raise PlantInputError(f"dt_s: expected a finite value >= 0 s, got {dt_s!r}")
@@ -185,9 +198,36 @@ class Engine:
     def _phi_true(self) -> float:
         return 1.0 / self.air.out.lambda_o if self.air.fuel_frac > 0.0 else self.targets.phi
 
+    def _runner_egr(self, cylinder: int) -> float:
+        """EGR mass fraction of the gas entering ``cylinder``'s (1..n_cyl) runner now, -.
+
+        The mixing-zone EGR fraction after the plug-flow transport to that runner and the runner's
+        maldistribution (near-inlet stratification and jet penetration), see ``intake_mixing.py``.
+        """
+        return self.mixing.runner_egr(cylinder - 1)
+
+    def _phi_ecu(self) -> float:
+        """The ECU's oxygen-based phi from the commanded fuel, the lagged MAF and the UEGO readings.
+
+        phi = W_f (A/F)_s X_Oc / (W_ei,est X_O,im,meas) with W_ei,est = W_air,meas / (1 - EGR_est) and EGR_est
+        from Eq. 1 with the (unbiased) UEGO readings; equals the true phi in steady state.
+        """
+        a, sn, p = self.air, self.sens, self.cfg.airpath
+        if not a.fuel_frac > 0.0:
+            return self.targets.phi
+        x_amb = p.X_Oc
+        den = x_amb - sn.o2_em
+        egr = (x_amb - sn.o2_im) / den if den > 1e-4 else 0.0
+        egr = 0.0 if egr < 0.0 else (0.95 if egr > 0.95 else egr)
+        air_o2 = sn.maf_kg_s * sn.o2_im / (1.0 - egr)
+        return a.out.W_f * p.AFs * x_amb / air_o2 if air_o2 > 1e-9 else self.targets.phi
+
     def sensors(self) -> Sensors:
-        """Sensor readings now (bias and, if configured, noise applied)."""
-        a, o, b, nz, p = self.air, self.air.out, self.bias, self.noise, self.cfg.airpath
+        """Sensor readings now: the lagged sensor states with bias and, if configured, noise on top.
+
+        Pure read: the sensor dynamics advance only in :meth:`advance` (the noise generator is drawn).
+        """
+        a, o, b, nz, p, sn = self.air, self.air.out, self.bias, self.noise, self.cfg.airpath, self.sens
         r = self.rng
 
         def n(std: float) -> float:
@@ -195,23 +235,22 @@ class Engine:
 
         x_amb = p.X_Oc
         egr_off = b.egr + n(nz.egr_std)
-        x_o2_im = a.X_Oim - egr_off * (x_amb - a.X_Oem)
-        p_im_kpa = a.p_im * 1e-3 + b.pim_bar * 100.0 + n(nz.pim_kpa_std)
-        p_em = a.p_em
+        x_o2_im = sn.o2_im - egr_off * (x_amb - sn.o2_em)
+        p_im_kpa = sn.map_Pa * 1e-3 + b.pim_bar * 100.0 + n(nz.pim_kpa_std)
         return Sensors(
             speed_rpm=a.n_e,
             p_im_kpa=p_im_kpa,
-            t_im_K=a.T_im + b.tim_K + n(nz.tim_K_std),
+            t_im_K=sn.tim_K + b.tim_K + n(nz.tim_K_std),
             x_o2_im=x_o2_im,
-            x_o2_em=a.X_Oem,
+            x_o2_em=sn.o2_em,
             x_o2_amb=x_amb,
-            phi=self._phi_true() + b.phi + n(nz.phi_std),
+            phi=self._phi_ecu() + b.phi + n(nz.phi_std),
             w_egr_kg_h=o.W_egr * 3600.0,
-            w_air_kg_h=o.W_c * 3600.0,
+            w_air_kg_h=sn.maf_kg_s * 3600.0,
             fuel_rate_l_h=o.W_f * 3600.0 / DIESEL_DENSITY_KG_L,
             boost_kpa_gauge=p_im_kpa - p.p_amb * 1e-3,
             x_r=self._x_r() + b.xr + n(nz.xr_std),
-            p_em_kpa=p_em * 1e-3,
+            p_em_kpa=a.p_em * 1e-3,
             turbo_rpm=a.w_t * 60.0 / (2.0 * math.pi),
             u_vgt_pct=o.u_vgt_pct,
             u_egr_pct=o.u_egr_pct,
@@ -226,7 +265,7 @@ class Engine:
         cy, g = cfg.cylinders, cfg.gas_exchange
         p = cfg.airpath
         ns = a.n_e / 1500.0
-        egr = min(0.95, a.x_egr * (1.0 + cy.egr_rel_offset[i]))
+        egr = self._runner_egr(cylinder)
         x_r = self._x_r()
         p_ivc = a.p_im * (1.0 + cy.p_ivc_rel_offset[i]) * (1.0 - g.p_loss_at_1500rpm * ns * ns
                                                            + g.ram_gain_at_1500rpm * ns)

@@ -76,18 +76,53 @@ airpath:                        # Wahlstrom & Eriksson (2011), 13 L parameter se
   w_t_init_rad_s: 5236.0        # turbo speed at start (W-E initial value, 50 krpm)
   substep_s: 0.005              # fixed explicit substep of the air path
 
-charge_temp:                    # intercooled charge air + cooled EGR, first-order manifold lag; coolant = static inverse + trim
-  tau_s: 0.8                    # cooler/manifold thermal time constant
-  intercooler_eff: 0.85
-  egr_cooler_eff: 0.90
-  coolant_K: 300.0              # cooler coolant temperature before trim
-  trim_gain_per_s: 0.6          # integral trim of the coolant temperature toward T_im target (test-cell conditioning)
-  trim_limit_K: 60.0
+charge_temp:                    # CAC core thermal mass + EGR cooler and manifold lags; coolant = static inverse + trim, lagged (see README)
+  cac_gas_eff: 0.92             # estimate: gas-side effectiveness of a HD charge-air cooler core toward its core temperature (Kays & London NTU ~2.5)
+  cac_core_J_per_K: 6000.0    # estimate: compact water-cooled CAC, ~5 kg aluminium core + ~0.4 kg coolant hold-up; core time constant ~2 s
+  cac_coolant_W_per_K: 3000.0   # estimate: core-to-coolant UA of a water-cooled test-cell CAC; overall effectiveness 0.83-0.88 over the flow range
+  egr_cooler_eff: 0.90          # estimate: HD EGR cooler effectiveness (typ. 0.85-0.95)
+  egr_cooler_tau_s: 1.5         # estimate: EGR cooler outlet lag from the stainless tube-wall heat capacity (typ. 1-3 s)
+  manifold_tau_s: 0.5           # estimate: manifold gas/wall thermal lag behind the mixed cooler outlets (gas residence 0.1-0.2 s + wall)
+  coolant_K: 300.0              # nominal conditioned coolant temperature (initial value, centre of the trim range)
+  coolant_tau_s: 1.0           # estimate: test-cell coolant conditioning valve + loop transport lag
+  trim_kp: 2.0                  # coolant command: static inverse + 2 K/K proportional + integral trim on the T_im error
+  trim_gain_per_s: 0.3          # integral trim (the static inverse carries the steady state; the PI speeds up transients)
+  trim_limit_K: 60.0            # coolant command within 300 +- 60 K
+
+intake_mixing:                  # EGR mixer -> well-mixed zone -> rail (plug flow) -> runners; maldistribution (see README)
+  mixer_volume_m3: 0.004        # estimate: mixer + riser downstream of the EGR inlet (the W-E V_im 22 L also holds the CAC and ducts)
+  rail_volume_m3: 0.006         # estimate: intake rail of a 12.4 L inline six (~0.5 x displacement)
+  runner_volume_m3: 0.0004      # estimate: one intake runner + port, ~40 mm x 0.3 m
+  runner_position: [1, 2, 3, 4, 5, 6]  # estimate: EGR enters at the front of the rail, cylinder 1 nearest
+  near_amp: 0.05                # estimate: stratification along the rail, +-5 % relative at the reference flow (CFD studies: 5-15 %)
+  near_ref_flow_m3_s: 0.10      # reference intake volume flow (~1200 rpm, 1.5 bar)
+  near_flow_exp: 0.5            # estimate: dispersion ~ turbulence ~ Re^0.5: amplitude x (Q_ref / Q)^0.5
+  near_amp_max: 0.12            # estimate: limit at idle flows
+  jet_amp: 0.07                 # estimate: +-7 % relative from under- / over-penetration of the EGR jet
+  jet_pattern: [0.6, -1.0, 1.0, -0.6, 0.4, -0.4]  # estimate: runners on the jet side (+) / far side (-), zero mean
+  jet_J_opt: 6.0                # Holdeman (1993): single-side jets mix best at C = (S/H) sqrt(J) ~ 2.5, S/H ~ 1 -> J ~ 6
+  jet_J_width: 1.0              # estimate: penetration effect saturates one e-fold of J away from the optimum
+  air_duct_diameter_m: 0.09     # estimate: charge-air duct at the mixer
+  egr_inlet_diameter_m: 0.045   # estimate: EGR inlet pipe at the mixer
+
+sensors:                        # ECU sensor dynamics (plant-physics-v2.md sensors section; see README)
+  map_tau_s: 0.003              # estimate: piezo-resistive MAP element + port, tau 1-5 ms
+  map_ecu_filter_s: 0.010       # estimate: ECU first-order MAP filter ~10 ms
+  maf_tau_s: 0.015              # estimate: hot-film MAF, tau 10-20 ms
+  tim_tau_ref_s: 2.5            # estimate: 3 mm sheathed thermocouple / thermistor in the manifold, tau 1-5 s
+  tim_ref_flow_kg_s: 0.25       # intake flow of the reference time constant (~1500 rpm, 2 bar)
+  tim_flow_exp: 0.5             # forced convection on a cylinder (Hilpert/Whitaker Nu ~ Re^0.5): tau ~ (rho u)^-0.5
+  tim_tau_min_s: 1.0            # limits: 1-5 s
+  tim_tau_max_s: 5.0
+  o2_im_t63_s: 0.15             # estimate: wideband (UEGO) cell response t63 0.1-0.2 s
+  o2_im_transport_m3: 0.003     # estimate: rail to the sensor boss + protection-tube exchange: 20-45 ms at 0.14-0.07 m3/s
+  o2_em_t63_s: 0.15             # estimate: wideband (UEGO) cell response t63 0.1-0.2 s
+  o2_em_transport_m3: 0.010     # estimate: turbine + downpipe to the sensor (~8 L) + tube exchange: 15-40 ms
 
 airpath_control:                # VGT / EGR-valve PI loops around the static W-E feedforward (see README)
   boost_kp: 1.0                 # decoupled PI: loops act on target offsets mapped by the inverse static Jacobian
   boost_ki_per_s: 5.0
-  boost_int_limit_bar: 1.0
+  boost_int_limit_bar: 1.5     # |I| limit; only the start-up windup reaches it (was 1.0: it capped the Fig. 11 peak)
   boost_sched_pr: 1.5           # boost gains x (1.5 / (p_em/p_im))^8 where the steady state needs p_em/p_im > 1.5
   boost_sched_exp: 8.0
   egr_kp: 0.0
@@ -95,6 +130,8 @@ airpath_control:                # VGT / EGR-valve PI loops around the static W-E
   egr_int_limit: 0.3
   pem_limit_ratio: 1.12         # exhaust-pressure limiter: p_em above 1.12 x its steady-state value stops VGT closing
   u_egr_max_pct: 80.0           # W-E f_egr peaks at 80.06 %: commands beyond add no area
+  startup_boost_kp: 0.0         # start-up spool-up mode (switch-on until the boost first reaches its target): pure I ...
+  startup_boost_ki_per_s: 6.0   # ... with a high gain: the loop winds up during the turbo run-up (paper Fig. 11 overshoot)
   ff_filter_s: 0.35             # targets + feedforward prefilter (at switch-on the ff leaves VGT open / EGR shut)
   vgt_ff_lag_s: 0.4             # VGT feedforward lags the EGR one (EGR valve dead time + lag, EGR filling)
   boost_lag_s: 1.0              # boost setpoint also through the expected turbo lag (2-DOF: little windup on steps)

@@ -42,9 +42,9 @@ def test_more_egr_lengthens_delay_and_burn_duration_cad():
 def test_truth_states_reproduce_ca50_through_the_paper_output_equation():
     eng = settled_engine(1200, 2.0, 0.7, 0.25)
     r = eng.combust(3, -4.0)
-    s = eng.sensors()
-    alpha = s.speed_rpm * s.phi**-0.0756
-    beta = s.phi**0.628
+    phi = eng._phi_true()  # the truth states use the true phi (the ECU's reading lags)
+    alpha = eng.sensors().speed_rpm * phi**-0.0756
+    beta = phi**0.628
     assert abs(r.soi_cad + alpha * r.truth.x1 + beta * r.truth.x2 - r.truth.ca50_cad) < 1e-9
 
 

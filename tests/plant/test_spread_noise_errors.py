@@ -13,8 +13,8 @@ from emulator.plant.config import PlantConfigError
 def test_cylinder_spread_is_present_and_sized_as_configured(cfg):
     eng = settled_engine(1200, 2.0, 0.7, 0.25)
     egr = np.array([eng.combust(c, -5.0).truth.egr for c in range(1, 7)])
-    rel = egr / eng.sensors().egr_frac - 1.0
-    np.testing.assert_allclose(rel, cfg.cylinders.egr_rel_offset, atol=1e-9)
+    rel = egr / eng.sensors().egr_frac - 1.0  # runner maldistribution (intake_mixing.py), zero mean
+    assert abs(np.mean(rel)) < 0.005
     assert 0.05 <= np.max(np.abs(rel)) <= 0.15
     t = np.array([eng.combust(c, -5.0).truth.t_ivc_K for c in range(1, 7)])
     assert 5.0 <= (t.max() - t.min()) / 2.0 <= 12.0
