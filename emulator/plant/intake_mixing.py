@@ -68,9 +68,9 @@ class IntakeMixing:
         self.V = 0.0  #: cumulative intake volume through the rail, m3
         self.Q = 0.0  #: last intake volume flow, m3/s
         self._vc = [-1e30, 0.0]
-        self._x = [0.0, 0.0]
-        self._an = [0.0, 0.0]
-        self._aj = [-m.jet_amp, -m.jet_amp]
+        self._hist = [(0.0, 0.0, -m.jet_amp), (0.0, 0.0, -m.jet_amp)]  #: (x_mz, a_near, a_jet) per entry
+        self._k = (m.near_amp, m.near_ref_flow_m3_s, m.near_flow_exp, m.near_amp_max, m.jet_amp, self._ar4,
+                   self._iJopt, self._iw, R_a)
 
     def amplitudes(self, Q: float, W_c: float, W_egr: float, T_air: float,
                    T_egr: float) -> tuple[float, float]:
@@ -91,19 +91,26 @@ class IntakeMixing:
     def step(self, h: float, p_im: float, T_im: float, W_c: float, W_egr: float, W_ei: float, W_t: float,
              T_em: float, X_Oim: float, X_Oem: float, x_mz: float, T_cac: float, T_egr: float) -> None:
         """Air-path substep observer: advance the transport history by ``h`` seconds (SI arguments)."""
-        Q = W_ei * self.R_a * T_im / p_im
+        near_amp, Q_ref, k_near, near_max, jet_amp, ar4, iJopt, iw, R_a = self._k
+        Q = W_ei * R_a * T_im / p_im
         self.Q = Q
-        self.V += Q * h
-        a_near, a_jet = self.amplitudes(Q, W_c, W_egr, T_cac, T_egr)
+        V = self.V + Q * h
+        self.V = V
+        a_near = near_amp * (Q_ref / Q) ** k_near if Q > 1e-6 else near_max  # as amplitudes(), inline
+        if a_near > near_max:
+            a_near = near_max
+        if W_egr > 1e-9:
+            r = W_egr / W_c
+            a_jet = jet_amp * math.tanh(math.log(r * r * (T_egr / T_cac) * ar4 * iJopt) * iw)
+        else:
+            a_jet = -jet_amp
         vc = self._vc
-        vc.append(self.V)
-        self._x.append(x_mz)
-        self._an.append(a_near)
-        self._aj.append(a_jet)
+        vc.append(V)
+        self._hist.append((x_mz, a_near, a_jet))
         if len(vc) > 2048:
-            cut = bisect_left(vc, self.V - 1.5 * self.v_max) - 2
+            cut = bisect_left(vc, V - 1.5 * self.v_max) - 2
             if cut > 0:
-                del vc[:cut], self._x[:cut], self._an[:cut], self._aj[:cut]
+                del vc[:cut], self._hist[:cut]
 
     def _read(self, v_back: float) -> tuple[float, float, float]:
         """(x, a_near, a_jet) of the gas that left the mixing zone ``v_back`` m3 of intake flow ago."""
@@ -113,12 +120,12 @@ class IntakeMixing:
         if k >= len(vc):
             k = len(vc) - 1
         if k == 0:
-            return self._x[0], self._an[0], self._aj[0]
+            return self._hist[0]
         v0, v1 = vc[k - 1], vc[k]
         f = (tgt - v0) / (v1 - v0) if v1 > v0 else 1.0
-        x, an, aj = self._x, self._an, self._aj
-        return (x[k - 1] + f * (x[k] - x[k - 1]), an[k - 1] + f * (an[k] - an[k - 1]),
-                aj[k - 1] + f * (aj[k] - aj[k - 1]))
+        x0, an0, aj0 = self._hist[k - 1]
+        x1, an1, aj1 = self._hist[k]
+        return x0 + f * (x1 - x0), an0 + f * (an1 - an0), aj0 + f * (aj1 - aj0)
 
     def runner_egr(self, i: int) -> float:
         """EGR mass fraction of the gas entering runner ``i`` (0-based cylinder index) now, -."""

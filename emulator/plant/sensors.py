@@ -70,17 +70,21 @@ class SensorModels:
     def _set_h(self, h: float) -> None:
         s = self.s
         self._h = h
-        self._a = tuple(1.0 - math.exp(-h / tau) for tau in (s.map_tau_s, s.map_ecu_filter_s, s.maf_tau_s,
-                                                              s.o2_im_t63_s, s.o2_em_t63_s))
+        p = self.p
+        self._a = (*(1.0 - math.exp(-h / tau) for tau in (s.map_tau_s, s.map_ecu_filter_s, s.maf_tau_s,
+                                                           s.o2_im_t63_s, s.o2_em_t63_s)),
+                   s.tim_tau_ref_s, s.tim_ref_flow_kg_s, s.tim_flow_exp, s.tim_tau_min_s, s.tim_tau_max_s,
+                   p.R_a, p.R_e / p.p_amb, s.o2_im_transport_m3, s.o2_em_transport_m3)
 
     @staticmethod
-    def _advance(d: _DelayLine, h: float, Q: float, v_s: float, value: float) -> float:
-        """Append ``value`` after ``Q h`` m3 of flow and return the value ``v_s`` m3 upstream in the flow."""
-        d.V += Q * h
+    def _advance(d: _DelayLine, dV: float, v_s: float, value: float) -> float:
+        """Append ``value`` after ``dV`` m3 of flow and return the value ``v_s`` m3 upstream in the flow."""
+        V = d.V + dV
+        d.V = V
         vc, val = d.vc, d.val
-        vc.append(d.V)
+        vc.append(V)
         val.append(value)
-        tgt = d.V - v_s
+        tgt = V - v_s
         k = d.k
         while vc[k + 1] < tgt:
             k += 1
@@ -97,22 +101,22 @@ class SensorModels:
         """Air-path substep observer: advance every sensor by ``h`` seconds with the true values (SI)."""
         if h != self._h:
             self._set_h(h)
-        s, p = self.s, self.p
-        a_map, a_ecu, a_maf, a_oi, a_oe = self._a
-        self.map_sensor_Pa += (p_im - self.map_sensor_Pa) * a_map
-        self.map_Pa += (self.map_sensor_Pa - self.map_Pa) * a_ecu
+        a_map, a_ecu, a_maf, a_oi, a_oe, tc_ref, tc_W, tc_exp, tc_lo, tc_hi, R_a, kQe, v_i, v_e = self._a
+        m = self.map_sensor_Pa + (p_im - self.map_sensor_Pa) * a_map
+        self.map_sensor_Pa = m
+        self.map_Pa += (m - self.map_Pa) * a_ecu
         self.maf_kg_s += (W_c - self.maf_kg_s) * a_maf
-        lo, hi = s.tim_tau_min_s, s.tim_tau_max_s
-        tau = s.tim_tau_ref_s * (s.tim_ref_flow_kg_s / W_ei) ** s.tim_flow_exp if W_ei > 1e-6 else hi
-        tau = lo if tau < lo else (hi if tau > hi else tau)
+        tau = tc_ref * (tc_W / W_ei) ** tc_exp if W_ei > 1e-6 else tc_hi
+        tau = tc_lo if tau < tc_lo else (tc_hi if tau > tc_hi else tau)
         self.tim_tau_s = tau
-        self.tim_K += (T_im - self.tim_K) * (1.0 - math.exp(-h / tau))
-        Q = W_ei * p.R_a * T_im / p_im
+        x = h / tau  # <= h / tim_tau_min_s << 1: 1 - exp(-x) to O(x^3)
+        self.tim_K += (T_im - self.tim_K) * (x - 0.5 * x * x)
+        Q = W_ei * R_a * T_im / p_im
         self.Q_im = Q
-        self.o2_im += (self._advance(self._di, h, Q, s.o2_im_transport_m3, X_Oim) - self.o2_im) * a_oi
-        Q = W_t * p.R_e * T_em / p.p_amb
+        self.o2_im += (self._advance(self._di, Q * h, v_i, X_Oim) - self.o2_im) * a_oi
+        Q = W_t * kQe * T_em
         self.Q_em = Q
-        self.o2_em += (self._advance(self._de, h, Q, s.o2_em_transport_m3, X_Oem) - self.o2_em) * a_oe
+        self.o2_em += (self._advance(self._de, Q * h, v_e, X_Oem) - self.o2_em) * a_oe
 
     def delays_s(self) -> tuple[float, float]:
         """Transport delays (intake UEGO, exhaust UEGO) at the last volume flows, s."""
