@@ -2,7 +2,7 @@
 
 States: p_im, p_em (Pa), X_Oim, X_Oem (O2 mass fractions), w_t (turbo speed, rad/s), u_egr1, u_egr2, u_vgt
 (actuator states, %), plus the Seliger one-step memory (T_1, x_r), the mixing-zone EGR fraction x_mz, and the
-charge-temperature states (CAC core, EGR cooler outlet, coolant, coolant trim, manifold T_im). The O2 and
+charge-temperature states (CAC core, EGR cooler core, coolant, coolant trim, manifold T_im). The O2 and
 EGR fractions of the intake live in the mixing zone downstream of the EGR mixer (``mix_volume_m3``; the W-E
 model lumps it into V_im, which stays the pressure volume). Actuator dead times (tau_degr, tau_dvgt) are
 ring buffers of controller commands. Flows: compressor map, turbine with BSR efficiency, EGR valve with the
@@ -106,6 +106,7 @@ class AirPath:
         self.T_core = ct.coolant_K  #: CAC core temperature, K
         self.T_cool = ct.coolant_K  #: conditioned coolant temperature, K
         self.T_egr = ct.coolant_K  #: EGR cooler outlet temperature, K
+        self.T_ecore = ct.coolant_K  #: EGR cooler core (tube wall) temperature, K
         self.T_cac = p.T_amb  #: CAC outlet temperature, K
         self.startup = False  #: boost loop in its start-up mode (switch-on until the target is first reached)
         self.substep_hooks: list[Callable[..., None]] = []
@@ -155,7 +156,7 @@ class AirPath:
             1.0 - math.exp(-h / p.tau_egr1), 1.0 - math.exp(-h / p.tau_egr2), p.K_egr,
             1.0 - math.exp(-h / p.tau_vgt), p.u_vgt_min_pct,
             1.0 - math.exp(-h / ct.manifold_tau_s), ct.cac_gas_eff, ct.cac_coolant_W_per_K,
-            h / ct.cac_core_J_per_K, ct.egr_cooler_eff, 1.0 - math.exp(-h / ct.egr_cooler_tau_s),
+            h / ct.cac_core_J_per_K, ct.egr_gas_eff, ct.egr_coolant_W_per_K, h / ct.egr_core_J_per_K,
             1.0 - math.exp(-h / ct.coolant_tau_s),
             ct.trim_kp, ct.trim_gain_per_s * h, ct.trim_limit_K,
         )
@@ -216,7 +217,7 @@ class AirPath:
          A_vgt, Kt, Rt, BSRopt, eta_tmax, m1, m2, m3, wtlin, cmlin,
          kc,
          ae1, ae2, Kegr, av, uvmin,
-         aM, eff_g, UA, hiC, eff_egr, a_egrc, a_cool, trim_kp, trim_g, trim_lim) = self._const
+         aM, eff_g, UA, hiC, eff_ge, UAe, hiCe, a_cool, trim_kp, trim_g, trim_lim) = self._const
         (q_cv, cv_zero, Kegm1, AFX, cf1, cf2, cvg1, cvg2, icvg1, cv1, a_f, a_b, a_v,
          kp_b, ki_b, il_b, kp_x, ki_x, il_x, kp_s, ki_s, r_vmax, fe_max, ce_d, ue_max, T_cmin,
          T_cmax) = self._const2
@@ -234,7 +235,6 @@ class AirPath:
         if pem_ff > self.ctl.boost_sched_pr * p_tg:  # gain schedule: weaker boost loop near the turbine limit
             g_s = (self.ctl.boost_sched_pr * p_tg / pem_ff) ** self.ctl.boost_sched_exp
             kp_b, ki_b = kp_b * g_s, ki_b * g_s
-        ieff_egr = 1.0 - eff_egr
         if cn.sp_boost_Pa < 0.0:
             # controller switched on with the first targets: the PI setpoints start at the targets, the
             # feedforward moves through its prefilters from the rest positions (VGT open, EGR valve shut)
@@ -250,6 +250,7 @@ class AirPath:
         u1, u2, uv = self.u_egr1, self.u_egr2, self.u_vgt
         T_im, T1, trim, x_r, x_egr = self.T_im, self.T1, self.trim_K, self.x_r, self.x_egr
         x_mz, T_core, T_cool, T_egr, T_cac = self.x_mz, self.T_core, self.T_cool, self.T_egr, self.T_cac
+        T_ecore = self.T_ecore
         startup = self.startup
         hooks = self.substep_hooks
         uv_cmd = ue_cmd = 0.0
@@ -390,9 +391,11 @@ class AirPath:
             wa, we = W_c * cpa, W_egr * cpe
             iw = 1.0 / (wa + we)
             G = eff_g * wa
+            Ge = eff_ge * we
             eps_ss = eff_g * UA / (G + UA)  # steady CAC effectiveness toward the coolant
-            B = (wa * eps_ss + we * eff_egr) * iw  # steady T_mix = A + B T_cool (linear in the coolant)
-            A = (wa * (1.0 - eps_ss) * T_c + we * ieff_egr * T_em) * iw
+            eps_e = eff_ge * UAe / (Ge + UAe)  # steady EGR cooler effectiveness toward the coolant
+            B = (wa * eps_ss + we * eps_e) * iw  # steady T_mix = A + B T_cool (linear in the coolant)
+            A = (wa * (1.0 - eps_ss) * T_c + we * (1.0 - eps_e) * T_em) * iw
             e_T = T_tg - T_im
             trim += trim_g * e_T
             trim = trim_lim if trim > trim_lim else (-trim_lim if trim < -trim_lim else trim)
@@ -401,7 +404,8 @@ class AirPath:
             T_cool += (T_cmd - T_cool) * a_cool
             T_core += (G * (T_c - T_core) - UA * (T_core - T_cool)) * hiC
             T_cac = T_c - eff_g * (T_c - T_core)
-            T_egr += (T_em - eff_egr * (T_em - T_cool) - T_egr) * a_egrc
+            T_ecore += (Ge * (T_em - T_ecore) - UAe * (T_ecore - T_cool)) * hiCe
+            T_egr = T_em - eff_ge * (T_em - T_ecore)
             T_mix = (wa * T_cac + we * T_egr) * iw
             # ---- state update ----
             kT = h * kmix * T_im / p_im  # mixing zone downstream of the EGR mixer
@@ -431,6 +435,7 @@ class AirPath:
         self.u_egr1, self.u_egr2, self.u_vgt = u1, u2, uv
         self.T_im, self.T1, self.trim_K, self.x_r, self.x_egr = T_im, T1, trim, x_r, x_egr
         self.x_mz, self.T_core, self.T_cool, self.T_egr, self.T_cac = x_mz, T_core, T_cool, T_egr, T_cac
+        self.T_ecore = T_ecore
         self.startup = startup
         o = self.out
         o.W_c, o.W_egr, o.W_ei, o.W_f, o.W_t, o.x_egr = W_c, W_egr, W_ei, W_f, W_t, x_egr

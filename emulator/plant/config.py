@@ -104,16 +104,18 @@ class AirPathParams:
 class ChargeTemp:
     """Charge-air cooler, EGR cooler and intake manifold thermal dynamics; test-cell coolant conditioning.
 
-    The charge-air cooler (CAC) core is one lumped thermal mass between the charge air and the conditioned
-    coolant; the EGR cooler outlet and the manifold gas temperature are first-order lags. The coolant
-    temperature follows its command (static inverse of the steady mixing law + integral trim) with a lag.
+    The charge-air cooler (CAC) and the EGR cooler are each one lumped core (wall) thermal mass between the
+    gas and the conditioned coolant; the manifold gas temperature is a first-order lag behind the mixed cooler
+    outlets. The coolant temperature follows its command (static inverse of the steady mixing law + PI on the
+    T_im error) with a lag.
     """
 
     cac_gas_eff: float  #: CAC gas-side effectiveness toward the core temperature, -
     cac_core_J_per_K: float  #: CAC core heat capacity (metal + coolant hold-up), J/K
     cac_coolant_W_per_K: float  #: CAC core-to-coolant conductance UA, W/K
-    egr_cooler_eff: float  #: EGR cooler effectiveness toward the coolant, -
-    egr_cooler_tau_s: float  #: EGR cooler outlet temperature lag (tube-wall heat capacity), s
+    egr_gas_eff: float  #: EGR cooler gas-side effectiveness toward its core (tube wall) temperature, -
+    egr_core_J_per_K: float  #: EGR cooler core heat capacity (tubes + coolant hold-up), J/K
+    egr_coolant_W_per_K: float  #: EGR cooler core-to-coolant conductance UA, W/K
     manifold_tau_s: float  #: intake manifold gas temperature lag behind the mixed cooler outlets, s
     coolant_K: float  #: nominal conditioned coolant temperature (initial value, centre of the trim range), K
     coolant_tau_s: float  #: coolant temperature lag behind its command (conditioning loop), s
@@ -353,11 +355,11 @@ def _validate_airpath(cfg: EngineConfig) -> None:
                  "egr_ki_per_s", "egr_int_limit"):
         if not getattr(c, name) >= 0.0:
             raise PlantConfigError(f"airpath_control.{name}: expected >= 0, got {getattr(c, name)!r}")
-    for name in ("cac_core_J_per_K", "cac_coolant_W_per_K", "egr_cooler_tau_s", "manifold_tau_s", "coolant_K",
-                 "coolant_tau_s"):
+    for name in ("cac_core_J_per_K", "cac_coolant_W_per_K", "egr_core_J_per_K", "egr_coolant_W_per_K",
+                 "manifold_tau_s", "coolant_K", "coolant_tau_s"):
         if not getattr(t, name) > 0.0:
             raise PlantConfigError(f"charge_temp.{name}: expected > 0, got {getattr(t, name)!r}")
-    for name in ("cac_gas_eff", "egr_cooler_eff"):
+    for name in ("cac_gas_eff", "egr_gas_eff"):
         if not 0.0 <= getattr(t, name) <= 1.0:
             raise PlantConfigError(f"charge_temp.{name}: expected 0..1")
     for name in ("trim_kp", "trim_gain_per_s", "trim_limit_K"):

@@ -80,8 +80,9 @@ charge_temp:                    # CAC core thermal mass + EGR cooler and manifol
   cac_gas_eff: 0.92             # estimate: gas-side effectiveness of a HD charge-air cooler core toward its core temperature (Kays & London NTU ~2.5)
   cac_core_J_per_K: 6000.0    # estimate: compact water-cooled CAC, ~5 kg aluminium core + ~0.4 kg coolant hold-up; core time constant ~2 s
   cac_coolant_W_per_K: 3000.0   # estimate: core-to-coolant UA of a water-cooled test-cell CAC; overall effectiveness 0.83-0.88 over the flow range
-  egr_cooler_eff: 0.90          # estimate: HD EGR cooler effectiveness (typ. 0.85-0.95)
-  egr_cooler_tau_s: 1.5         # estimate: EGR cooler outlet lag from the stainless tube-wall heat capacity (typ. 1-3 s)
+  egr_gas_eff: 0.95             # estimate: EGR cooler gas-side effectiveness toward its tube walls
+  egr_core_J_per_K: 6000.0      # estimate: ~10 kg stainless tube bundle (500 J/kg K) + ~0.2 kg coolant; core tau ~1.5 s
+  egr_coolant_W_per_K: 3600.0   # estimate: tube-to-coolant UA; overall effectiveness 0.85-0.93 over 0.05-0.25 kg/s EGR
   manifold_tau_s: 0.5           # estimate: manifold gas/wall thermal lag behind the mixed cooler outlets (gas residence 0.1-0.2 s + wall)
   coolant_K: 300.0              # nominal conditioned coolant temperature (initial value, centre of the trim range)
   coolant_tau_s: 1.0           # estimate: test-cell coolant conditioning valve + loop transport lag
@@ -131,7 +132,7 @@ airpath_control:                # VGT / EGR-valve PI loops around the static W-E
   pem_limit_ratio: 1.12         # exhaust-pressure limiter: p_em above 1.12 x its steady-state value stops VGT closing
   u_egr_max_pct: 80.0           # W-E f_egr peaks at 80.06 %: commands beyond add no area
   startup_boost_kp: 0.0         # start-up spool-up mode (switch-on until the boost first reaches its target): pure I ...
-  startup_boost_ki_per_s: 6.0   # ... with a high gain: the loop winds up during the turbo run-up (paper Fig. 11 overshoot)
+  startup_boost_ki_per_s: 7.0   # ... with a high gain: the loop winds up during the turbo run-up (paper Fig. 11 overshoot)
   ff_filter_s: 0.35             # targets + feedforward prefilter (at switch-on the ff leaves VGT open / EGR shut)
   vgt_ff_lag_s: 0.4             # VGT feedforward lags the EGR one (EGR valve dead time + lag, EGR filling)
   boost_lag_s: 1.0              # boost setpoint also through the expected turbo lag (2-DOF: little windup on steps)

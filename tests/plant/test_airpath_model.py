@@ -124,3 +124,65 @@ def test_closed_loop_reaches_every_target_1p5_to_2p5_bar_phi_0p5_to_0p9_egr_0_to
                 if not (abs(a.p_im / 1e5 - boost) < 0.02 * boost and abs(a.x_egr - egr) < 0.01):
                     misses.append((boost, phi, egr, a.p_im / 1e5, a.x_egr))
     assert not misses
+
+
+def _engine_at(rpm, boost, phi, egr, t_s=8.0):
+    from emulator.plant import Engine, Targets
+
+    eng = Engine(load_engine_config())
+    eng.set_targets(Targets(speed_rpm=rpm, charge_temp_K=300.0, boost_bar=boost, phi=phi, egr=egr))
+    for c in range(1, 7):
+        eng.combust(c, -5.0, True)
+    eng.advance(t_s)
+    return eng
+
+
+def test_cac_core_follows_a_coolant_step_with_time_constant_c_over_gas_plus_coolant_conductance_s():
+    cfg = load_engine_config()
+    ct = dataclasses.replace(cfg.charge_temp, coolant_tau_s=1e-4, trim_kp=0.0, trim_gain_per_s=0.0)
+    a = AirPath(cfg.airpath, ct, cfg.airpath_control, 6)
+    a.n_e, a.T_target, a.fuel_mg = 1500.0, 300.0, 110.0
+    a.vgt_open_loop_pct, a.egr_open_loop_pct = 75.0, 0.0  # no EGR: T_mix is the CAC outlet
+    a.advance(30.0)
+    core0 = a.T_core
+    a.T_target = 290.0  # the static inverse steps the (now lag-free) coolant temperature down
+    tr = []
+    for _ in range(3000):
+        a.advance(0.005)
+        tr.append(a.T_core)
+    G = ct.cac_gas_eff * a.out.W_c * cfg.airpath.c_pa
+    tau = ct.cac_core_J_per_K / (G + ct.cac_coolant_W_per_K)
+    assert 1.0 < tau < 4.0  # core time constant, s
+    t63 = next(k * 0.005 for k, c in enumerate(tr, 1) if c <= core0 + 0.632 * (tr[-1] - core0))
+    assert t63 == pytest.approx(tau, rel=0.05)
+    assert a.T_im == pytest.approx(290.0, abs=0.3)  # the steady mixing law inverts exactly
+
+
+def test_intake_temperature_is_held_at_the_target_in_steady_state_K():
+    eng = _engine_at(1500, 2.0, 0.9, 0.5, t_s=15.0)
+    assert eng.air.T_im == pytest.approx(300.0, abs=1.0)
+    assert eng.air.T_cac < eng.air.T_im < eng.air.T_egr  # cooled air + warmer cooled EGR mix to the target
+
+
+def test_intake_temperature_rises_then_returns_to_target_after_the_case4_egr_step_K():
+    from emulator.plant import Targets
+
+    eng = _engine_at(1500, 2.0, 0.9, 0.0, t_s=15.0)
+    eng.set_targets(Targets(speed_rpm=1500, charge_temp_K=300.0, boost_bar=2.0, phi=0.9, egr=0.5))
+    tr = []
+    for _ in range(1000):
+        eng.advance(0.01)
+        tr.append(eng.air.T_im)
+    assert 2.0 < max(tr) - 300.0 < 10.0  # warm EGR arrives faster than the coolant and CAC core respond
+    assert abs(tr[-1] - 300.0) < 1.5  # back near the target within 10 s
+
+
+def test_compressor_map_is_one_function_for_integrator_and_static_inverse():
+    import emulator.plant.airpath as ap
+    from emulator.plant.airpath_control import compressor, compressor_constants, compressor_map
+
+    p = load_engine_config().airpath
+    assert ap.compressor_map is compressor_map
+    w, eta, _pc = compressor_map(8000.0, 1.8, compressor_constants(p))
+    assert (w, eta) == compressor(p, 8000.0, 1.8)
+    assert 0.05 < w < 0.6 and 0.2 <= eta < 0.8

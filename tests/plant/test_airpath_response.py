@@ -41,11 +41,25 @@ def test_start_from_ambient_boost_begins_at_1_bar(startup):
     assert tr[0][1].turbo_rpm == pytest.approx(5236.0 * 60.0 / (2.0 * 3.141592653589793), rel=0.05)
 
 
-def test_start_from_ambient_boost_overshoots_1p5_bar_target_to_1p7_2p3_bar_near_1p3_s(startup):
+def test_start_from_ambient_boost_overshoots_1p5_bar_target_to_1p9_2p3_bar_near_1p3_s(startup):
     p, _ = startup
     t_pk, p_pk = max(p, key=lambda x: x[1])
-    assert 1.7 <= p_pk <= 2.3
-    assert 0.9 <= t_pk <= 1.8
+    assert 1.9 <= p_pk <= 2.3  # paper Fig. 11: 2.2 bar at 1.3 s (start-up mode of the boost loop)
+    assert 0.9 <= t_pk <= 1.6
+
+
+def test_start_up_mode_ends_when_the_boost_first_reaches_its_target(startup):
+    p, tr = startup
+    eng = Engine(load_engine_config())
+    eng.set_targets(Targets(speed_rpm=1200, boost_bar=1.5, phi=0.7, egr=0.25))
+    for c in range(1, 7):
+        eng.combust(c, -5.0, True)
+    eng.advance(0.2)
+    assert eng.air.startup
+    while eng.air.p_im < 1.5e5:
+        eng.advance(0.01)
+    eng.advance(0.01)
+    assert not eng.air.startup
 
 
 def test_start_from_ambient_boost_undershoots_after_the_peak_then_settles_within_2_pct_by_7_s(startup):
