@@ -50,6 +50,9 @@ class IntakeMixing:
         Gas constant of the charge, J/(kg K).
     """
 
+    __slots__ = ("m", "n", "R_a", "v_eq", "v_max", "near_pattern", "jet_pattern", "_ar4", "_iJopt", "_iw",
+                 "V", "Q", "_vc", "_hist", "_k")
+
     def __init__(self, m: IntakeMixingParams, n_cyl: int, R_a: float) -> None:
         self.m, self.n, self.R_a = m, n_cyl, R_a
         seg = m.rail_volume_m3 / n_cyl

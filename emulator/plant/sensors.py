@@ -51,6 +51,9 @@ class SensorModels:
         Nominal substep, s (lag factors are cached for it; another ``h`` recomputes them).
     """
 
+    __slots__ = ("s", "p", "map_sensor_Pa", "map_Pa", "maf_kg_s", "tim_K", "o2_im", "o2_em", "tim_tau_s",
+                 "Q_im", "Q_em", "_di", "_de", "_h", "_a")
+
     def __init__(self, s: SensorParams, p: AirPathParams, h: float) -> None:
         self.s, self.p = s, p
         self.map_sensor_Pa = p.p_amb  #: MAP element output, Pa
