@@ -15,11 +15,14 @@ import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from emulator.config import EngineFileError, load_engine_file
+from engines import names as engine_names
 from transport import BusConfigError, TransportError, add_bus_arguments, open_bus, resolve_config
 
 from .nodes import LAW_NAMES
 from .run import RunError, format_table, run_scenario, score_log
 
+ENGINE_HELP = "a shipped engine (engines/: " + ", ".join(engine_names()) + ") or an engine file"
 PROCESSES_HELP = (
     "run the nodes as two processes on a bus (the bus options apply); default: lockstep in this process"
 )
@@ -102,19 +105,32 @@ def _do_paper(args: argparse.Namespace) -> int:
 
     if args.studies:
         _check_sweep(args)
+    _check_engine(args)
     in_process = args.mode == "lockstep" and _in_process(args, not args.processes, "with --processes")
     bus = None if in_process else _user_bus(args)
     run_paper(
-        args.out, mode=args.mode, bus=bus, model_file=args.model, progress=sys.stderr, in_process=in_process
-    )
+        args.out, mode=args.mode, bus=bus, model_file=args.model, engine_file=args.engine,
+        progress=sys.stderr, in_process=in_process,
+    )  # fmt: skip
     sys.stdout.write((Path(args.out) / "paper.md").read_text(encoding="utf-8"))
     if args.studies:
         from .studies import run_studies
 
-        run_studies(args.out, sweep_dir=args.sweep, bus=bus, progress=sys.stderr, in_process=in_process)
+        run_studies(args.out, sweep_dir=args.sweep, bus=bus, progress=sys.stderr, in_process=in_process,
+                    engine_file=args.engine)  # fmt: skip
         sys.stdout.write("\n" + (Path(args.out) / "studies.md").read_text(encoding="utf-8"))
     sys.stdout.write(f"\npaper.json and paper.md in {args.out}\n")
     return 0
+
+
+def _check_engine(args: argparse.Namespace) -> None:
+    """``--engine`` must name a usable engine (checked before any run)."""
+    if args.engine is None:
+        return
+    try:
+        load_engine_file(args.engine)
+    except EngineFileError as exc:
+        raise UsageError(f"--engine: {exc}") from None
 
 
 def _check_sweep(args: argparse.Namespace) -> None:
@@ -134,10 +150,12 @@ def _do_studies(args: argparse.Namespace) -> int:
     from .studies import run_studies
 
     _check_sweep(args)
+    _check_engine(args)
     args.mode = "lockstep"
     in_process = _in_process(args, not args.processes, "with --processes")
     bus = None if in_process else _user_bus(args)
-    run_studies(args.out, sweep_dir=args.sweep, bus=bus, progress=sys.stderr, in_process=in_process)
+    run_studies(args.out, sweep_dir=args.sweep, bus=bus, progress=sys.stderr, in_process=in_process,
+                engine_file=args.engine)  # fmt: skip
     sys.stdout.write((Path(args.out) / "studies.md").read_text(encoding="utf-8"))
     return 0
 
@@ -185,7 +203,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--law", choices=LAW_NAMES, required=True)
     run.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
     run.add_argument("--out", required=True, metavar="DIR")
-    run.add_argument("--engine", metavar="FILE", help="engine configuration YAML")
+    run.add_argument("--engine", metavar="NAME|FILE", help=ENGINE_HELP)
     run.add_argument("--model", metavar="FILE", help="controller model YAML")
     run.add_argument("--controller-config", metavar="FILE", help="controller configuration YAML")
     run.add_argument("--seed", type=int)
@@ -209,6 +227,7 @@ def build_parser() -> argparse.ArgumentParser:
     paper.add_argument("--out", required=True, metavar="DIR")
     paper.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
     paper.add_argument("--model", metavar="FILE", help="controller model YAML")
+    paper.add_argument("--engine", metavar="NAME|FILE", help=ENGINE_HELP)
     paper.add_argument(
         "--studies", action="store_true", help="also the paper's Tables 11 and 12 (studies.md)"
     )
@@ -221,6 +240,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     studies = sub.add_parser("studies", help="the paper's Tables 11 (sensor errors) and 12 (CA50 noise)")
     studies.add_argument("--out", required=True, metavar="DIR")
+    studies.add_argument("--engine", metavar="NAME|FILE", help=ENGINE_HELP)
     studies.add_argument(
         "--sweep", metavar="DIR", help="a sweep for Table 11 (default: run one, about 1 min)"
     )

@@ -31,11 +31,14 @@ def run_paper(
     bus: dict[str, Any] | None = None,
     scenario_dir: str | Path | None = None,
     model_file: str | None = None,
+    engine_file: str | None = None,
     progress: TextIO | None = None,
     in_process: bool = False,
 ) -> list[dict[str, Any]]:
     """Run every paper case; write ``paper.json`` and ``paper.md`` into ``out_dir``.
 
+    :param engine_file: a shipped engine's name or an engine file for every case (default: each
+        scenario's own engine, else the default engine).
     :param in_process: both nodes in this process (lockstep only, see :mod:`bench.inprocess`).
     """
     out = Path(out_dir)
@@ -51,6 +54,7 @@ def run_paper(
             mode=mode,
             bus=bus,
             model_file=model_file,
+            engine_file=engine_file,
             progress=progress,
             in_process=in_process,
         )

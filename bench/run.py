@@ -112,8 +112,8 @@ def run_scenario(
     name = emulator_summary.get("scenario", spec.scenario.stem)
     metrics, plots = score_log(spec.log, out, scenario=name, law=law)
     runner = "in-process" if in_process else "processes"
-    meta = {"scenario": name, "law": law, "mode": mode, "runner": runner, "bus": bus_text,
-            "wall_time_s": round(wall, 3)}  # fmt: skip
+    meta = {"scenario": name, "law": law, "engine": emulator_summary.get("engine"), "mode": mode,
+            "runner": runner, "bus": bus_text, "wall_time_s": round(wall, 3)}  # fmt: skip
     (out / "run.json").write_text(json.dumps(meta, indent=2) + "\n", encoding="utf-8")
     return RunResult(out, spec.log, metrics, plots, emulator_summary, controller_summary, wall)
 

@@ -40,13 +40,18 @@ def _noise_scenario(directory: Path, noise_cad: float) -> Path:
 
 
 def table12(
-    out: Path, *, bus: dict[str, Any] | None, progress: TextIO | None, in_process: bool = True
+    out: Path,
+    *,
+    bus: dict[str, Any] | None,
+    progress: TextIO | None,
+    in_process: bool = True,
+    engine_file: str | None = None,
 ) -> list[dict[str, Any]]:
     """Table 12's rows: the whole-run std of CA50 - reference (CAD) per cylinder, both noise levels."""
     stds = {}
     for noise in (0.0, TABLE12_NOISE_CAD):
         run = run_scenario(_noise_scenario(out, noise), "adaptive", out / f"table12-noise{noise:g}", bus=bus,
-                           progress=progress, in_process=in_process)  # fmt: skip
+                           progress=progress, in_process=in_process, engine_file=engine_file)  # fmt: skip
         stds[noise] = whole_run_err_std(load_run(run.log))
     return [
         {
@@ -60,12 +65,15 @@ def table12(
     ]
 
 
-def table11(out: Path, sweep_dir: Path | None, progress: TextIO | None) -> list[dict[str, Any]]:
-    """Table 11's rows (CAD), ours next to the paper's."""
+def table11(
+    out: Path, sweep_dir: Path | None, progress: TextIO | None, engine_file: str | None = None
+) -> list[dict[str, Any]]:
+    """Table 11's rows (CAD), ours next to the paper's (a fresh sweep on ``engine_file`` when no
+    ``sweep_dir`` is given)."""
     if sweep_dir is None:
         from .calibration.sweep import run_sweep
 
-        sweep_dir = run_sweep(288, out / "sweep", seed=0).parent
+        sweep_dir = run_sweep(288, out / "sweep", seed=0, engine=engine_file).parent
     from controller.model import load_model
 
     from .calibration.fit import read_sweep
@@ -89,6 +97,7 @@ def run_studies(
     bus: dict[str, Any] | None = None,
     progress: TextIO | None = None,
     in_process: bool = True,
+    engine_file: str | None = None,
 ) -> dict[str, Any]:
     """Run both studies; writes ``studies.json`` and ``studies.md`` into ``out_dir``.
 
@@ -98,8 +107,8 @@ def run_studies(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     doc = {
-        "table11": table11(out, Path(sweep_dir) if sweep_dir else None, progress),
-        "table12": table12(out, bus=bus, progress=progress, in_process=in_process),
+        "table11": table11(out, Path(sweep_dir) if sweep_dir else None, progress, engine_file),
+        "table12": table12(out, bus=bus, progress=progress, in_process=in_process, engine_file=engine_file),
     }
     (out / "studies.json").write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
     (out / "studies.md").write_text(studies_markdown(doc), encoding="utf-8")

@@ -54,7 +54,10 @@ def build_parser() -> argparse.ArgumentParser:
         description="Emulate a Navistar Maxxforce 13 engine (plus combustion analyser) on a CAN bus.",
     )
     parser.add_argument("--scenario", required=True, metavar="FILE", help="scenario YAML (see scenarios/)")
-    parser.add_argument("--engine", metavar="FILE", help="engine configuration YAML (default: shipped)")
+    parser.add_argument(
+        "--engine", metavar="NAME|FILE",
+        help="a shipped engine (engines/) or an engine file (default: the scenario's, else maxxforce13)",
+    )  # fmt: skip
     parser.add_argument("--seed", type=int, help="random seed (default: the scenario's, else 0)")
     parser.add_argument("--mode", choices=("realtime", "lockstep"), default="realtime")
     parser.add_argument("--time-scale", type=float, help="realtime only: 0.5 = half speed (default 1)")
@@ -150,6 +153,7 @@ class EmulatorSetup:
         """The ``ready`` status event's fields (see :mod:`common.status`)."""
         return {
             "scenario": self.scenario.name,
+            "engine": self.engine.cfg.name,
             "mode": self.mode.name.lower(),
             "seed": self.seed,
             "duration_s": self.scenario.duration_s if self.duration_s is None else self.duration_s,
@@ -159,6 +163,7 @@ class EmulatorSetup:
     def finish(self, summary: dict[str, Any], stopped_early: bool) -> dict[str, Any]:
         """The node's summary plus what only the CLI knows (the scenario's name, an early stop)."""
         summary["scenario"] = self.scenario.name
+        summary["engine"] = self.engine.cfg.name
         summary["stopped_early"] = stopped_early
         return summary
 
@@ -170,7 +175,7 @@ def prepare(args: argparse.Namespace) -> EmulatorSetup:
     """
     try:
         scenario = load_scenario(args.scenario)
-        plant_cfg, ecu = load_engine_file(args.engine)
+        plant_cfg, ecu = load_engine_file(args.engine or scenario.engine_file())
         if args.mode == "lockstep" and args.time_scale is not None:
             raise UsageError("--time-scale: only for --mode realtime")
         time_scale = 1.0 if args.time_scale is None else args.time_scale

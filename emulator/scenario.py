@@ -11,6 +11,7 @@ setpoints:                                                # each entry changes o
   - {t: 10, ramp_s: 0.5, speed_rpm: 1500, phi: 0.9}      # ramp_s 0 or absent = step
   - {t: 15, ramp_s: {phi: 0.5}, phi: 0.7, egr: 0.5}      # per key: phi ramps, egr steps
 faults: []                                                # optional, see emulator.faults
+engine: worn-injectors                                    # optional: a shipped engine or a file
 ```
 
 Every error is a :class:`ScenarioError` whose text names the file, the key and what is allowed;
@@ -23,6 +24,7 @@ from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
+import engines
 from common.config import Bounds, Invalid, load, param
 from common.yamlfile import read_yaml
 from dbc import Codec
@@ -96,6 +98,7 @@ class ScenarioFile:
     noise: Noise | None = None
     bias: Bias | None = None
     faults: tuple[Any, ...] | None = None
+    engine: str | None = None
     description: Any = None
 
     def validate(self) -> None:
@@ -146,6 +149,15 @@ class Scenario:
     bias: dict[str, float] = field(default_factory=dict)
     faults: tuple[Fault, ...] = ()
     source: str = "<scenario>"
+    #: the engine the scenario runs on (a shipped engine's name or a path relative to the scenario
+    #: file), ``None``: the default; ``--engine`` overrides it
+    engine: str | None = None
+
+    def engine_file(self) -> str | None:
+        """The scenario's engine as ``--engine`` takes it (relative paths resolved against the file)."""
+        if self.engine is None:
+            return None
+        return str(engines.resolve(self.engine, relative_to=Path(self.source).parent))
 
     def targets_at(self, t_s: float) -> dict[str, float]:
         """All setpoint keys in force at simulated time ``t_s`` (ramps interpolated linearly)."""
@@ -190,6 +202,11 @@ def parse_scenario(data: object, source: str = "<scenario>") -> Scenario:
     :raises ScenarioError: naming ``source``, the key and the allowed range.
     """
     raw = load(ScenarioFile, data, source=source, error=ScenarioError)
+    if raw.engine is not None:
+        try:
+            engines.resolve(raw.engine, relative_to=Path(source).parent)
+        except engines.EngineFileError as exc:
+            raise ScenarioError(f"{source}: engine: {exc}") from None
     try:
         codec = Codec.default()
         faults = [parse_fault(f, f"faults[{i}]", codec, source) for i, f in enumerate(raw.faults or ())]
@@ -204,6 +221,7 @@ def parse_scenario(data: object, source: str = "<scenario>") -> Scenario:
         bias=asdict(raw.bias or Bias()),
         faults=tuple(faults),
         source=source,
+        engine=raw.engine,
     )
 
 

@@ -61,3 +61,72 @@ def test_a_base_that_is_not_a_name_is_an_error(tmp_path: Path) -> None:
     variant.write_text("base: [1, 2]\n")
     with pytest.raises(EngineFileError, match=r"v.yaml: base: expected"):
         load_engine_file(variant)
+
+
+def _scenario(tmp_path: Path, engine: str) -> Path:
+    path = tmp_path / "s.yaml"
+    path.write_text(
+        "name: s\nduration_s: 1\n"
+        f"engine: {engine}\n"
+        "setpoints:\n  - {t: 0, speed_rpm: 1200, charge_temp_K: 300, boost_bar: 1.5, phi: 0.7, egr: 0.25,"
+        " ca50_ref: 8}\n"
+    )
+    return path
+
+
+def test_a_scenario_may_name_a_shipped_engine() -> None:
+    from emulator.scenario import parse_scenario
+
+    scenario = parse_scenario(
+        {"name": "s", "duration_s": 1, "engine": "maxxforce13",
+         "setpoints": [{"t": 0, "speed_rpm": 1200, "charge_temp_K": 300, "boost_bar": 1.5, "phi": 0.7,
+                        "egr": 0.25, "ca50_ref": 8}]}  # fmt: skip
+    )
+    assert scenario.engine_file() == str(engines.resolve("maxxforce13"))
+
+
+def test_a_scenario_engine_path_is_relative_to_the_scenario_file(tmp_path: Path) -> None:
+    from emulator.scenario import load_scenario
+
+    (tmp_path / "mine.yaml").write_text("base: maxxforce13\nname: mine\n")
+    scenario = load_scenario(_scenario(tmp_path, "mine.yaml"))
+    assert load_engine_file(scenario.engine_file())[0].name == "mine"
+
+
+def test_a_scenario_naming_an_unknown_engine_is_one_line_naming_the_key(tmp_path: Path) -> None:
+    from emulator.scenario import ScenarioError, load_scenario
+
+    with pytest.raises(ScenarioError, match=r"s.yaml: engine: nosuch: no such engine"):
+        load_scenario(_scenario(tmp_path, "nosuch"))
+
+
+def test_the_emulator_runs_the_scenario_engine_unless_the_command_line_names_one(tmp_path: Path) -> None:
+    from emulator.__main__ import build_parser, prepare
+
+    (tmp_path / "mine.yaml").write_text("base: maxxforce13\nname: mine\n")
+    path = _scenario(tmp_path, "mine.yaml")
+    assert prepare(build_parser().parse_args(["--scenario", str(path)])).engine.cfg.name == "mine"
+    args = build_parser().parse_args(["--scenario", str(path), "--engine", "maxxforce13"])
+    assert prepare(args).engine.cfg.name == "maxxforce13"
+
+
+def test_hil_paper_with_an_unknown_engine_is_a_usage_error_before_any_run(tmp_path: Path, capsys) -> None:
+    from bench.cli import main
+
+    code = main(["paper", "--engine", "nosuch", "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and err[0].startswith("error: --engine: nosuch: no such engine")
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_sweep_records_its_engine_and_resume_refuses_another(tmp_path: Path) -> None:
+    import json
+
+    from bench.calibration.sweep import SweepError, run_sweep
+
+    (tmp_path / "mine.yaml").write_text("base: maxxforce13\nname: mine\n")
+    out = tmp_path / "sw"
+    run_sweep(1, out, workers=1, duration_s=0.5, window_s=0.2, engine=str(tmp_path / "mine.yaml"))
+    assert json.loads((out / "sweep.json").read_text())["engine"] == str(tmp_path / "mine.yaml")
+    with pytest.raises(SweepError, match="rerun without --resume"):
+        run_sweep(1, out, workers=1, duration_s=0.5, window_s=0.2, resume=True)

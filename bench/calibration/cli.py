@@ -42,6 +42,9 @@ def build_sweep_parser(prog: str = "hil sweep") -> argparse.ArgumentParser:
     p.add_argument(
         "--window", type=float, default=WINDOW_S, help=f"averaging window, s (default {WINDOW_S:g})"
     )
+    p.add_argument(
+        "--engine", metavar="NAME|FILE", help="a shipped engine or an engine file (default: maxxforce13)"
+    )
     return p
 
 
@@ -77,7 +80,7 @@ def sweep_main(argv: Sequence[str] | None = None) -> int:
     try:
         path = run_sweep(
             args.points, args.out, args.seed, args.workers, args.keep_logs, report,
-            resume=args.resume, duration_s=args.duration, window_s=args.window,
+            resume=args.resume, duration_s=args.duration, window_s=args.window, engine=args.engine,
         )  # fmt: skip
     except SweepError as exc:
         sys.stderr.write(f"hil sweep: error: {exc}\n")

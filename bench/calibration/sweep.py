@@ -38,6 +38,7 @@ from pathlib import Path
 import can
 import numpy as np
 
+import engines
 from bench.buslog import decode_frames
 from dbc import Codec
 
@@ -231,6 +232,7 @@ def run_point(
     duration_s: float = DURATION_S,
     window_s: float = WINDOW_S,
     log_path: Path | None = None,
+    engine: str | None = None,
 ) -> list[SweepRow]:
     """Run one operating point on the emulator node in lockstep and average its last frames.
 
@@ -248,6 +250,8 @@ def run_point(
         Averaging window at the end of the run, s.
     log_path : Path, optional
         Write every frame to this log file (any :class:`can.Logger` format, e.g. ``.blf``).
+    engine : str, optional
+        A shipped engine's name or an engine file (default: the default engine).
 
     Returns
     -------
@@ -269,7 +273,7 @@ def run_point(
         },
         source=f"sweep point {index}",
     )
-    plant_cfg, ecu = load_engine_file(None)
+    plant_cfg, ecu = load_engine_file(engine)
     ecu = dataclasses.replace(ecu, soi_override_cad=point["soi_cad"])
     engine = Engine(plant_cfg, seed=point_seed(seed, index))
     codec = Codec.default()
@@ -317,11 +321,11 @@ def _load_point(path: Path, index: int, point: dict[str, float]) -> list[SweepRo
         return None
 
 
-def _job(args: tuple[int, dict[str, float], int, float, float, str, str | None]) -> int:
-    index, point, seed, duration_s, window_s, out_dir, log_path = args
+def _job(args: tuple[int, dict[str, float], int, float, float, str, str | None, str | None]) -> int:
+    index, point, seed, duration_s, window_s, out_dir, log_path, engine = args
     rows = run_point(
         index, point, seed=seed, duration_s=duration_s, window_s=window_s,
-        log_path=Path(log_path) if log_path else None,
+        log_path=Path(log_path) if log_path else None, engine=engine,
     )  # fmt: skip
     payload = {"index": index, "point": point, "rows": [dataclasses.asdict(row) for row in rows]}
     write_atomic(_point_file(Path(out_dir), index), json.dumps(payload, allow_nan=True) + "\n")
@@ -345,6 +349,7 @@ def run_sweep(
     resume: bool = False,
     duration_s: float = DURATION_S,
     window_s: float = WINDOW_S,
+    engine: str | None = None,
 ) -> Path:
     """Run the calibration sweep and write ``out_dir/sweep.csv``.
 
@@ -369,6 +374,9 @@ def run_sweep(
         Simulated time per point, s (the air path must be settled by ``duration_s - window_s``).
     window_s : float
         Averaging window at the end of each point, s.
+    engine : str, optional
+        A shipped engine's name or an engine file (default: the default engine); recorded in
+        ``sweep.json``, so ``resume`` refuses a directory swept on another engine.
 
     Returns
     -------
@@ -392,6 +400,12 @@ def run_sweep(
         raise SweepError(
             f"window_s: expected 0 < window_s < duration_s ({duration_s:g} s), but got {window_s!r}"
         )
+    from emulator.config import EngineFileError, load_engine_file
+
+    try:
+        load_engine_file(engine)
+    except EngineFileError as exc:
+        raise SweepError(f"engine: {exc}") from None
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise SweepError(f"{out}: exists and is not a directory")
@@ -401,6 +415,7 @@ def run_sweep(
     meta = {
         "format": _FORMAT_VERSION, "points": points, "seed": seed,
         "duration_s": duration_s, "window_s": window_s, "design": "maximin-lhs",
+        "engine": engine or engines.DEFAULT,
     }  # fmt: skip
     meta_path = out / "sweep.json"
     if resume and meta_path.exists():
@@ -426,7 +441,7 @@ def run_sweep(
             results[index] = rows
         else:
             log = str(out / "logs" / f"point_{index:03d}.blf") if keep_logs else None
-            todo.append((index, point, seed, duration_s, window_s, str(out), log))
+            todo.append((index, point, seed, duration_s, window_s, str(out), log, engine))
     done = len(results)
     if progress is not None:
         progress(done, points)
