@@ -177,7 +177,8 @@ def _do_bench(args: argparse.Namespace) -> int:
     from .perf import run_bench
 
     transports = ["hub", "vcan"] if args.transport == "all" else [args.transport]
-    doc = run_bench(transports, progress=sys.stderr)
+    _check_engine(args)
+    doc = run_bench(transports, progress=sys.stderr, engine_file=args.engine)
     text = json.dumps(doc, indent=2) + "\n"
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(text, encoding="utf-8")
@@ -264,6 +265,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench = sub.add_parser("bench", help="latency, lateness, throughput and bus load figures as JSON")
     bench.add_argument("--transport", choices=("hub", "vcan", "all"), default="all")
     bench.add_argument("--out", required=True, metavar="FILE.json")
+    bench.add_argument("--engine", metavar="NAME|FILE", help=ENGINE_HELP)
     bench.set_defaults(func=_do_bench)
 
     hub = sub.add_parser("hub", help="serve the embedded CAN hub (socketcand rawmode on 127.0.0.1)")

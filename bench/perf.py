@@ -112,9 +112,14 @@ def _lockstep_figures(emulator: dict[str, Any]) -> dict[str, Any]:
 
 
 def run_bench(
-    transports: list[str], *, progress: TextIO | None = None, realtime_s: float = 5.0
+    transports: list[str],
+    *,
+    progress: TextIO | None = None,
+    realtime_s: float = 5.0,
+    engine_file: str | None = None,
 ) -> dict[str, Any]:
-    """Run every measurement (see the module docstring) and return the JSON document."""
+    """Run every measurement (see the module docstring) on ``engine_file`` (a shipped engine's name or
+    a file; default: the default engine) and return the JSON document."""
     doc: dict[str, Any] = {"machine": machine(), "loop_latency_ms": {}, "lateness_ms": {}, "goals": GOALS}
     with tempfile.TemporaryDirectory(prefix="hil-bench-") as tmp:
         work = Path(tmp)
@@ -135,7 +140,7 @@ def run_bench(
                         progress.write(f"hil bench: {transport}: realtime {realtime_s:g} s at {speed} rpm\n")
                     result = run_scenario(
                         _scenario(work, speed, realtime_s), "adaptive", work / f"{transport}-rt-{speed}",
-                        mode="realtime", bus=bus,
+                        mode="realtime", bus=bus, engine_file=engine_file,
                     )  # fmt: skip
                     lateness[str(speed)] = result.emulator["lateness_ms"]
                     if speed == 1200:
@@ -148,7 +153,8 @@ def run_bench(
                 if progress:
                     progress.write(f"hil bench: {transport}: lockstep case1 (20 s simulated)\n")
                 result = run_scenario(
-                    ROOT / "scenarios" / "case1.yaml", "adaptive", work / f"{transport}-ls", bus=bus
+                    ROOT / "scenarios" / "case1.yaml", "adaptive", work / f"{transport}-ls", bus=bus,
+                    engine_file=engine_file,
                 )
                 doc.setdefault("lockstep_speedup", {})[transport] = _lockstep_figures(result.emulator)
             finally:
@@ -157,7 +163,7 @@ def run_bench(
         if progress:
             progress.write("hil bench: in process: lockstep case1 (20 s simulated)\n")
         case1 = ROOT / "scenarios" / "case1.yaml"
-        result = run_scenario(case1, "adaptive", work / "in-process", in_process=True)
+        result = run_scenario(case1, "adaptive", work / "in-process", in_process=True, engine_file=engine_file)
         doc.setdefault("lockstep_speedup", {})["in_process"] = _lockstep_figures(result.emulator)
     if progress:
         progress.write("hil bench: plant alone and controller processing\n")
