@@ -163,7 +163,9 @@ def run_bench(
         if progress:
             progress.write("hil bench: in process: lockstep case1 (20 s simulated)\n")
         case1 = ROOT / "scenarios" / "case1.yaml"
-        result = run_scenario(case1, "adaptive", work / "in-process", in_process=True, engine_file=engine_file)
+        result = run_scenario(
+            case1, "adaptive", work / "in-process", in_process=True, engine_file=engine_file
+        )
         doc.setdefault("lockstep_speedup", {})["in_process"] = _lockstep_figures(result.emulator)
     if progress:
         progress.write("hil bench: plant alone and controller processing\n")
