@@ -61,6 +61,8 @@ class AirPath:
         Controller gains and limits.
     n_cyl : int
         Number of cylinders.
+    compression_ratio : float
+        Geometric compression ratio (Seliger cycle), -.
 
     Attributes set by the engine: ``n_e`` (rpm), ``phi`` (requested equivalence ratio), ``fuel_frac``
     (fraction of fuelled cylinders), ``boost_Pa``, ``egr_target`` (-), ``T_target`` (K). For open-loop
@@ -68,9 +70,11 @@ class AirPath:
     cycle per cylinder, mg) instead of None.
     """
 
-    def __init__(self, p: AirPathParams, ct: ChargeTemp, ctl: AirPathControl, n_cyl: int) -> None:
+    def __init__(self, p: AirPathParams, ct: ChargeTemp, ctl: AirPathControl, n_cyl: int,
+                 compression_ratio: float = 17.0) -> None:
         self.p, self.ct, self.ctl, self.n_cyl = p, ct, ctl, n_cyl
-        self.controller = AirPathController(p, ctl)
+        self.rc = compression_ratio  # geometry.compression_ratio (Engine); 17 = the W-E engine's
+        self.controller = AirPathController(p, ctl, compression_ratio)
         h = p.substep_s
         self.h = h
         self.p_im = p.p_amb
@@ -113,7 +117,7 @@ class AirPath:
         p, ct = self.p, self.ct
         h = self.h
         ga, ge = p.gamma_a, p.gamma_e
-        rc = 17.0
+        rc = self.rc
         ce1, ce2, ce3 = p.c_egr
         a0, a1, a2 = p.c_wPsi
         b0, b1, b2 = p.c_wPhi
@@ -412,7 +416,7 @@ class AirPath:
         """W-E brake torque, N m, at the current state (last substep's fuel and lambda)."""
         p = self.p
         u_delta_mg, lambda_o = self.out.u_delta_mg, self.out.lambda_o
-        W_ig = (p.eta_igch * min(1.0, lambda_o) * (1.0 - 17.0 ** (1.0 - p.gamma_cyl))
+        W_ig = (p.eta_igch * min(1.0, lambda_o) * (1.0 - self.rc ** (1.0 - p.gamma_cyl))
                 * u_delta_mg * 1e-6 * p.q_HV * self.n_cyl)
         W_p = p.V_d * (self.p_em - self.p_im)
         nn = self.n_e * 1e-3

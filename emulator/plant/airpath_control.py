@@ -70,11 +70,13 @@ def turbine_power(p: AirPathParams, w_t: float, p_em: float, T_em: float, W_t: f
     return eta * W_t * dh
 
 
-def exhaust_temperature(p: AirPathParams, p_im: float, p_em: float, T_im: float, W_f: float, W_ei: float
-                        ) -> tuple[float, float, float]:
-    """Seliger cycle with residual gas (fixed point) and pipe loss: (T_em K, T_e K, x_r -)."""
+def exhaust_temperature(p: AirPathParams, p_im: float, p_em: float, T_im: float, W_f: float, W_ei: float,
+                        rc: float = 17.0) -> tuple[float, float, float]:
+    """Seliger cycle with residual gas (fixed point) and pipe loss: (T_em K, T_e K, x_r -).
+
+    ``rc`` is the geometric compression ratio (the engine passes geometry.compression_ratio).
+    """
     ga = p.gamma_a
-    rc = 17.0
     rc_g1 = rc ** (ga - 1.0)
     W_eo = W_f + W_ei
     Pi_e = p_em / p_im
@@ -105,7 +107,7 @@ def f_egr(p: AirPathParams, u_egr: float) -> float:
 
 
 def steady_state_inverse(p: AirPathParams, n_e: float, phi: float, p_im: float, x_egr: float,
-                         T_im: float) -> SteadyPoint:
+                         T_im: float, rc: float = 17.0) -> SteadyPoint:
     """Actuator positions giving boost ``p_im`` (Pa) and EGR fraction ``x_egr`` (-) at steady state.
 
     Parameters
@@ -122,6 +124,8 @@ def steady_state_inverse(p: AirPathParams, n_e: float, phi: float, p_im: float, 
         EGR fraction target W_egr/(W_c + W_egr), -.
     T_im : float
         Intake manifold temperature, K.
+    rc : float
+        Geometric compression ratio, -.
     """
     cv1, cv2, cv3 = p.c_vol
     eta_vol = cv1 * math.sqrt(p_im) + cv2 * math.sqrt(n_e) + cv3
@@ -155,7 +159,7 @@ def steady_state_inverse(p: AirPathParams, n_e: float, phi: float, p_im: float, 
     best_p, best_P = lo, -1.0
     while True:
         hi = hi * 1.05
-        P_t = turbine_power(p, w_t, hi, exhaust_temperature(p, p_im, hi, T_im, W_f, W_ei)[0], W_t)
+        P_t = turbine_power(p, w_t, hi, exhaust_temperature(p, p_im, hi, T_im, W_f, W_ei, rc)[0], W_t)
         if P_t >= P_c:
             break
         if P_t > best_P:
@@ -167,13 +171,13 @@ def steady_state_inverse(p: AirPathParams, n_e: float, phi: float, p_im: float, 
         lo = hi
     for _ in range(32 if reachable else 0):
         mid = 0.5 * (lo + hi)
-        T_em = exhaust_temperature(p, p_im, mid, T_im, W_f, W_ei)[0]
+        T_em = exhaust_temperature(p, p_im, mid, T_im, W_f, W_ei, rc)[0]
         if turbine_power(p, w_t, mid, T_em, W_t) < P_c:
             lo = mid
         else:
             hi = mid
     p_em = 0.5 * (lo + hi)
-    T_em = exhaust_temperature(p, p_im, p_em, T_im, W_f, W_ei)[0]
+    T_em = exhaust_temperature(p, p_im, p_em, T_im, W_f, W_ei, rc)[0]
     sq = math.sqrt(T_em * p.R_e)
     Pi_t = min(p.p_amb / p_em, 0.9999)
     fv = W_t * sq / (p.A_vgtmax * p.vgt_area_scale * p_em * math.sqrt(1.0 - Pi_t**p.K_t))
@@ -212,10 +216,12 @@ class AirPathController:
         W-E parameters used by the feedforward solve.
     c : AirPathControl
         Gains and limits.
+    rc : float
+        Geometric compression ratio, -.
     """
 
-    def __init__(self, p: AirPathParams, c: AirPathControl) -> None:
-        self.p, self.c = p, c
+    def __init__(self, p: AirPathParams, c: AirPathControl, rc: float = 17.0) -> None:
+        self.p, self.c, self.rc = p, c, rc
         self.i_boost_Pa = 0.0  #: boost-loop integrator (boost target offset), Pa
         self.i_egr = 0.0  #: EGR-loop integrator (EGR-fraction target offset), -
         #: inverse Jacobian of the static model at the targets: d ln f_vgt/dp_im (1/Pa), d ln f_vgt/dx_egr,
@@ -240,11 +246,11 @@ class AirPathController:
         hit = self._cache.get(key)
         if hit is None:
             n, phi_k, p_k, x_k, T_k = key
-            sp = steady_state_inverse(self.p, n, phi_k, p_k, x_k, T_k)
+            sp = steady_state_inverse(self.p, n, phi_k, p_k, x_k, T_k, self.rc)
             dp = 0.05e5 if p_k < 2.9e5 else -0.05e5
             dx = 0.02 if x_k < 0.55 else -0.02
-            s_p = steady_state_inverse(self.p, n, phi_k, p_k + dp, x_k, T_k)
-            s_x = steady_state_inverse(self.p, n, phi_k, p_k, x_k + dx, T_k)
+            s_p = steady_state_inverse(self.p, n, phi_k, p_k + dp, x_k, T_k, self.rc)
+            s_x = steady_state_inverse(self.p, n, phi_k, p_k, x_k + dx, T_k, self.rc)
             fv0 = math.log(max(1e-3, f_vgt(self.p, sp.u_vgt_pct)))
             fe0 = f_egr(self.p, sp.u_egr_pct)
             jvp = (math.log(max(1e-3, f_vgt(self.p, s_p.u_vgt_pct))) - fv0) / dp

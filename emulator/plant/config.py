@@ -30,6 +30,8 @@ class Geometry:
     n_cyl: int
     ivc_cad: float
     evo_cad: float
+    ivo_cad: float  #: intake valve opening, CAD aTDC firing (gas-exchange TDC = -360)
+    evc_cad: float  #: exhaust valve closing, CAD aTDC firing (gas-exchange TDC = +360)
     firing_order: tuple[int, ...]
 
 
@@ -137,24 +139,62 @@ class AirPathControl:
 
 
 @dataclass(frozen=True)
-class GasExchange:
-    """Cylinder-filling corrections from manifold states to IVC states."""
+class Valves:
+    """Intake/exhaust valves: count, size, smooth cam lift and discharge coefficient vs L/D (curtain area)."""
 
-    p_loss_at_1500rpm: float
-    ram_gain_at_1500rpm: float
-    wall_heating_K: float
-    xr_scale: float
-    xr_egr_exp: float
-    xr_speed_exp: float
-    residual_cool_frac: float
+    intake_count: int
+    intake_diameter_m: float
+    intake_max_lift_m: float
+    exhaust_count: int
+    exhaust_diameter_m: float
+    exhaust_max_lift_m: float
+    lift_shape_exp: float  #: lift = L_max sin(pi x)^k, x = (theta - open)/(close - open), -
+    cd_ld: Floats  #: L/D breakpoints of the discharge-coefficient tables, -
+    cd_intake: Floats  #: intake C_D (curtain area) at cd_ld, -
+    cd_exhaust: Floats  #: exhaust C_D (curtain area) at cd_ld, -
+
+
+@dataclass(frozen=True)
+class GasExchange:
+    """Crank-angle resolved gas exchange EVO -> IVC and the exhaust-branch pulse model."""
+
+    gamma: float  #: ratio of specific heats of the cylinder gas during gas exchange, -
+    r_gas: float  #: gas constant of the cylinder gas, J/(kg K)
+    coarse_cad: float  #: step away from the valve events, CAD
+    fine_cad: float  #: step around EVO (blowdown), the overlap and IVC, CAD
+    woschni_c1: float  #: Woschni gas-velocity coefficient during gas exchange, -
+    exhaust_branch: tuple[int, ...]  #: exhaust manifold branch (1, 2) of cylinder 1..n (twin-entry turbine)
+    branch_volume_m3: float  #: volume of one exhaust branch, m^3
+    blowdown_width_cad: float  #: width of the blowdown mass-flow pulse entering the branch, CAD
+    stale_cycles: float  #: a cylinder's last EVO state older than this (cycles) is re-made by a warm-up cycle
+
+
+@dataclass(frozen=True)
+class Walls:
+    """Lumped wall temperature per cylinder: C dT_w/dt = Q_wall - (T_w - T_coolant) / R."""
+
+    coolant_K: float
+    resistance_K_per_W: float
+    capacity_J_per_K: float
+    initial_K: float
+
+
+@dataclass(frozen=True)
+class Injection:
+    """Common-rail injector: nozzle flow gives the (top-hat) injection rate, duration from the fuel mass."""
+
+    rail_pressure_bar: float
+    n_holes: int
+    hole_diameter_m: float
+    nozzle_cd: float
+    fuel_density_kg_m3: float
 
 
 @dataclass(frozen=True)
 class Combustion:
-    """Crank-angle model constants: grid, Woschni, ignition-delay Arrhenius law, double Wiebe."""
+    """Crank-angle model constants: grid, Woschni, ignition delay, mixing-controlled (Chmela-Orthaber) burn."""
 
     grid_cad: float
-    T_wall_K: float
     gamma_motored: float
     gamma_burned: float
     gamma_switch_cad: float
@@ -165,17 +205,15 @@ class Combustion:
     tau_p_exp: float
     tau_phi_exp: float
     tau_o2_exp: float
-    premix_frac_max: float
-    premix_frac_delay_gain: float
-    premix_dur_cad: float
-    premix_m: float
-    diff_dur_cad: float
-    diff_m: float
-    dur_dilution_exp: float
-    dur_phi_exp: float
-    dur_speed_exp: float
-    dur_boost_exp: float
-    wiebe_a: float
+    burn_grid_cad: float  #: step of the burn grid that starts at SOI, CAD
+    c_mod_per_ms: float  #: Chmela-Orthaber mixing-rate constant C_mod, 1/ms
+    c_rate_s: float  #: Chmela-Orthaber C_rate (multiplies sqrt(k) / V^(1/3)), s
+    c_turb: float  #: fraction of the injection kinetic energy that feeds turbulence, -
+    c_diss_per_ms: float  #: dissipation rate of the injection turbulence, 1/ms
+    mix_air_ratio: float  #: lambda_diff L_st: air mass entrained per fuel mass in the spray, -
+    o2_ref: float  #: reference O2 mass fraction of the mixing rate (x_O2 / o2_ref)^o2_rate_exp, -
+    o2_rate_exp: float
+    kinetic_cad: float  #: time constant of the heat release behind the prepared fuel (premixed spike), CAD
     comb_eff: float
     lhv_J_per_kg: float
 
@@ -184,10 +222,11 @@ class Combustion:
 class Cylinders:
     """Per-cylinder spread (index 0 = cylinder 1), see the reference notes for the sizing."""
 
-    egr_rel_offset: Floats
-    t_ivc_offset_K: Floats
-    fuel_rel_offset: Floats
-    p_ivc_rel_offset: Floats
+    egr_rel_offset: Floats  #: runner EGR fraction relative to the mean (mixing), -
+    fuel_rel_offset: Floats  #: injector fuel delivery drift, -
+    soi_offset_cad: Floats  #: injector hydraulic timing offset (actual - commanded SOI), CAD
+    intake_cd_rel_offset: Floats  #: intake port/runner flow-coefficient difference, -
+    pulse_rel_gain: Floats  #: exhaust-branch pulse seen at the valve (runner length/junction), relative, -
 
 
 @dataclass(frozen=True)
@@ -207,7 +246,10 @@ class EngineConfig:
     airpath: AirPathParams
     charge_temp: ChargeTemp
     airpath_control: AirPathControl
+    valves: Valves
     gas_exchange: GasExchange
+    walls: Walls
+    injection: Injection
     combustion: Combustion
     cylinders: Cylinders
     truth_states: TruthStates
@@ -264,6 +306,47 @@ def _validate(cfg: EngineConfig) -> None:
     if sorted(cfg.geometry.firing_order) != list(range(1, n + 1)):
         raise PlantConfigError(f"geometry.firing_order: expected a permutation of 1..{n}")
     _validate_airpath(cfg)
+    _validate_cylinder(cfg)
+
+
+def _validate_cylinder(cfg: EngineConfig) -> None:
+    """Range checks of the geometry, valve, gas-exchange, wall, injection and combustion sections."""
+    g, v, x, w, j, c = cfg.geometry, cfg.valves, cfg.gas_exchange, cfg.walls, cfg.injection, cfg.combustion
+    if not (g.compression_ratio > 1.0 and g.conrod_m > g.stroke_m / 2.0 > 0.0 and g.bore_m > 0.0):
+        raise PlantConfigError("geometry: expected compression_ratio > 1, conrod > stroke/2 > 0, bore > 0")
+    if not (-720.0 < g.ivo_cad < g.ivc_cad < 0.0 < g.evo_cad < g.evc_cad < g.ivc_cad + 720.0
+            and g.evo_cad < g.ivo_cad + 720.0):
+        raise PlantConfigError("geometry: expected ivo < ivc < 0 < evo < evc < ivc + 720, evo < ivo + 720 (CAD)")
+    for name in ("intake_diameter_m", "intake_max_lift_m", "exhaust_diameter_m", "exhaust_max_lift_m",
+                 "lift_shape_exp"):
+        if not getattr(v, name) > 0.0:
+            raise PlantConfigError(f"valves.{name}: expected > 0")
+    if v.intake_count < 1 or v.exhaust_count < 1:
+        raise PlantConfigError("valves: expected at least one intake and one exhaust valve")
+    if not (len(v.cd_ld) == len(v.cd_intake) == len(v.cd_exhaust) >= 2) or list(v.cd_ld) != sorted(v.cd_ld):
+        raise PlantConfigError("valves.cd_*: expected equal-length tables (>= 2) with ascending cd_ld")
+    if not all(0.0 < cd <= 1.0 for cd in v.cd_intake + v.cd_exhaust):
+        raise PlantConfigError("valves.cd_intake/cd_exhaust: expected 0..1")
+    if not 1.0 < x.gamma < 1.67 or not x.r_gas > 0.0:
+        raise PlantConfigError("gas_exchange.gamma/r_gas: expected 1..1.67 and > 0")
+    if not 0.0 < x.fine_cad <= x.coarse_cad <= 20.0:
+        raise PlantConfigError("gas_exchange: expected 0 < fine_cad <= coarse_cad <= 20 CAD")
+    if len(x.exhaust_branch) != g.n_cyl or not set(x.exhaust_branch) <= {1, 2}:
+        raise PlantConfigError(f"gas_exchange.exhaust_branch: expected {g.n_cyl} values of 1 or 2")
+    for name in ("branch_volume_m3", "blowdown_width_cad", "stale_cycles"):
+        if not getattr(x, name) > 0.0:
+            raise PlantConfigError(f"gas_exchange.{name}: expected > 0")
+    if not (w.resistance_K_per_W > 0.0 and w.capacity_J_per_K > 0.0 and w.coolant_K > 0.0 and w.initial_K > 0.0):
+        raise PlantConfigError("walls: expected positive resistance, capacity and temperatures")
+    if not (j.rail_pressure_bar > 300.0 and j.n_holes >= 1 and j.hole_diameter_m > 0.0
+            and 0.0 < j.nozzle_cd <= 1.0 and j.fuel_density_kg_m3 > 0.0):
+        raise PlantConfigError("injection: expected rail > 300 bar, >= 1 hole, diameter > 0, 0 < C_d <= 1")
+    for name in ("grid_cad", "burn_grid_cad", "c_mod_per_ms", "c_diss_per_ms", "kinetic_cad", "o2_ref",
+                 "lhv_J_per_kg"):
+        if not getattr(c, name) > 0.0:
+            raise PlantConfigError(f"combustion.{name}: expected > 0")
+    if not 0.0 < c.comb_eff <= 1.0:
+        raise PlantConfigError("combustion.comb_eff: expected 0..1")
 
 
 def _validate_airpath(cfg: EngineConfig) -> None:

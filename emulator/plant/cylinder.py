@@ -2,26 +2,25 @@
 
 First law with piecewise-constant gamma(T) per grid step, solved exactly as the linear recurrence
 p[i+1] = (V_i/V_{i+1})^g p_i + (g-1) V_m^(g-1) dQ_i / V_{i+1}^g (from d(p V^g) = (g-1) V^(g-1) dQ),
-i.e. p = C (p_ivc + cumsum(B dQ)) with C, B precomputed per gamma profile;
-Woschni wall heat loss from a preceding pass; knock-integral ignition delay on the dynamic p, T from SOI;
-double-Wiebe heat release.
+i.e. p = C (p_ivc + cumsum(B dQ)) with C, B precomputed per gamma profile; Woschni wall heat loss (lumped
+wall temperature per call); knock-integral ignition delay on the dynamic p, T from SOI; heat release from the
+injection-rate profile and a mixing-controlled (Chmela-Orthaber) burn with a premixed part (see README).
 
-Evaluation (same physics and discretisation as the original four-pass implementation, reorganised so that
-a fired cycle costs ~40 numpy calls on <= 2n points plus short scalar loops; SOC, IMEP and p_max agree with it
-to round-off, CA10/50/90 to < 1e-4 CAD, now converged to ~1e-8 CAD instead of ~4e-5 CAD):
+Evaluation:
 
 * Pass 1+2 (motored with the Woschni loss of the adiabatic polytrope) are linear in three precomputed traces:
   the loss is ``a_s (T_ivc Q1 - T_wall Q0)`` with grid shapes Q1, Q0 and one scalar ``a_s(p_ivc, T_ivc, N)``,
   so ``p_mot = p_ivc M0 + a_s T_ivc M1 + a_s T_wall M2`` exactly (likewise pass 3's fired-gamma base trace).
 * Ignition delay: the knock integral (trapezoidal on the grid, from the cell holding SOI) is a scalar loop
   over the few cells SOI..SOC (vectorised only past ``_KNOCK_WINDOW_CAD``, e.g. towards a misfire).
-* The double Wiebe and its heat release are evaluated from SOC on only (the premixed term only while it is
-  above round-off); pressures are carried scaled by ``1/(m R)`` so that ``T = P V`` needs no extra pass.
+* Heat release on a burn grid that starts at the actual SOI (so it is smooth in SOI): top-hat injection rate
+  from the nozzle flow, injection turbulence k (Chmela-Orthaber source/decay, closed form), prepared fuel
+  dM/dt = C_mod (x_O2/x_ref) exp(C_rate sqrt(k)/V^(1/3)) (F - M) from SOI, heat release
+  dQ/dt = (M - Q)/tau_kin from SOC (exact exponential discretisation of both linear ODEs). The fuel prepared
+  during the delay is the premixed part. CA10/50/90 by cubic Hermite interpolation (dQ/dt known exactly).
 * Pass 4 Woschni is factorised as ``K' P^0.25 (P V^0.45 A - T_wall V^-0.55 A) z^0.8`` with
   ``z = 1 + C2 V_d max(P3 - P_mot, 0) / w`` (1 before SOC/gamma switch); one (7, 2n) matrix product
   yields both P3 and 1 - g P_mot.
-* CA10/50/90: linear interpolation of the cumulative heat release on the grid as the start, then Newton
-  steps on the analytic double Wiebe (grid independent, so CA50(SOI) has no grid jitter).
 """
 
 from __future__ import annotations
@@ -32,13 +31,12 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .config import Combustion, Geometry
+from .config import Combustion, Geometry, Injection
 
 R_GAS = 287.0  # J/(kg K), charge gas constant
 _KNOCK_WINDOW_CAD = 24.0  # first knock-integral window after SOI, CAD (extended to EVO if needed)
-_EXP_CUT = 40.0  # exp(-40) = 4e-18: premixed Wiebe term below round-off of the unburned fraction
 _LEVELS_L = (0.1, 0.5, 0.9)  # burned-fraction crossings reported (CA10, CA50, CA90)
-_NEWTON = (2, 2, 1)  # Newton steps on the analytic Wiebe after the grid interpolation, per crossing
+_NEWTON = 3  # Newton steps on the cubic Hermite interpolant of the heat release, per crossing
 
 
 class CycleOut(NamedTuple):
@@ -50,6 +48,11 @@ class CycleOut(NamedTuple):
     ca90_cad: float | None
     imep_bar: float
     p_max_bar: float
+    p_evo_pa: float  #: cylinder pressure at EVO, Pa
+    t_evo_k: float  #: cylinder temperature at EVO, K
+    q_wall_j: float  #: wall heat loss IVC..EVO, J (> 0: gas loses heat)
+    x_burn: float  #: fraction of the fuel burned by EVO, -
+    premix_frac: float  #: fuel prepared before SOC (premixed part) as a fraction of the fuel, 0 if not fired
 
 
 class CylinderModel:
@@ -61,10 +64,12 @@ class CylinderModel:
         Engine geometry (m, CAD aTDC).
     comb : Combustion
         Combustion constants.
+    inj : Injection
+        Injector (nozzle) constants.
     """
 
-    def __init__(self, geo: Geometry, comb: Combustion) -> None:
-        self.geo, self.c = geo, comb
+    def __init__(self, geo: Geometry, comb: Combustion, inj: Injection) -> None:
+        self.geo, self.c, self.inj = geo, comb, inj
         n = int(round((geo.evo_cad - geo.ivc_cad) / comb.grid_cad)) + 1
         th = np.linspace(geo.ivc_cad, geo.evo_cad, n)
         a = geo.stroke_m / 2.0
@@ -110,7 +115,8 @@ class CylinderModel:
         self._imep_m = self._M_m @ self._w_imep  # motored IMEP per basis coefficient
         # fired Woschni factors (T = p V / (m R) substituted)
         self._av1 = self.area * np.exp(0.45 * self.lnV)  # m^2 m^1.35
-        self._av0_tw = comb.T_wall_K * self.area * np.exp(-0.55 * self.lnV)
+        self._av0 = self.area * np.exp(-0.55 * self.lnV)
+        self._q1sum, self._q0sum = float(q1.sum()), float(q0.sum())  # motored wall heat = c1 q1sum - c2 q0sum
         self._Bf1 = self._rec_f[1][1:]  # B for step i (heat of step i enters point i+1)
         self._Cf = self._rec_f[0]
         self._Cf1 = self._Cf[1:].copy()
@@ -121,12 +127,17 @@ class CylinderModel:
         self._th_l = th.tolist()
         self._invV_l = self._invV.tolist()
         self._m0_l, self._m1_l, self._m2_l = (row.tolist() for row in self._M_m)
-        self._levels = np.array(_LEVELS_L)
-        self._mp, self._md = comb.premix_m + 1.0, comb.diff_m + 1.0
-        self._mp_int = int(self._mp) if self._mp == int(self._mp) and 2 <= self._mp <= 4 else 0
-        self._a_mp = comb.wiebe_a ** (1.0 / self._mp)  # a (x/d)^m = (a^(1/m) x / d)^m
-        self._a_md = comb.wiebe_a ** (1.0 / self._md)
-        self._x_cut_mp = (_EXP_CUT / comb.wiebe_a) ** (1.0 / self._mp)  # (x/dp) beyond which e1 < e^-40
+        # burn grid (starts at SOI): V^(-1/3) table at 0.125 CAD for interpolation
+        self._vt_th = np.arange(geo.ivc_cad - 1.0, geo.evo_cad + 2.0 * comb.burn_grid_cad + 1.0, 0.125)
+        self._vt = np.exp(-np.log(np.interp(self._vt_th, th, V, left=V[0], right=V[-1])) / 3.0)
+        r_t = np.radians(self._vt_th)  # exact V on the table (the linear interp above is only for the ends)
+        v_t = vc + ap * (l_ + a - a * np.cos(r_t) - np.sqrt(l_**2 - (a * np.sin(r_t)) ** 2))
+        self._vt = v_t ** (-1.0 / 3.0)
+        self._hb = comb.burn_grid_cad
+        self._tau_b = np.arange(int((geo.evo_cad - geo.ivc_cad) / self._hb) + 3) * self._hb
+        self._a_nozzle = inj.n_holes * math.pi / 4.0 * inj.hole_diameter_m**2
+        self._evo = float(geo.evo_cad)
+        self._V_end = float(V[-1])
         # (7, 2n): [[M_f, 0], [0, M_m], [0, 1]] so that one product gives P3 and 1 - g P_mot, see cycle()
         self._M7 = np.zeros((7, 2 * n))
         self._M7[:3, :n] = self._M_f
@@ -155,9 +166,9 @@ class CylinderModel:
         n_rpm: float,
         phi: float,
         x_o2: float,
-        x_dil: float,
         soi_cad: float,
         m_fuel_kg: float,
+        t_wall_k: float,
     ) -> CycleOut:
         """Simulate one cycle.
 
@@ -171,26 +182,26 @@ class CylinderModel:
             In-cylinder equivalence ratio (oxygen based), -.
         x_o2 : float
             In-cylinder O2 mass fraction (charge incl. residual), -.
-        x_dil : float
-            Burned-gas dilution EGR + x_r, -.
         soi_cad : float
-            Start of injection, CAD aTDC.
+            Actual start of injection, CAD aTDC.
         m_fuel_kg : float
             Injected fuel, kg (0 for a motored cycle).
+        t_wall_k : float
+            Wall temperature (Woschni), K.
 
         Returns
         -------
         CycleOut
-            SOC/CA10/CA50/CA90 in CAD aTDC (None if not fired), IMEP and peak pressure in bar.
+            SOC/CA10/CA50/CA90 in CAD aTDC (None if not fired), IMEP and peak pressure in bar, EVO state.
         """
         c = self.c
         n, dth = self.n, self.dth
         s_mr = t_ivc_k / (p_ivc_pa * self._V0)  # 1 / (m R), K/(Pa m^3); p s_mr = T / V
         w = c.woschni_c1 * self.sp_coef * n_rpm  # Woschni gas velocity (motored part), m/s
         a_s = self._woschni_k * (w * p_ivc_pa * 1e-3) ** 0.8 * t_ivc_k**-0.55 * (dth / (6.0 * n_rpm))
-        c0, c1, c2 = p_ivc_pa, a_s * t_ivc_k, a_s * c.T_wall_K  # motored trace = c0 M0 + c1 M1 + c2 M2
+        c0, c1, c2 = p_ivc_pa, a_s * t_ivc_k, a_s * t_wall_k  # motored trace = c0 M0 + c1 M1 + c2 M2
         if m_fuel_kg <= 0.0:
-            return self._motored(c0, c1, c2)
+            return self._motored(c0, c1, c2, s_mr)
         # ignition delay: knock integral of 1/tau over the dynamic motored-with-loss trace from SOI
         k_scale = (
             (1000.0 / (6.0 * n_rpm))
@@ -201,44 +212,81 @@ class CylinderModel:
         )  # 1/tau = k_scale p[Pa]^tau_p exp(-Ea/T), 1/CAD
         i0 = min(max(int((soi_cad - self.th0) / dth), 0), n - 2)
         hit = self._knock(i0, soi_cad, c0, c1, c2, k_scale * 0.5 * dth, c.tau_Ea_K / s_mr)
-        if hit is None:  # no ignition before EVO: misfire
-            return self._motored(c0, c1, c2)
+        if hit is None or hit > self._evo - 2.0 * self._hb:  # no ignition before EVO: misfire
+            return self._motored(c0, c1, c2, s_mr)
         soc = max(hit, soi_cad)
-        # double Wiebe: premixed fraction grows with the delay; durations with dilution, phi, speed, boost
-        delay = soc - soi_cad
-        fp = min(c.premix_frac_max, c.premix_frac_delay_gain * delay)
-        mult = (
-            (1.0 + x_dil) ** c.dur_dilution_exp
-            * (phi / 0.7) ** c.dur_phi_exp
-            * (n_rpm / 1200.0) ** c.dur_speed_exp
-            * (p_ivc_pa / 2e5) ** c.dur_boost_exp
-        )
-        dpre, ddif = c.premix_dur_cad * mult, c.diff_dur_cad * mult
-        mp, md = self._mp, self._md
-        k = min(bisect_right(self._th_l, soc), n - 1)  # first grid point with burned fraction > 0
-        x = self.th[k:] - soc
-        if k == n - 1:  # SOC at the last grid point (only reachable through the clamp above)
-            x = np.maximum(x, 0.0)
-        # unburned fraction y = fp exp(-a (x/dp)^mp) + (1 - fp) exp(-a (x/dd)^md) at points k-1 .. n-1;
-        # the premixed term is only evaluated while a (x/dp)^mp < _EXP_CUT (beyond, it is below round-off)
-        # (scaled by the heat release q_s, so that its differences are the heat per step directly)
+        # injection: top-hat rate from the nozzle flow at rail minus cylinder pressure at SOI
+        ms_cad = 1000.0 / (6.0 * n_rpm)  # ms per CAD
+        fs = (soi_cad - self._th_l[i0]) / dth
+        p_soi = (1.0 - fs) * (c0 * self._m0_l[i0] + c1 * self._m1_l[i0] + c2 * self._m2_l[i0]) + fs * (
+            c0 * self._m0_l[i0 + 1] + c1 * self._m1_l[i0 + 1] + c2 * self._m2_l[i0 + 1])
+        inj = self.inj
+        v_th = math.sqrt(2.0 * max(inj.rail_pressure_bar * 1e5 - p_soi, 1e6) / inj.fuel_density_kg_m3)
+        mdot = inj.nozzle_cd * self._a_nozzle * inj.fuel_density_kg_m3 * v_th  # kg/s
+        dur = m_fuel_kg / mdot / (ms_cad * 1e-3)  # injection duration, CAD
+        v_inj = inj.nozzle_cd * v_th
+        # burn grid from SOI: tau (CAD after SOI)
+        hb = self._hb
+        nb = min(int((self._evo - soi_cad) / hb) + 2, self._tau_b.size)
+        tau = self._tau_b[:nb]
+        Fi = np.minimum(tau * (1.0 / dur), 1.0)  # injected fraction of the fuel
+        # injection turbulence (Chmela-Orthaber): dE/dt = 0.5 C_turb mdot v^2 - C_diss E, k = E/(m_inj (1 + lL))
+        cd = c.c_diss_per_ms * ms_cad  # 1/CAD
+        x = np.minimum(tau, dur) * cd
+        x += 1e-12
+        g1 = -np.expm1(-x)
+        g1 /= x
+        if tau[-1] > dur:
+            g1 *= np.exp(np.minimum(dur - tau, 0.0) * cd)
+        k0 = 0.5 * c.c_turb * v_inj * v_inj / (1.0 + c.mix_air_ratio)
+        # mixing rate a = C_mod (x_O2/x_ref)^e exp(C_rate sqrt(k) / V^(1/3)), 1/CAD
+        vth = np.interp(tau + soi_cad, self._vt_th, self._vt)
+        arg = np.sqrt(g1)
+        arg *= vth
+        arg *= c.c_rate_s * math.sqrt(k0)
+        a = np.exp(arg)
+        a *= c.c_mod_per_ms * ms_cad * (x_o2 / c.o2_ref) ** c.o2_rate_exp * hb
+        # prepared fuel M: exact for a piecewise-constant rate per step (integrating factor)
+        am = a[1:] + a[:-1]
+        am *= 0.5
+        A = np.concatenate(((0.0,), np.add.accumulate(am)))
+        eA = np.exp(A)
+        fm = Fi[1:] + Fi[:-1]
+        fm *= 0.5
+        inc = np.diff(eA)
+        inc *= fm
+        M = np.concatenate(((0.0,), np.add.accumulate(inc)))
+        M /= eA
+        # heat release Q (fraction of the fuel) from SOC: dQ/dtau = r (M - Q), M piecewise linear
+        r = hb / c.kinetic_cad  # per burn step
+        ts = (soc - soi_cad) / hb  # SOC in burn steps after SOI
+        ks = int(ts)
+        fr = ts - ks
+        sig = np.diff(M)  # M slope per step
+        m_soc = M.item(ks) + sig.item(ks) * fr
+        ej = np.exp((np.arange(ks + 1, nb) - ts) * r)  # exp(r (tau_j - tau_soc)), j = ks+1 ..
+        sr = sig[ks:] / r
+        Mm = M[ks + 1 :] - sr  # M_{j+1} - sig_j/r for j = ks ..
+        I = np.empty(nb - ks - 1)
+        I[0] = ej.item(0) * Mm.item(0) - (m_soc - sr.item(0))
+        I[1:] = ej[1:] * Mm[1:] - ej[:-1] * (M[ks + 1 : -1] - sr[1:])
+        Q = np.zeros(nb)
+        Qt = np.add.accumulate(I)
+        Qt /= ej
+        Q[ks + 1 :] = Qt
+        dQ = (M - Q) * r  # dQ per burn step at the nodes (0 before SOC)
+        dQ[: ks + 1] = 0.0
+        premix = m_soc
+        # heat release onto the pressure grid (points k-1 .. n-1, k = first point after SOC)
+        mp = min(bisect_right(self._th_l, soc), n - 1)
         q_s = c.comb_eff * m_fuel_kg * c.lhv_J_per_kg * s_mr
-        y = np.empty(n - k + 1)
-        y[0] = q_s
-        yw = y[1:]
-        np.exp(np.subtract(math.log(q_s * (1.0 - fp)), np.power(x * (self._a_md / ddif), md)), out=yw)
-        if fp > 0.0:
-            m1 = min(x.size, bisect_right(self._th_l, soc + dpre * self._x_cut_mp) - k)
-            xs = x[:m1] * (self._a_mp / dpre)
-            if self._mp_int:  # integer exponent (premix_m = 2 -> 3): repeated product, cheaper than pow
-                r = xs * xs
-                for _ in range(self._mp_int - 2):
-                    r *= xs
-            else:
-                r = np.power(xs, mp)
-            yw[:m1] += np.exp(np.subtract(math.log(q_s * fp), r))
+        tb = tau + soi_cad
+        xq = np.interp(self.th[mp - 1 :], tb, Q)
+        x_end = float(xq[-1])
+        k = mp
         # everything below in scaled pressure P = p s_mr (= T/V), so T = P V needs no extra pass
-        bdq = y[:-1] - yw
+        bdq = np.diff(xq)
+        bdq *= q_s
         bdq *= self._Bf1[k - 1 :]  # B dQ of steps k-1 .. n-2
         cp = np.add.accumulate(bdq)
         cp *= self._Cf[k:]  # pressure rise from the heat release, points k .. n-1
@@ -253,7 +301,7 @@ class CylinderModel:
         # pass 4: fired with Woschni incl. the combustion term C2 vd T_ivc/(p_ivc V_ivc) (p - p_mot):
         # h ~ (w + dp_c)^0.8 = w^0.8 z^0.8 with z = 1 + g max(P3 - P_mot, 0), only from where P3 can differ
         u = np.sqrt(np.sqrt(p3))
-        u *= p3 * self._av1 - self._av0_tw
+        u *= p3 * self._av1 - t_wall_k * self._av0
         wl = min(k, self._i_gamma)
         z = p3[wl:] * g
         z += both[n + wl :]
@@ -262,6 +310,7 @@ class CylinderModel:
         u[wl:] *= z
         loss = -(self._woschni_k * (1e-3 * w) ** 0.8 * s_mr**0.2 * 0.5 * dth / (6.0 * n_rpm))
         step = u[1:] + u[:-1]
+        q_wall = -loss * float(step.sum()) / s_mr  # J
         step *= self._Bf1
         step *= loss
         step[k - 1 :] += bdq
@@ -273,35 +322,31 @@ class CylinderModel:
         if not math.isfinite(p_max):
             raise ArithmeticError("cylinder pressure became non-finite")
         imep = (float(np.dot(acc, self._w_imep1)) + p0 * self._w_imep0) / s_mr
-        # CA10/50/90: linear interpolation of the cumulative heat release in its grid bracket, then
-        # Newton steps (_NEWTON) on the analytic double Wiebe (removes the grid interpolation error)
-        xb = np.subtract(q_s, y)  # burned fraction x q_s at points k-1 .. n-1, ascending
-        brk = xb.searchsorted(self._levels * q_s).tolist()
-        th_l, top = self._th_l, xb.size - 1
-        guess = []
-        for m, j in enumerate(brk):
-            j = min(max(j, 1), top)
-            f0, f1 = xb.item(j - 1), xb.item(j)
-            t0 = th_l[k - 2 + j]
-            guess.append(t0 + (_LEVELS_L[m] * q_s - f0) / (f1 - f0) * dth if f1 != f0 else t0 + dth)
-        a_w, exp = c.wiebe_a, math.exp
+        p_end = acc.item(acc.size - 1)
+        # CA10/50/90 of the heat release (normalised by its value at EVO): cubic Hermite in the burn cell
+        qn = Q.item(nb - 1)
+        brk = Q.searchsorted(np.multiply(_LEVELS_L, qn)).tolist()
         cas = [0.0, 0.0, 0.0]
-        for m, t in enumerate(guess):
-            lev = _LEVELS_L[m]
-            for _ in range(_NEWTON[m]):
-                xx = t - soc
-                if xx <= 0.0:
+        for m_, j in enumerate(brk):
+            j = min(max(j, ks + 1), nb - 1)
+            lev = _LEVELS_L[m_] * qn
+            y0, y1 = Q.item(j - 1), Q.item(j)
+            d0, d1 = dQ.item(j - 1), dQ.item(j)
+            lo = fr if j - 1 == ks else 0.0  # Q is 0 up to SOC inside the first cell
+            t = (lev - y0) / (y1 - y0) if y1 > y0 else 1.0
+            t = min(max(t, lo), 1.0)
+            dy = y1 - y0
+            for _ in range(_NEWTON):  # Hermite basis on [0, 1] with slopes d0, d1 (per burn step)
+                t2 = t * t
+                t3 = t2 * t
+                hv = (2 * t3 - 3 * t2 + 1) * y0 + (t3 - 2 * t2 + t) * d0 + (-2 * t3 + 3 * t2) * y1 + (t3 - t2) * d1
+                hd = (6 * t2 - 6 * t) * y0 + (3 * t2 - 4 * t + 1) * d0 + (-6 * t2 + 6 * t) * y1 + (3 * t2 - 2 * t) * d1
+                if hd <= 1e-12 * (abs(dy) + 1e-30):
                     break
-                r1 = (xx / dpre) ** mp
-                r2 = (xx / ddif) ** md
-                e1 = fp * exp(-a_w * r1)
-                e2 = (1.0 - fp) * exp(-a_w * r2)
-                den = a_w * (mp * r1 * e1 + md * r2 * e2)  # d(burned fraction)/dt * xx
-                if den <= 0.0:
-                    break
-                t -= (1.0 - lev - e1 - e2) * xx / den
-            cas[m] = t
-        return CycleOut(soc, cas[0], cas[1], cas[2], imep, p_max * 1e-5)
+                t = min(max(t - (hv - lev) / hd, lo), 1.0)
+            cas[m_] = soi_cad + (j - 1 + t) * hb
+        return CycleOut(soc, cas[0], cas[1], cas[2], imep, p_max * 1e-5, p_end / s_mr,
+                        p_end * self._V_end, q_wall, c.comb_eff * x_end, premix)
 
     def _knock(
         self, i0: int, soi_cad: float, c0: float, c1: float, c2: float, h: float, ea_mr: float
@@ -346,10 +391,13 @@ class CylinderModel:
             i += jr + 1
         return self._th_l[i - 1] + (target - prev) / (acc - prev) * dth
 
-    def _motored(self, c0: float, c1: float, c2: float) -> CycleOut:
+    def _motored(self, c0: float, c1: float, c2: float, s_mr: float) -> CycleOut:
         """Motored (or misfired) cycle from the basis coefficients c0 = p_ivc (Pa), c1, c2 (module doc)."""
         M = self._M_m
         p_mot = c0 * M[0] + c1 * M[1] + c2 * M[2]
         p_max = p_mot.item(p_mot.argmax())
         imep = c0 * self._imep_m[0] + c1 * self._imep_m[1] + c2 * self._imep_m[2]
-        return CycleOut(None, None, None, None, float(imep), p_max * 1e-5)
+        p_end = p_mot.item(p_mot.size - 1)
+        q_wall = c1 * self._q1sum - c2 * self._q0sum
+        return CycleOut(None, None, None, None, float(imep), p_max * 1e-5, p_end, p_end * self._V_end * s_mr,
+                        q_wall, 0.0, 0.0)

@@ -1,4 +1,9 @@
-"""Engine facade: air path + per-cylinder gas exchange + crank-angle combustion, noise and bias."""
+"""Engine facade: air path + per-cylinder gas exchange + crank-angle combustion, walls, noise and bias.
+
+Per cylinder the engine keeps the state its last event left behind: the EVO state (p, T, O2) that starts the
+next gas exchange and drives that cylinder's blowdown pulse in its exhaust branch, the residual fraction of its
+last IVC, and its lumped wall temperature with the wall heat flow of its last cycle.
+"""
 
 from __future__ import annotations
 
@@ -9,7 +14,8 @@ import numpy as np
 
 from .airpath import AirPath
 from .config import EngineConfig
-from .cylinder import CylinderModel
+from .cylinder import CycleOut, CylinderModel
+from .gas_exchange import GasExchangeModel, GasExchangeOut
 from .errors import PlantInputError, check_range
 
 DIESEL_DENSITY_KG_L = 0.832
@@ -142,9 +148,18 @@ class Engine:
         self.noise = noise or NoiseConfig()
         self.bias = bias or SensorBias()
         self.rng = np.random.default_rng(seed)
-        self.air = AirPath(cfg.airpath, cfg.charge_temp, cfg.airpath_control, cfg.geometry.n_cyl)
-        self.cyl = CylinderModel(cfg.geometry, cfg.combustion)
+        self.air = AirPath(cfg.airpath, cfg.charge_temp, cfg.airpath_control, cfg.geometry.n_cyl,
+                           cfg.geometry.compression_ratio)
+        self.cyl = CylinderModel(cfg.geometry, cfg.combustion, cfg.injection)
+        self.gx = GasExchangeModel(cfg.geometry, cfg.valves, cfg.gas_exchange, cfg.cylinders)
         self.time_s = 0.0
+        n = cfg.geometry.n_cyl
+        #: per cylinder: EVO state (p Pa, T K, x_O2, time s) of its last event, or None
+        self._evo: list[tuple[float, float, float, float] | None] = [None] * n
+        self._xr_last: list[float | None] = [None] * n  #: residual fraction of its last IVC
+        self._t_wall = [cfg.walls.initial_K] * n  #: lumped wall temperature, K
+        self._t_wall_time = [0.0] * n  #: engine time of the last wall update, s
+        self._q_wall_w = [0.0] * n  #: gas-to-wall heat flow of the last cycle, W
         self._fueled = [False] * cfg.geometry.n_cyl
         self.targets = Targets()
         self.set_targets(self.targets)
@@ -177,10 +192,15 @@ class Engine:
 
     # ---- true mean quantities ----
     def _x_r(self) -> float:
-        g, a = self.cfg.gas_exchange, self.air
-        return (
-            g.xr_scale * a.out.x_r * math.exp(-g.xr_egr_exp * a.x_egr) * (a.n_e / 1200.0) ** g.xr_speed_exp
-        )
+        """Mean residual fraction of the cylinders' last gas exchanges (W-E estimate before the first)."""
+        vals = [x for x in self._xr_last if x is not None]
+        if vals:
+            return sum(vals) / len(vals)
+        return self.air.out.x_r if self.air.out.x_r > 0.0 else 0.05
+
+    def _runner_egr(self, cylinder: int) -> float:
+        """EGR mass fraction of the gas entering ``cylinder``'s intake runner now, -."""
+        return min(0.95, self.air.x_egr * (1.0 + self.cfg.cylinders.egr_rel_offset[cylinder - 1]))
 
     def _phi_true(self) -> float:
         return 1.0 / self.air.out.lambda_o if self.air.fuel_frac > 0.0 else self.targets.phi
@@ -219,33 +239,105 @@ class Engine:
             lambda_o=o.lambda_o,
         )
 
-    def cylinder_state(self, cylinder: int) -> tuple[float, float, float, float, float, float, float]:
-        """True IVC state of a cylinder now: (egr, x_r, p_ivc_Pa, T_ivc_K, phi, x_o2, x_dil)."""
-        cfg, a = self.cfg, self.air
+    # ---- gas exchange, walls, combustion ----
+    def _branch_tau_cad(self) -> float:
+        """Emptying time constant of one exhaust branch (CAD): V_b p_em / (R T_em W_b dlnW/dlnp)."""
+        a, p, o = self.air, self.cfg.airpath, self.air.out
+        w_b = max(1e-3, 0.5 * (o.W_ei + o.W_f))
+        pi_t = min(p.p_amb / a.p_em, 0.9999)
+        pk = pi_t**p.K_t
+        n_t = 1.0 + 0.5 * p.K_t * pk / (1.0 - pk)  # d ln W_t / d ln p_em of the W-E turbine
+        tau_s = min(1.0, self.cfg.gas_exchange.branch_volume_m3 * a.p_em / (p.R_e * o.T_em * w_b * n_t))
+        return tau_s * 6.0 * a.n_e
+
+    def _default_evo(self) -> tuple[float, float, float]:
+        """EVO state of a motored cycle from the intake state (start of a warm-up cycle)."""
+        a, gx = self.air, self.gx
+        r = gx.v_ivc / gx.v_evo
+        return a.p_im * r**1.35, a.T_im * r**0.35, a.X_Oim
+
+    def _evo_state(self, i: int) -> tuple[float, float, float] | None:
+        """Cylinder i's (0-based) last EVO state if it is recent, else None."""
+        e = self._evo[i]
+        if e is None:
+            return None
+        if self.time_s - e[3] > self.cfg.gas_exchange.stale_cycles * 120.0 / self.air.n_e:
+            return None
+        return e[0], e[1], e[2]
+
+    def _gas_exchange(self, cylinder: int, evo: tuple[float, float, float]) -> tuple[GasExchangeOut, float]:
+        """Gas exchange of ``cylinder`` from ``evo`` with the manifolds now: (result, runner EGR)."""
+        a, gx, p = self.air, self.gx, self.cfg.airpath
         i = cylinder - 1
-        cy, g = cfg.cylinders, cfg.gas_exchange
-        p = cfg.airpath
-        ns = a.n_e / 1500.0
-        egr = min(0.95, a.x_egr * (1.0 + cy.egr_rel_offset[i]))
-        x_r = self._x_r()
-        p_ivc = a.p_im * (1.0 + cy.p_ivc_rel_offset[i]) * (1.0 - g.p_loss_at_1500rpm * ns * ns
-                                                           + g.ram_gain_at_1500rpm * ns)
-        t_res = a.out.T_e - g.residual_cool_frac * (a.out.T_e - cfg.combustion.T_wall_K)
-        t_ivc = (1.0 - x_r) * (a.T_im + g.wall_heating_K + cy.t_ivc_offset_K[i]) + x_r * t_res
+        p_em, t_em = a.p_em, a.out.T_em
+        m_bd = []
+        for j in gx.mates[i]:
+            ej = evo if j == i else (self._evo_state(j) or evo)
+            m_bd.append(gx.blowdown_mass(ej[0], ej[1], p_em))
+        p_b = gx.branch_pressure(cylinder, p_em, t_em, self._branch_tau_cad(), m_bd).tolist()
+        egr = self._runner_egr(cylinder)
         x_chg = (1.0 - egr) * p.X_Oc + egr * a.X_Oem
-        x_o2 = (1.0 - x_r) * x_chg + x_r * a.out.X_Oe
-        phi = self._phi_true() * (1.0 + cy.fuel_rel_offset[i]) * a.X_Oim / max(1e-6, x_chg)
-        return egr, x_r, p_ivc, t_ivc, phi, x_o2, egr + x_r
+        out = gx.run(cylinder, evo[0], evo[1], evo[2], p_b, a.p_im, a.T_im, x_chg, t_em, a.X_Oem, a.n_e,
+                     self._t_wall[i])
+        return out, egr
+
+    def _fuel_kg(self, cylinder: int) -> float:
+        """Fuel delivered to ``cylinder`` this cycle (the air path's command x the injector drift), kg."""
+        a, p = self.air, self.cfg.airpath
+        n_cyl = self.cfg.geometry.n_cyl
+        m = self._phi_true() * a.out.W_ei * a.X_Oim / (p.AFs * p.X_Oc) * 120.0 / (a.n_e * n_cyl)
+        return m * (1.0 + self.cfg.cylinders.fuel_rel_offset[cylinder - 1])
+
+    def _cycle(self, cylinder: int, soi_cmd: float, m_f: float, evo: tuple[float, float, float]
+               ) -> tuple[GasExchangeOut, float, float, CycleOut, tuple[float, float, float]]:
+        """Gas exchange + closed cycle: (gas exchange, runner EGR, phi, cycle, next EVO state)."""
+        p = self.cfg.airpath
+        g, egr = self._gas_exchange(cylinder, evo)
+        phi = m_f * p.AFs * p.X_Oc / max(1e-12, g.m_ivc_kg * g.x_o2)
+        soi = soi_cmd + self.cfg.cylinders.soi_offset_cad[cylinder - 1]
+        out = self.cyl.cycle(g.p_ivc_pa, g.t_ivc_k, self.air.n_e, phi, g.x_o2, soi, m_f,
+                             self._t_wall[cylinder - 1])
+        m_b = out.x_burn * m_f
+        x_o2_evo = max(0.0, (g.m_ivc_kg * g.x_o2 - m_b * p.AFs * p.X_Oc) / (g.m_ivc_kg + m_b))
+        return g, egr, phi, out, (out.p_evo_pa, out.t_evo_k, x_o2_evo)
+
+    def _update_wall(self, i: int) -> None:
+        """Advance cylinder i's (0-based) wall temperature to now with its last cycle's heat flow."""
+        w = self.cfg.walls
+        dt = self.time_s - self._t_wall_time[i]
+        if dt > 0.0:
+            t_ss = w.coolant_K + w.resistance_K_per_W * self._q_wall_w[i]
+            f = math.exp(-dt / (w.resistance_K_per_W * w.capacity_J_per_K))
+            self._t_wall[i] = t_ss + (self._t_wall[i] - t_ss) * f
+        self._t_wall_time[i] = self.time_s
+
+    def wall_temperature_K(self, cylinder: int) -> float:
+        """Lumped wall temperature of ``cylinder`` (1..n) at its last event, K."""
+        return self._t_wall[cylinder - 1]
+
+    def cylinder_state(self, cylinder: int) -> tuple[float, float, float, float, float, float, float]:
+        """True IVC state of a cylinder's gas exchange now (nothing stored): (egr, x_r, p_ivc_Pa, T_ivc_K,
+        phi, x_o2, x_dil) with phi for the nominal fuel; x_dil = runner EGR + x_r."""
+        evo = self._evo_state(cylinder - 1) or self._default_evo()
+        g, egr = self._gas_exchange(cylinder, evo)
+        p = self.cfg.airpath
+        phi = self._fuel_kg(cylinder) * p.AFs * p.X_Oc / max(1e-12, g.m_ivc_kg * g.x_o2)
+        return egr, g.x_r, g.p_ivc_pa, g.t_ivc_k, phi, g.x_o2, egr + g.x_r
 
     def combust(self, cylinder: int, soi_cad: float, fueled: bool = True) -> CombustionResult:
         """Run one combustion event of ``cylinder`` (1..n_cyl) now.
+
+        The cylinder's gas exchange (from its last EVO state, with the manifold states now and its branch's
+        pulses) gives the IVC state; its wall temperature is advanced by the engine time since its last
+        event; the closed cycle then runs with the injector's actual SOI and fuel. If the cylinder had no
+        event for more than ``gas_exchange.stale_cycles`` cycles, a warm-up cycle re-makes its EVO state first.
 
         Parameters
         ----------
         cylinder : int
             Cylinder number 1..6.
         soi_cad : float
-            Start of injection, CAD aTDC (-30..10).
+            Commanded start of injection, CAD aTDC (-30..10).
         fueled : bool
             False for a motored cycle (e.g. the first cycle or a fuel cut).
 
@@ -259,16 +351,20 @@ class Engine:
             raise PlantInputError(f"cylinder: expected 1..{n_cyl}, got {cylinder!r}")
         lo, hi, unit = ENVELOPE["soi_cad"]
         soi = check_range("soi_cad", soi_cad, lo, hi, unit)
-        self._fueled[cylinder - 1] = bool(fueled)
+        i = cylinder - 1
+        self._fueled[i] = bool(fueled)
         self.air.fuel_frac = sum(self._fueled) / n_cyl
-        egr, x_r, p_ivc, t_ivc, phi, x_o2, x_dil = self.cylinder_state(cylinder)
         a = self.air
-        m_f = 0.0
-        if fueled:
-            phi_mean = self._phi_true()
-            m_f = (phi_mean * a.out.W_ei * a.X_Oim / (self.cfg.airpath.AFs * self.cfg.airpath.X_Oc)
-                   * 120.0 / (a.n_e * n_cyl)) * (1.0 + self.cfg.cylinders.fuel_rel_offset[cylinder - 1])
-        out = self.cyl.cycle(p_ivc, t_ivc, a.n_e, phi, x_o2, x_dil, soi, m_f)
+        self._update_wall(i)
+        m_f = self._fuel_kg(cylinder) if fueled else 0.0
+        evo = self._evo_state(i)
+        if evo is None:  # warm-up cycle: no recent EVO state of this cylinder
+            evo = self._cycle(cylinder, soi, m_f, self._default_evo())[4]
+        g, egr, phi, out, evo_next = self._cycle(cylinder, soi, m_f, evo)
+        self._evo[i] = (*evo_next, self.time_s)
+        self._xr_last[i] = g.x_r
+        self._q_wall_w[i] = (g.q_wall_j + out.q_wall_j) * a.n_e / 120.0
+        x_r, p_ivc, t_ivc = g.x_r, g.p_ivc_pa, g.t_ivc_k
         fired = out.ca50_cad is not None
         x1 = x2 = ca50_t = ca50_m = None
         if fired:
@@ -286,18 +382,33 @@ class Engine:
         return CombustionResult(cylinder, bool(fueled), fired, soi, ca50_m, out.soc_cad if fired else None,
                                 bd, out.imep_bar, out.p_max_bar, truth)
 
+    def _memory(self) -> tuple[list, ...]:
+        """Copy of the per-cylinder memory (restored by :meth:`soi_for_ca50`)."""
+        return (self._evo[:], self._xr_last[:], self._t_wall[:], self._t_wall_time[:], self._q_wall_w[:],
+                self._fueled[:])
+
+    def _restore(self, mem: tuple[list, ...]) -> None:
+        self._evo, self._xr_last, self._t_wall, self._t_wall_time, self._q_wall_w, self._fueled = (
+            m[:] for m in mem)
+        self.air.fuel_frac = sum(self._fueled) / self.cfg.geometry.n_cyl
+
     def soi_for_ca50(self, cylinder: int, ca50_cad: float, lo: float = -20.0, hi: float = 5.0) -> float:
-        """SOI (CAD aTDC) giving the true noise-free ``ca50_cad`` now, by bisection (diagnostics/tests)."""
-        saved = self.noise, self._fueled[:], self.air.fuel_frac
+        """SOI (CAD aTDC) giving the true noise-free ``ca50_cad`` now, by bisection (diagnostics/tests).
+
+        Every trial starts from the same per-cylinder memory, which is restored afterwards.
+        """
+        saved_noise, mem = self.noise, self._memory()
         self.noise = NoiseConfig()
         try:
             for _ in range(40):
                 mid = 0.5 * (lo + hi)
+                self._restore(mem)
                 r = self.combust(cylinder, mid, True)
                 if r.truth.ca50_cad is not None and r.truth.ca50_cad < ca50_cad:
                     lo = mid
                 else:
                     hi = mid
         finally:
-            self.noise, self._fueled, self.air.fuel_frac = saved[0], saved[1], saved[2]
+            self.noise = saved_noise
+            self._restore(mem)
         return 0.5 * (lo + hi)

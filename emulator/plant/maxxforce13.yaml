@@ -10,6 +10,8 @@ geometry:                       # paper Table 1 / Table 2
   n_cyl: 6
   ivc_cad: -148.5               # deg aTDC
   evo_cad: 137.0                # deg aTDC
+  ivo_cad: -363.5               # deg aTDC firing (3.5 bTDC gas exchange), paper Table 1
+  evc_cad: 389.0                # deg aTDC firing (29 aTDC gas exchange), paper Table 1
   firing_order: [1, 5, 3, 6, 2, 4]
 
 airpath:                        # Wahlstrom & Eriksson (2011), 13 L parameter set (see README)
@@ -99,47 +101,72 @@ airpath_control:                # VGT / EGR-valve PI loops around the static W-E
   vgt_ff_lag_s: 0.4             # VGT feedforward lags the EGR one (EGR valve dead time + lag, EGR filling)
   boost_lag_s: 1.0              # boost setpoint also through the expected turbo lag (2-DOF: little windup on steps)
 
-gas_exchange:
-  p_loss_at_1500rpm: 0.030      # P_IVC/p_im - 1 loss at 1500 rpm, scales with (N/1500)^2
-  ram_gain_at_1500rpm: 0.012    # inertial ram recovery at 1500 rpm, scales with N/1500
-  wall_heating_K: 14.0          # charge heating by ports/walls
-  xr_scale: 2.23                # x the W-E residual fraction (W-E x_r ~0.03 with the W-E p_em vs paper mean 0.064)
-  xr_egr_exp: 0.83              # x exp(-k EGR): calibrated to the paper's Case 4 (0.0721 at 0 % -> 0.0415 at 50 %)
-  xr_speed_exp: -0.5            # x (N/1200)^k
-  residual_cool_frac: 0.25      # residual gas cools this fraction of (T_e - T_wall) before mixing
+valves:                         # estimates for a 4-valve HD diesel (plant-physics-v2.md: D_v 38-45 mm, lift 12-15 mm)
+  intake_count: 2
+  intake_diameter_m: 0.042      # estimate, inner seat diameter
+  intake_max_lift_m: 0.0135     # estimate
+  exhaust_count: 2
+  exhaust_diameter_m: 0.039     # estimate
+  exhaust_max_lift_m: 0.0130    # estimate
+  lift_shape_exp: 1.5           # estimate: lift = L_max sin(pi x)^1.5 between the paper's open/close angles (smooth cam)
+  cd_ld: [0.0, 0.05, 0.10, 0.15, 0.20, 0.25, 0.30, 0.40]              # L/D breakpoints
+  cd_intake: [0.70, 0.69, 0.66, 0.62, 0.57, 0.52, 0.48, 0.40]        # estimate, curtain-area C_D falling with L/D (Heywood sec. 6.3)
+  cd_exhaust: [0.72, 0.70, 0.67, 0.64, 0.60, 0.56, 0.52, 0.45]       # estimate, Heywood sec. 6.3 (exhaust valve shape)
+
+gas_exchange:                   # crank-angle resolved EVO -> IVC, isentropic orifice flow (Heywood app. C)
+  gamma: 1.35                   # estimate: one gamma for burned/fresh gas at 350-900 K (Heywood ch. 4)
+  r_gas: 287.0                  # J/(kg K), as the combustion model
+  coarse_cad: 12.0              # implicit step away from the valve events (quasi-steady strokes)
+  fine_cad: 2.0                 # step around EVO (blowdown), IVO..EVC (overlap) and IVC
+  woschni_c1: 6.18              # Woschni (1967) gas-exchange coefficient
+  exhaust_branch: [1, 1, 1, 2, 2, 2]   # split 3 + 3 manifold on a twin-entry turbine (estimate, common on HD 6-cyl)
+  branch_volume_m3: 0.010       # estimate: half of the W-E V_em 0.020 m3
+  blowdown_width_cad: 50.0      # estimate: blowdown mass-flow pulse width into the branch (choked phase after EVO)
+  stale_cycles: 1.5             # an EVO state older than 1.5 cycles (no event for a while) is re-made by a warm-up cycle
+
+walls:                          # lumped wall temperature per cylinder (plant-physics-v2.md: tau 20-60 s)
+  coolant_K: 363.0              # estimate, 90 C coolant
+  resistance_K_per_W: 0.0095    # estimate: T_w ~ 450 K at Case 2 (wall heat ~9 kW per cylinder at 1200 rpm)
+  capacity_J_per_K: 4200.0      # estimate: tau = R C = 40 s
+  initial_K: 450.0              # warm engine at start (test cell)
+
+injection:                      # common rail (plant-physics-v2.md: 1200-2200 bar, 8 holes 0.15-0.20 mm)
+  rail_pressure_bar: 1800.0     # estimate
+  n_holes: 8                    # estimate
+  hole_diameter_m: 0.00019      # estimate
+  nozzle_cd: 0.72               # estimate (nozzle discharge coefficient)
+  fuel_density_kg_m3: 832.0     # diesel
 
 combustion:
   grid_cad: 1.0
-  T_wall_K: 450.0
   gamma_motored: 1.36           # piecewise-constant gamma: unburned charge ...
   gamma_burned: 1.30            # ... and burning/burned gas after gamma_switch_cad
   gamma_switch_cad: -5.0
-  woschni_c1: 2.28
-  woschni_c2: 3.24e-3
+  woschni_c1: 2.28              # Woschni (1967), compression/combustion
+  woschni_c2: 3.24e-3           # Woschni (1967), combustion term
   tau_A_ms: 2.4                 # Assanis et al. (2003) ignition delay, tau = A phi^-0.2 p^-1.02 exp(Ea/T) (X_O2/0.232)^-k
   tau_Ea_K: 2100.0
   tau_p_exp: 1.02
   tau_phi_exp: 0.2
-  tau_o2_exp: 0.8
-  premix_frac_max: 0.35         # premixed fraction, grows with the ignition delay
-  premix_frac_delay_gain: 0.08  # per CAD of ignition delay
-  premix_dur_cad: 8.0
-  premix_m: 2.0
-  diff_dur_cad: 36.0
-  diff_m: 0.9
-  dur_dilution_exp: 0.6         # durations x (1 + X_d)^k, X_d = EGR + x_r (in-cylinder burned gas)
-  dur_phi_exp: 0.3              # x (phi/0.7)^k
-  dur_speed_exp: 0.5            # x (N/1200)^k (in CAD: faster engine, more CAD)
-  dur_boost_exp: -0.2           # x (p_ivc/2 bar)^k (density/turbulence)
-  wiebe_a: 6.908
+  tau_o2_exp: 0.8               # estimate: dilution (lower O2) lengthens the delay
+  burn_grid_cad: 1.0            # burn grid starts at the actual SOI (heat release smooth in SOI)
+  c_mod_per_ms: 0.40            # Chmela & Orthaber (1999) C_mod, tuned: CA50 = 8 CAD with SOI -10..-2 at the paper points
+  c_rate_s: 0.0034              # Chmela & Orthaber (1999) C_rate: exp(C_rate sqrt(k)/V^(1/3)) ~ 7 at TDC during injection
+  c_turb: 0.2                   # estimate (Chmela & Orthaber: C_turb)
+  c_diss_per_ms: 0.5            # estimate (Chmela & Orthaber: C_diss), turbulence decay after the injection
+  mix_air_ratio: 20.0           # estimate lambda_diff L_st = 1.4 x 14.5 (Chmela & Orthaber)
+  o2_ref: 0.232                 # fresh-air O2 mass fraction: rate x (x_O2/0.232)^1
+  o2_rate_exp: 1.0
+  kinetic_cad: 1.5              # estimate: heat release lags the prepared fuel (premixed spike 4-6 CAD)
   comb_eff: 0.98
   lhv_J_per_kg: 4.29e+7
 
-cylinders:                      # spread, cylinder 1..6 (sum ~0); EGR +-5-15 % of mean, T_IVC +-5-10 K, fuel +-2-3 %
-  egr_rel_offset: [0.08, -0.06, 0.12, -0.10, 0.03, -0.07]
-  t_ivc_offset_K: [-4.0, 6.0, -7.0, 8.0, 2.0, -5.0]
-  fuel_rel_offset: [0.02, -0.015, 0.025, -0.02, 0.0, -0.01]
-  p_ivc_rel_offset: [0.005, -0.003, 0.008, -0.006, 0.001, -0.005]
+cylinders:                      # spread, cylinder 1..6 (estimates, sum ~0; reference notes: EGR +-5-15 %, fuel +-2-3 %)
+  egr_rel_offset: [0.08, -0.06, 0.12, -0.10, 0.03, -0.07]       # runner EGR vs mean (uneven mixing)
+  fuel_rel_offset: [0.02, -0.015, 0.025, -0.02, 0.0, -0.01]     # injector delivery drift
+  soi_offset_cad: [0.3, -0.2, 0.1, -0.4, 0.2, 0.0]              # injector hydraulic delay drift, CAD (tenths)
+  intake_cd_rel_offset: [0.02, -0.01, -0.03, 0.015, 0.0, 0.01]  # port/runner flow differences
+  pulse_rel_gain: [1.15, 0.90, 1.00, 0.95, 1.10, 0.90]          # branch pulse at the valve (runner length/junction)
 
 truth_states:                   # paper Table 5: alpha = N phi^-c12 (Eq. 17), beta = phi^c17 (Eq. 18)
   c12: 0.0756

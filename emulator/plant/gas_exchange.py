@@ -1,0 +1,343 @@
+"""Crank-angle resolved gas exchange of one cylinder, EVO -> IVC, with an exhaust-branch pulse model.
+
+The cylinder is an open single zone (ideal gas, one gamma) between its exhaust branch and the intake manifold:
+
+* valve flow: compressible isentropic orifice (Heywood, app. C), subcritical and choked, both directions,
+  m_dot = C_D A_c p0 / sqrt(R T0) Psi(pT/p0), Psi = sqrt(2g/(g-1) (pr^(2/g) - pr^((g+1)/g))) (pr > pr_crit),
+  Psi* = sqrt(g) (2/(g+1))^((g+1)/(2(g-1))) (choked); below a 1 % pressure difference Psi is continued
+  linearly to 0 (removes the infinite slope at pr -> 1, Heywood's form is unchanged elsewhere).
+  Reference area: curtain pi D L per valve, C_D(L/D) from the engine file; lift from a smooth cam profile
+  L_max sin(pi x)^k between the opening and closing angles.
+* first law: dU = -p dV + sum(h_src dm) + dQ_wall. Per step: exact isentropic volume change
+  (E -> E (V_j/V_j+1)^(g-1), E = m T), then the valve flows linearised in the cylinder pressure and solved
+  implicitly with the energy equation (one scalar linear solve per step: stable at any step on the coarse
+  grid; the sqrt flow law is stiff near pressure equality). The flows actually applied are then booked:
+  mass, energy and composition balances are exact to round-off (tested).
+* wall heat: Woschni with the gas-exchange coefficient C1 = 6.18, lumped wall temperature from the engine.
+* composition: residual (gas that left the cylinder's previous combustion or came back from the exhaust
+  branch) vs fresh charge (intake gas incl. its EGR), and O2 mass. Gas pushed into the intake port during the
+  overlap is held in a port buffer and re-enters first.
+* exhaust branch pressure: the air path's mean p_em plus the pulses of the branch's cylinders (3 + 3 split,
+  firing order from the geometry). A branch volume V_b filled by blowdown pulses (mass m_bd each, width w)
+  and emptied linearly through the turbine: dp/dtheta = R T_em/V_b (q - q_mean) - p/tau. Its periodic
+  (720 CAD) solution for a rectangular pulse is closed form and is evaluated on the step mid-points; the
+  cycle mean of the pulse is zero, so the mean stays the air path's p_em. m_bd = m_EVO (1 - (p_em/p_EVO)^(1/g))
+  from each cylinder's last EVO state.
+
+Grid: ``fine_cad`` (2 CAD) over EVO..EVO+40 (blowdown), IVO-10..EVC+10 (overlap) and IVC-20..IVC,
+``coarse_cad`` (12 CAD) elsewhere: 76 steps EVO -> IVC for the Maxxforce 13 events.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from .config import Cylinders, GasExchange, Geometry, Valves
+
+_PR_LIN = 0.99  # Psi is linear in pr above this pressure ratio (see module docstring)
+_WINDOWS = ((0.0, 40.0), (-10.0, 10.0), (-20.0, 0.0))  # fine windows around EVO, IVO..EVC, IVC (CAD)
+
+
+class GasExchangeOut(NamedTuple):
+    """IVC state from one gas exchange, plus the balance terms over EVO -> IVC (SI units)."""
+
+    p_ivc_pa: float
+    t_ivc_k: float
+    m_ivc_kg: float
+    x_r: float  #: residual mass fraction at IVC, -
+    x_o2: float  #: O2 mass fraction at IVC, -
+    q_wall_j: float  #: heat from the gas to the wall, J (> 0: gas loses heat)
+    m_evo_kg: float
+    u_evo_j: float  #: internal energy at EVO, J (c_v T m)
+    u_ivc_j: float
+    m_in_kg: float  #: net mass through the intake valve (into the cylinder), kg
+    m_ex_kg: float  #: net mass through the exhaust valve (into the cylinder), kg
+    h_in_j: float  #: net enthalpy through the intake valve, J
+    h_ex_j: float  #: net enthalpy through the exhaust valve, J
+    work_j: float  #: work done by the gas on the piston, J
+    port_kg: float  #: gas left in the intake-port buffer at IVC (counted in m_in), kg
+
+
+def cylinder_volume(geo: Geometry, theta_cad: np.ndarray) -> np.ndarray:
+    """Cylinder volume (m^3) at crank angles (CAD, any offset of 360)."""
+    a = geo.stroke_m / 2.0
+    ap = math.pi * geo.bore_m**2 / 4.0
+    vc = ap * geo.stroke_m / (geo.compression_ratio - 1.0)
+    r = np.radians(theta_cad)
+    return vc + ap * (geo.conrod_m + a - a * np.cos(r) - np.sqrt(geo.conrod_m**2 - (a * np.sin(r)) ** 2))
+
+
+def valve_cda(theta: np.ndarray, open_cad: float, close_cad: float, n: int, d: float, l_max: float, k: float,
+              ld: tuple[float, ...], cd: tuple[float, ...]) -> np.ndarray:
+    """Effective flow area C_D pi D L x n (m^2) of a valve set at crank angles ``theta`` (CAD)."""
+    x = np.clip((theta - open_cad) / (close_cad - open_cad), 0.0, 1.0)
+    lift = l_max * np.sin(math.pi * x) ** k
+    return n * np.interp(lift / d, ld, cd) * math.pi * d * lift
+
+
+class GasExchangeModel:
+    """Precomputed grid, volumes, valve areas and pulse phases; :meth:`run` integrates one cylinder.
+
+    Parameters
+    ----------
+    geo, valves, gx, cyl : Geometry, Valves, GasExchange, Cylinders
+        Engine-file sections (angles in CAD aTDC firing; the gas exchange runs from EVO to IVC + 720).
+    """
+
+    def __init__(self, geo: Geometry, valves: Valves, gx: GasExchange, cyl: Cylinders) -> None:
+        self.geo, self.gx = geo, gx
+        g = gx.gamma
+        self.g, self.R, self.cv = g, gx.r_gas, gx.r_gas / (g - 1.0)
+        start, end = geo.evo_cad, geo.ivc_cad + 720.0
+        ivo, evc = geo.ivo_cad + 720.0, geo.evc_cad
+        fine = [(start + _WINDOWS[0][0], start + _WINDOWS[0][1]), (ivo + _WINDOWS[1][0], evc + _WINDOWS[1][1]),
+                (end + _WINDOWS[2][0], end + _WINDOWS[2][1])]
+        nodes = [start]
+        while nodes[-1] < end - 1e-9:
+            t = nodes[-1]
+            in_fine = any(a - 1e-9 <= t < b - 1e-9 for a, b in fine)
+            step = gx.fine_cad if in_fine else gx.coarse_cad
+            nxt = min(t + step, end)
+            for a, _b in fine:  # do not jump over the start of a fine window
+                if t < a - 1e-9 < nxt:
+                    nxt = a
+            nodes.append(nxt)
+        th = np.array(nodes)
+        self.theta = th
+        self.n_steps = th.size - 1
+        mid = 0.5 * (th[1:] + th[:-1])
+        self.dtheta = np.diff(th)
+        V = cylinder_volume(geo, th)
+        self.V = V
+        self.v_evo, self.v_ivc = float(V[0]), float(V[-1])
+        self._V1 = V[1:].tolist()
+        self._rv = ((V[:-1] / V[1:]) ** (g - 1.0)).tolist()  # isentropic E factor per step
+        ex = valve_cda(mid, geo.evo_cad, geo.evc_cad, valves.exhaust_count, valves.exhaust_diameter_m,
+                       valves.exhaust_max_lift_m, valves.lift_shape_exp, valves.cd_ld, valves.cd_exhaust)
+        im = valve_cda(mid, ivo, end, valves.intake_count, valves.intake_diameter_m, valves.intake_max_lift_m,
+                       valves.lift_shape_exp, valves.cd_ld, valves.cd_intake)
+        self.cda_ex, self.cda_in = ex, im
+        self._ex = ex.tolist()
+        self._in = [(im * (1.0 + off)).tolist() for off in cyl.intake_cd_rel_offset]
+        # Woschni area x constant (h = 3.26 B^-0.2 p[kPa]^0.8 T^-0.55 w^0.8); wall area at the step mid-point
+        ap = math.pi * geo.bore_m**2 / 4.0
+        vm = cylinder_volume(geo, mid)
+        area = 2.0 * ap + math.pi * geo.bore_m * (vm / ap)
+        self._hA = (3.26 * geo.bore_m**-0.2 * 1e-3**0.8 * area * self.dtheta).tolist()  # x w^0.8 / (6 N)
+        self._sp_coef = 2.0 * geo.stroke_m / 60.0
+        # exhaust pulses: phases (CAD after each branch-mate's EVO) of the step mid-points, per cylinder
+        n = geo.n_cyl
+        pos = {c: k for k, c in enumerate(geo.firing_order)}
+        self.mates: list[list[int]] = []
+        self._phase: list[np.ndarray] = []
+        for i in range(1, n + 1):
+            mates = [j for j in range(1, n + 1) if gx.exhaust_branch[j - 1] == gx.exhaust_branch[i - 1]]
+            mates.sort(key=lambda j: (pos[j] - pos[i]) % n)  # own cylinder first
+            self.mates.append([j - 1 for j in mates])
+            lag = np.array([720.0 / n * ((pos[j] - pos[i]) % n) for j in mates])
+            self._phase.append(np.mod(mid[None, :] - (geo.evo_cad + lag[:, None]), 720.0))
+        self._gain = cyl.pulse_rel_gain
+        self._w = gx.blowdown_width_cad
+        self._mask = [(ph < self._w).astype(float) for ph in self._phase]
+        self._maskc = [1.0 - m for m in self._mask]
+        # orifice constants
+        self._c1 = 2.0 * g / (g - 1.0)
+        self._pr_crit = (2.0 / (g + 1.0)) ** (g / (g - 1.0))
+        self._psi_crit = math.sqrt(g) * (2.0 / (g + 1.0)) ** ((g + 1.0) / (2.0 * (g - 1.0)))
+        s = _PR_LIN ** (1.0 / g)
+        self._psi_lin = math.sqrt(self._c1 * s * (s - _PR_LIN)) / (1.0 - _PR_LIN)  # Psi = psi_lin (1 - pr)
+
+    def blowdown_mass(self, p_evo: float, t_evo: float, p_em: float) -> float:
+        """Mass (kg) above the exhaust pressure at EVO that leaves in the blowdown (isentropic estimate)."""
+        m = p_evo * self.v_evo / (self.R * t_evo)
+        return m * max(0.0, 1.0 - (p_em / p_evo) ** (1.0 / self.g)) if p_evo > p_em else 0.0
+
+    def branch_pressure(self, cylinder: int, p_em: float, t_em: float, tau_cad: float,
+                        m_bd: list[float]) -> np.ndarray:
+        """Exhaust pressure (Pa) at the valve of ``cylinder`` (1..n) at the step mid-points.
+
+        ``m_bd`` are the blowdown masses (kg) of the branch-mates in :attr:`mates` order (own first);
+        ``tau_cad`` the emptying time constant of the branch (CAD).
+        """
+        i = cylinder - 1
+        w, T = self._w, 720.0
+        tau = max(tau_cad, 1e-3)
+        aw = math.exp(-w / tau)
+        tw = tau / w
+        y0 = tw * (1.0 - aw) * math.exp(-(T - w) / tau) / (1.0 - math.exp(-T / tau))
+        yw = tw * (1.0 - aw) + y0 * aw
+        E = np.exp(self._phase[i] * (-1.0 / tau))
+        Y = E * (self._mask[i] * (y0 - tw) + self._maskc[i] * (yw / aw)) + self._mask[i] * tw
+        k = self.R * t_em / self.gx.branch_volume_m3 * self._gain[i]
+        mb = np.asarray(m_bd)
+        dp = np.dot(mb, Y) * k - k * float(mb.sum()) * tau / T
+        return np.maximum(dp + p_em, 0.3 * p_em)
+
+    def run(self, cylinder: int, p_evo: float, t_evo: float, x_o2_evo: float, p_b: list[float],
+            p_im: float, t_im: float, x_o2_im: float, t_em: float, x_o2_em: float, n_rpm: float,
+            t_wall: float) -> GasExchangeOut:
+        """Integrate the gas exchange of ``cylinder`` (1..n) from its EVO state to IVC.
+
+        Parameters
+        ----------
+        p_evo, t_evo, x_o2_evo : float
+            Cylinder state at EVO (Pa, K, O2 mass fraction).
+        p_b : list of float
+            Exhaust pressure at the valve per step (Pa), see :meth:`branch_pressure`.
+        p_im, t_im, x_o2_im : float
+            Intake manifold / runner state (Pa, K, O2 mass fraction incl. EGR).
+        t_em, x_o2_em : float
+            Temperature and O2 fraction of exhaust-branch gas flowing back (K, -).
+        n_rpm, t_wall : float
+            Engine speed (rpm) and wall temperature (K).
+        """
+        R, g, cv = self.R, self.g, self.cv
+        V1s, rvs, exs, ins, hAs = self._V1, self._rv, self._ex, self._in[cylinder - 1], self._hA
+        c1, prc, psc, psl = self._c1, self._pr_crit, self._psi_crit, self._psi_lin
+        inv_g = 1.0 / g
+        sqrt, exp, log = math.sqrt, math.exp, math.log
+        dts = 1.0 / (6.0 * n_rpm)  # s per CAD
+        wq = (self.gx.woschni_c1 * self._sp_coef * n_rpm) ** 0.8 * dts  # x hA -> W/K per CAD step... J/K
+        dth = self.dtheta.tolist()
+        m = p_evo * self.v_evo / (R * t_evo)
+        E = m * t_evo  # m T (kg K); U = cv E
+        mb, mo = m, m * x_o2_evo
+        m0, u0 = m, cv * E
+        # intake-port buffer (gas pushed back during the overlap), re-enters first
+        bm = bE = bb = bo = 0.0
+        m_in = m_ex = h_in = h_ex = work = q_wall = 0.0
+        kin = 1.0 / sqrt(R * t_im)
+        kem = 1.0 / sqrt(R * t_em)
+        for j in range(self.n_steps):
+            V1 = V1s[j]
+            rv = rvs[j]
+            work += cv * E * (1.0 - rv)
+            E *= rv
+            T = E / m
+            p = R * E / V1
+            dt = dth[j] * dts
+            # wall heat (explicit): Woschni, gas-exchange coefficient
+            q = hAs[j] * wq * exp(0.8 * log(p) - 0.55 * log(T)) * (t_wall - T)  # J into the gas
+            a_num = E + q / cv
+            a_den = 1.0
+            c = R / V1
+            # exhaust valve
+            ce = exs[j]
+            Fe = De = 0.0
+            Te = T
+            if ce > 0.0:
+                pm = p_b[j]
+                if pm >= p:  # inflow from the branch
+                    pr = p / pm
+                    if pr <= prc:
+                        psi, dpsi = psc, 0.0
+                    elif pr < _PR_LIN:
+                        s = pr**inv_g
+                        psi = sqrt(c1 * s * (s - pr))
+                        dpsi = c1 * s * (2.0 * s * inv_g / pr - (1.0 + inv_g)) / (2.0 * psi)
+                    else:
+                        psi, dpsi = psl * (1.0 - pr), -psl
+                    k = ce * kem
+                    Fe, De, Te = k * pm * psi, k * dpsi, t_em
+                else:
+                    pr = pm / p
+                    if pr <= prc:
+                        psi, dpsi = psc, 0.0
+                    elif pr < _PR_LIN:
+                        s = pr**inv_g
+                        psi = sqrt(c1 * s * (s - pr))
+                        dpsi = c1 * s * (2.0 * s * inv_g / pr - (1.0 + inv_g)) / (2.0 * psi)
+                    else:
+                        psi, dpsi = psl * (1.0 - pr), -psl
+                    k = ce / sqrt(R * T)
+                    Fe, De = -k * p * psi, -k * (psi - pr * dpsi)
+                a_num += g * dt * Te * (Fe - De * p)
+                a_den -= c * g * dt * Te * De
+            # intake valve
+            ci = ins[j]
+            Fi = Di = 0.0
+            Ti = T
+            if ci > 0.0:
+                if p_im >= p:
+                    pr = p / p_im
+                    if pr <= prc:
+                        psi, dpsi = psc, 0.0
+                    elif pr < _PR_LIN:
+                        s = pr**inv_g
+                        psi = sqrt(c1 * s * (s - pr))
+                        dpsi = c1 * s * (2.0 * s * inv_g / pr - (1.0 + inv_g)) / (2.0 * psi)
+                    else:
+                        psi, dpsi = psl * (1.0 - pr), -psl
+                    Ti = bE / bm if bm > 0.0 else t_im
+                    k = ci * (kin if bm <= 0.0 else 1.0 / sqrt(R * Ti))
+                    Fi, Di = k * p_im * psi, k * dpsi
+                else:
+                    pr = p_im / p
+                    if pr <= prc:
+                        psi, dpsi = psc, 0.0
+                    elif pr < _PR_LIN:
+                        s = pr**inv_g
+                        psi = sqrt(c1 * s * (s - pr))
+                        dpsi = c1 * s * (2.0 * s * inv_g / pr - (1.0 + inv_g)) / (2.0 * psi)
+                    else:
+                        psi, dpsi = psl * (1.0 - pr), -psl
+                    k = ci / sqrt(R * T)
+                    Fi, Di = -k * p * psi, -k * (psi - pr * dpsi)
+                a_num += g * dt * Ti * (Fi - Di * p)
+                a_den -= c * g * dt * Ti * Di
+            p_new = c * a_num / a_den
+            dme = dt * (Fe + De * (p_new - p))
+            dmi = dt * (Fi + Di * (p_new - p))
+            out_lim = -0.5 * m
+            if dme < out_lim:
+                dme = out_lim
+            if dmi < out_lim:
+                dmi = out_lim
+            # book the flows: energy with the source temperature of the actual direction
+            xb, xo = mb / m, mo / m
+            if dme >= 0.0:
+                he = g * t_em * dme
+                mb += dme
+                mo += dme * x_o2_em
+            else:
+                he = g * T * dme
+                mb += dme * xb
+                mo += dme * xo
+            if dmi >= 0.0:
+                take = dmi if dmi < bm else bm
+                if take > 0.0:
+                    f = take / bm
+                    hb, bbt, bot = bE * f, bb * f, bo * f
+                    bm -= take
+                    bE -= hb
+                    bb -= bbt
+                    bo -= bot
+                else:
+                    hb = bbt = bot = 0.0
+                fresh = dmi - take
+                hi = g * (hb + t_im * fresh)
+                mb += bbt
+                mo += bot + fresh * x_o2_im
+            else:
+                hi = g * T * dmi
+                bm -= dmi
+                bE -= T * dmi
+                bb -= dmi * xb
+                bo -= dmi * xo
+                mb += dmi * xb
+                mo += dmi * xo
+            E += q / cv + he + hi
+            m += dme + dmi
+            q_wall -= q
+            m_in += dmi
+            m_ex += dme
+            h_in += cv * hi
+            h_ex += cv * he
+        t_ivc = E / m
+        return GasExchangeOut(
+            R * E / self.v_ivc, t_ivc, m, mb / m, mo / m, q_wall, m0, u0, cv * E, m_in, m_ex, h_in, h_ex,
+            work, bm,
+        )
