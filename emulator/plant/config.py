@@ -183,7 +183,11 @@ class Walls:
 class Injection:
     """Common-rail injector: nozzle flow gives the (top-hat) injection rate, duration from the fuel mass."""
 
-    rail_pressure_bar: float
+    rail_pressure_bar: float  #: rail pressure at the reference fuel mass, bar
+    rail_ref_fuel_mg: float  #: reference fuel mass of the rail-pressure map, mg/cycle
+    rail_fuel_exp: float  #: rail pressure x (m_f / m_ref)^k (rail-pressure map rising with load), -
+    rail_min_bar: float
+    rail_max_bar: float
     n_holes: int
     hole_diameter_m: float
     nozzle_cd: float
@@ -213,6 +217,8 @@ class Combustion:
     mix_air_ratio: float  #: lambda_diff L_st: air mass entrained per fuel mass in the spray, -
     o2_ref: float  #: reference O2 mass fraction of the mixing rate (x_O2 / o2_ref)^o2_rate_exp, -
     o2_rate_exp: float
+    p_ref_pa: float  #: reference IVC pressure of the charge-density factor (p_IVC/p_ref)^p_exp
+    p_exp: float  #: boost (charge density) effect on the spray mixing rate, -
     kinetic_cad: float  #: time constant of the heat release behind the prepared fuel (premixed spike), CAD
     comb_eff: float
     lhv_J_per_kg: float
@@ -338,10 +344,11 @@ def _validate_cylinder(cfg: EngineConfig) -> None:
             raise PlantConfigError(f"gas_exchange.{name}: expected > 0")
     if not (w.resistance_K_per_W > 0.0 and w.capacity_J_per_K > 0.0 and w.coolant_K > 0.0 and w.initial_K > 0.0):
         raise PlantConfigError("walls: expected positive resistance, capacity and temperatures")
-    if not (j.rail_pressure_bar > 300.0 and j.n_holes >= 1 and j.hole_diameter_m > 0.0
+    if not (300.0 < j.rail_min_bar <= j.rail_pressure_bar <= j.rail_max_bar and j.rail_ref_fuel_mg > 0.0
+            and j.n_holes >= 1 and j.hole_diameter_m > 0.0
             and 0.0 < j.nozzle_cd <= 1.0 and j.fuel_density_kg_m3 > 0.0):
         raise PlantConfigError("injection: expected rail > 300 bar, >= 1 hole, diameter > 0, 0 < C_d <= 1")
-    for name in ("grid_cad", "burn_grid_cad", "c_mod_per_ms", "c_diss_per_ms", "kinetic_cad", "o2_ref",
+    for name in ("grid_cad", "burn_grid_cad", "c_mod_per_ms", "c_diss_per_ms", "kinetic_cad", "o2_ref", "p_ref_pa",
                  "lhv_J_per_kg"):
         if not getattr(c, name) > 0.0:
             raise PlantConfigError(f"combustion.{name}: expected > 0")

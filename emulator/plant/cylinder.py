@@ -221,7 +221,9 @@ class CylinderModel:
         p_soi = (1.0 - fs) * (c0 * self._m0_l[i0] + c1 * self._m1_l[i0] + c2 * self._m2_l[i0]) + fs * (
             c0 * self._m0_l[i0 + 1] + c1 * self._m1_l[i0 + 1] + c2 * self._m2_l[i0 + 1])
         inj = self.inj
-        v_th = math.sqrt(2.0 * max(inj.rail_pressure_bar * 1e5 - p_soi, 1e6) / inj.fuel_density_kg_m3)
+        p_rail = inj.rail_pressure_bar * (m_fuel_kg * 1e6 / inj.rail_ref_fuel_mg) ** inj.rail_fuel_exp
+        p_rail = min(max(p_rail, inj.rail_min_bar), inj.rail_max_bar) * 1e5
+        v_th = math.sqrt(2.0 * max(p_rail - p_soi, 1e6) / inj.fuel_density_kg_m3)
         mdot = inj.nozzle_cd * self._a_nozzle * inj.fuel_density_kg_m3 * v_th  # kg/s
         dur = m_fuel_kg / mdot / (ms_cad * 1e-3)  # injection duration, CAD
         v_inj = inj.nozzle_cd * v_th
@@ -238,14 +240,15 @@ class CylinderModel:
         g1 /= x
         if tau[-1] > dur:
             g1 *= np.exp(np.minimum(dur - tau, 0.0) * cd)
-        k0 = 0.5 * c.c_turb * v_inj * v_inj / (1.0 + c.mix_air_ratio)
+        # stoichiometric gas/fuel ratio of the diluted charge: L_st ~ 1/x_O2 (more gas to entrain per fuel)
+        k0 = 0.5 * c.c_turb * v_inj * v_inj / (1.0 + c.mix_air_ratio * c.o2_ref / x_o2)
         # mixing rate a = C_mod (x_O2/x_ref)^e exp(C_rate sqrt(k) / V^(1/3)), 1/CAD
         vth = np.interp(tau + soi_cad, self._vt_th, self._vt)
         arg = np.sqrt(g1)
         arg *= vth
         arg *= c.c_rate_s * math.sqrt(k0)
         a = np.exp(arg)
-        a *= c.c_mod_per_ms * ms_cad * (x_o2 / c.o2_ref) ** c.o2_rate_exp * hb
+        a *= c.c_mod_per_ms * ms_cad * (x_o2 / c.o2_ref) ** c.o2_rate_exp * (p_ivc_pa / c.p_ref_pa) ** c.p_exp * hb
         # prepared fuel M: exact for a piecewise-constant rate per step (integrating factor)
         am = a[1:] + a[:-1]
         am *= 0.5
@@ -324,7 +327,7 @@ class CylinderModel:
         imep = (float(np.dot(acc, self._w_imep1)) + p0 * self._w_imep0) / s_mr
         p_end = acc.item(acc.size - 1)
         # CA10/50/90 of the heat release (normalised by its value at EVO): cubic Hermite in the burn cell
-        qn = Q.item(nb - 1)
+        qn = x_end  # Q at EVO (not at the last burn node, whose position jumps with SOI)
         brk = Q.searchsorted(np.multiply(_LEVELS_L, qn)).tolist()
         cas = [0.0, 0.0, 0.0]
         for m_, j in enumerate(brk):

@@ -382,12 +382,13 @@ class Engine:
         return CombustionResult(cylinder, bool(fueled), fired, soi, ca50_m, out.soc_cad if fired else None,
                                 bd, out.imep_bar, out.p_max_bar, truth)
 
-    def _memory(self) -> tuple[list, ...]:
-        """Copy of the per-cylinder memory (restored by :meth:`soi_for_ca50`)."""
+    def snapshot(self) -> tuple[list, ...]:
+        """Copy of the per-cylinder memory (EVO states, residuals, walls), for :meth:`restore`."""
         return (self._evo[:], self._xr_last[:], self._t_wall[:], self._t_wall_time[:], self._q_wall_w[:],
                 self._fueled[:])
 
-    def _restore(self, mem: tuple[list, ...]) -> None:
+    def restore(self, mem: tuple[list, ...]) -> None:
+        """Restore the per-cylinder memory from :meth:`snapshot` (air path and time are not touched)."""
         self._evo, self._xr_last, self._t_wall, self._t_wall_time, self._q_wall_w, self._fueled = (
             m[:] for m in mem)
         self.air.fuel_frac = sum(self._fueled) / self.cfg.geometry.n_cyl
@@ -397,12 +398,12 @@ class Engine:
 
         Every trial starts from the same per-cylinder memory, which is restored afterwards.
         """
-        saved_noise, mem = self.noise, self._memory()
+        saved_noise, mem = self.noise, self.snapshot()
         self.noise = NoiseConfig()
         try:
             for _ in range(40):
                 mid = 0.5 * (lo + hi)
-                self._restore(mem)
+                self.restore(mem)
                 r = self.combust(cylinder, mid, True)
                 if r.truth.ca50_cad is not None and r.truth.ca50_cad < ca50_cad:
                     lo = mid
@@ -410,5 +411,5 @@ class Engine:
                     hi = mid
         finally:
             self.noise = saved_noise
-            self._restore(mem)
+            self.restore(mem)
         return 0.5 * (lo + hi)

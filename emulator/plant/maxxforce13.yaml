@@ -131,7 +131,11 @@ walls:                          # lumped wall temperature per cylinder (plant-ph
   initial_K: 450.0              # warm engine at start (test cell)
 
 injection:                      # common rail (plant-physics-v2.md: 1200-2200 bar, 8 holes 0.15-0.20 mm)
-  rail_pressure_bar: 1800.0     # estimate
+  rail_pressure_bar: 1800.0     # estimate, at the reference fuel mass
+  rail_ref_fuel_mg: 180.0       # rail-pressure map: p_rail = 1800 bar x (m_f / 180 mg)^1.2 (estimate: maps rise with load)
+  rail_fuel_exp: 1.2
+  rail_min_bar: 900.0
+  rail_max_bar: 2500.0
   n_holes: 8                    # estimate
   hole_diameter_m: 0.00019      # estimate
   nozzle_cd: 0.72               # estimate (nozzle discharge coefficient)
@@ -140,7 +144,7 @@ injection:                      # common rail (plant-physics-v2.md: 1200-2200 ba
 combustion:
   grid_cad: 1.0
   gamma_motored: 1.36           # piecewise-constant gamma: unburned charge ...
-  gamma_burned: 1.30            # ... and burning/burned gas after gamma_switch_cad
+  gamma_burned: 1.28            # ... and burning/burned gas after gamma_switch_cad (Heywood ch. 4: 1.25-1.3)
   gamma_switch_cad: -5.0
   woschni_c1: 2.28              # Woschni (1967), compression/combustion
   woschni_c2: 3.24e-3           # Woschni (1967), combustion term
@@ -148,16 +152,18 @@ combustion:
   tau_Ea_K: 2100.0
   tau_p_exp: 1.02
   tau_phi_exp: 0.2
-  tau_o2_exp: 0.8               # estimate: dilution (lower O2) lengthens the delay
+  tau_o2_exp: 1.0               # estimate: dilution (lower O2) lengthens the delay, tau ~ X_O2^-1
   burn_grid_cad: 1.0            # burn grid starts at the actual SOI (heat release smooth in SOI)
-  c_mod_per_ms: 0.40            # Chmela & Orthaber (1999) C_mod, tuned: CA50 = 8 CAD with SOI -10..-2 at the paper points
+  c_mod_per_ms: 0.70            # Chmela & Orthaber (1999) C_mod, tuned: CA50 = 8 CAD with SOI -10.5..-3.4 at the paper points
   c_rate_s: 0.0034              # Chmela & Orthaber (1999) C_rate: exp(C_rate sqrt(k)/V^(1/3)) ~ 7 at TDC during injection
   c_turb: 0.2                   # estimate (Chmela & Orthaber: C_turb)
   c_diss_per_ms: 0.5            # estimate (Chmela & Orthaber: C_diss), turbulence decay after the injection
   mix_air_ratio: 20.0           # estimate lambda_diff L_st = 1.4 x 14.5 (Chmela & Orthaber)
-  o2_ref: 0.232                 # fresh-air O2 mass fraction: rate x (x_O2/0.232)^1
-  o2_rate_exp: 1.0
-  kinetic_cad: 1.5              # estimate: heat release lags the prepared fuel (premixed spike 4-6 CAD)
+  o2_ref: 0.232                 # fresh-air O2 mass fraction: rate x (x_O2/0.232)^k
+  o2_rate_exp: 1.0              # rate x x_O2/x_O2,ref (plus L_st ~ 1/x_O2 in k: more gas to entrain per fuel)
+  p_ref_pa: 2.1e+5              # reference IVC pressure (2 bar boost)
+  p_exp: 1.3                    # estimate, tuned: rate x (p_IVC/p_ref)^1.3: spray entrainment grows with charge density (~ sqrt(rho_a), Naber & Siebers 1996) plus denser-charge mixing; on pressure, so the charge temperature acts only through the delay
+  kinetic_cad: 2.0              # estimate: heat release lags the prepared fuel (premixed spike ~5 CAD)
   comb_eff: 0.98
   lhv_J_per_kg: 4.29e+7
 

@@ -1,5 +1,5 @@
 import numpy as np
-from conftest import settled_engine
+from cyl_util import settled_fired as settled_engine
 
 
 def test_ca50_rises_monotonically_with_later_soi_over_minus10_to_0_cad():
@@ -11,16 +11,27 @@ def test_ca50_rises_monotonically_with_later_soi_over_minus10_to_0_cad():
 def test_ca50_has_no_grid_jitter_below_0p01_cad():
     eng = settled_engine(1200, 2.0, 0.7, 0.25)
     soi = np.linspace(-6.0, -5.0, 101)
-    ca50 = np.array([eng.combust(1, s).ca50_cad for s in soi])
+    ca50 = _ca50_at_fixed_memory(eng, soi)
     second = np.diff(ca50, 2)
     assert np.max(np.abs(second)) < 0.01
+
+
+def _ca50_at_fixed_memory(eng, soi):
+    """CA50 of cylinder 1 for each SOI, every event from the same per-cylinder memory (residual, walls)."""
+    mem = eng.snapshot()
+    out = []
+    for s in soi:
+        eng.restore(mem)
+        out.append(eng.combust(1, float(s)).ca50_cad)
+    eng.restore(mem)
+    return np.array(out)
 
 
 def test_ca50_is_monotonic_and_smooth_at_0p01_cad_soi_steps_over_minus10_to_0():
     """Controllers differentiate CA50(SOI): 0.01 CAD SOI steps must give a monotonic, smooth response."""
     eng = settled_engine(1200, 2.0, 0.7, 0.25)
     soi = np.round(np.arange(-10.0, 0.005, 0.01), 10)
-    ca50 = np.array([eng.combust(1, float(s)).ca50_cad for s in soi])
+    ca50 = _ca50_at_fixed_memory(eng, soi)
     d1 = np.diff(ca50)
     assert np.all(d1 > 0.0)
     assert np.max(np.abs(np.diff(ca50, 2))) < 1e-3  # CAD; the grid-cell kinks of the knock integral ~1e-4
@@ -37,6 +48,31 @@ def test_more_egr_lengthens_delay_and_burn_duration_cad():
     hi = settled_engine(1200, 2.0, 0.7, 0.5).combust(1, -5.0)
     assert hi.soc_cad - hi.soi_cad > lo.soc_cad - lo.soi_cad
     assert hi.burn_duration_cad > lo.burn_duration_cad
+    assert hi.ca50_cad > lo.ca50_cad
+
+
+def test_ca50_later_with_lower_boost_at_fixed_soi_cad():
+    lo = settled_engine(1200, 1.5, 0.5, 0.25).combust(1, -5.0)
+    hi = settled_engine(1200, 2.5, 0.5, 0.25).combust(1, -5.0)
+    assert lo.ca50_cad > hi.ca50_cad
+
+
+def test_ca50_later_with_more_egr_at_every_step_of_an_egr_sweep_cad():
+    ca50 = [settled_engine(1200, 2.0, 0.7, egr, t_s=6.0).combust(1, -5.0).ca50_cad for egr in (0.0, 0.15, 0.3, 0.45)]
+    assert np.all(np.diff(ca50) > 0.0)
+
+
+def test_colder_charge_at_fixed_soi_gives_longer_delay_and_later_ca50_without_kink_cad():
+    """Engine level: charge temperature target swept down at SOI -5 (each point settled)."""
+    res = []
+    for t in (330.0, 315.0, 300.0, 285.0):
+        eng = settled_engine(1200, 2.0, 0.7, 0.25, t_s=6.0, charge_temp_K=t)
+        res.append(eng.combust(1, -5.0))
+    delay = np.array([r.soc_cad - r.soi_cad for r in res])
+    ca50 = np.array([r.ca50_cad for r in res])
+    assert np.all(np.diff(delay) > 0.0) and np.all(np.diff(ca50) > 0.0)
+    d1 = np.diff(ca50)
+    assert d1.max() < 2.0 * d1.min()  # no kink: even steps of the target give similar CA50 steps
 
 
 def test_truth_states_reproduce_ca50_through_the_paper_output_equation():

@@ -3,7 +3,7 @@ import pathlib
 
 import numpy as np
 import pytest
-from conftest import settled_engine
+from cyl_util import settled_fired as settled_engine
 
 import emulator.plant as plant
 from emulator.plant import Engine, NoiseConfig, PlantInputError, Targets, load_engine_config
@@ -12,12 +12,29 @@ from emulator.plant.config import PlantConfigError
 
 def test_cylinder_spread_is_present_and_sized_as_configured(cfg):
     eng = settled_engine(1200, 2.0, 0.7, 0.25)
-    egr = np.array([eng.combust(c, -5.0).truth.egr for c in range(1, 7)])
+    res = [eng.combust(c, -5.0) for c in range(1, 7)]
+    egr = np.array([r.truth.egr for r in res])
     rel = egr / eng.sensors().egr_frac - 1.0
     np.testing.assert_allclose(rel, cfg.cylinders.egr_rel_offset, atol=1e-9)
     assert 0.05 <= np.max(np.abs(rel)) <= 0.15
-    t = np.array([eng.combust(c, -5.0).truth.t_ivc_K for c in range(1, 7)])
-    assert 5.0 <= (t.max() - t.min()) / 2.0 <= 12.0
+
+
+def test_residual_and_t_ivc_differ_between_cylinders():
+    """Spread from the branch pulses, ports and injectors (no fixed T_IVC / P_IVC offsets any more)."""
+    eng = settled_engine(1200, 2.0, 0.7, 0.25)
+    res = [eng.combust(c, -5.0) for c in eng.cfg.geometry.firing_order]
+    xr = np.array([r.truth.x_r for r in res])
+    t = np.array([r.truth.t_ivc_K for r in res])
+    assert xr.max() - xr.min() > 0.001
+    assert t.max() - t.min() > 0.3
+    assert len(set(np.round(xr, 6))) == 6
+
+
+def test_commanded_soi_is_not_what_the_cylinder_gets(cfg):
+    """The injector offsets shift the actual SOI: same command, different SOC - SOI per cylinder."""
+    eng = settled_engine(1200, 2.0, 0.7, 0.25)
+    d = [eng.combust(c, -5.0).soc_cad + 5.0 for c in range(1, 7)]
+    assert max(d) - min(d) > 0.2
 
 
 def _ca50s(seed, noise):
@@ -26,8 +43,11 @@ def _ca50s(seed, noise):
 
 
 def test_noise_is_off_by_default():
+    """Without noise the plant is deterministic; repeated events only converge through the residual memory."""
     v = _ca50s(0, None)
-    assert max(v) - min(v) == 0.0
+    assert v == _ca50s(0, None)
+    assert max(v) - min(v) < 0.05  # CAD: the residual memory of the first events only
+    assert abs(v[-1] - v[-2]) < 1e-6
 
 
 def test_same_seed_identical_different_seed_differs_with_noise():
@@ -61,7 +81,7 @@ def test_unknown_yaml_key_is_rejected(tmp_path):
 
 
 def test_no_forbidden_imports_in_plant_package():
-    forbidden = {"can", "cantools", "time", "logging", "socket", "threading"}
+    forbidden = {"can", "cantools", "time", "logging", "socket", "threading", "dbc", "asyncio", "subprocess"}
     for f in pathlib.Path(plant.__file__).parent.rglob("*.py"):
         for node in ast.walk(ast.parse(f.read_text())):
             names = []
