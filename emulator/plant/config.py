@@ -161,7 +161,8 @@ class GasExchange:
     gamma: float  #: ratio of specific heats of the cylinder gas during gas exchange, -
     r_gas: float  #: gas constant of the cylinder gas, J/(kg K)
     coarse_cad: float  #: step away from the valve events, CAD
-    fine_cad: float  #: step around EVO (blowdown), the overlap and IVC, CAD
+    overlap_cad: float  #: step over IVO-10 .. EVC+10 (valve overlap), CAD
+    event_cad: float  #: step over EVO .. EVO+40 (blowdown) and IVC-20 .. IVC, CAD
     woschni_c1: float  #: Woschni gas-velocity coefficient during gas exchange, -
     exhaust_branch: tuple[int, ...]  #: exhaust manifold branch (1, 2) of cylinder 1..n (twin-entry turbine)
     branch_volume_m3: float  #: volume of one exhaust branch, m^3
@@ -335,8 +336,8 @@ def _validate_cylinder(cfg: EngineConfig) -> None:
         raise PlantConfigError("valves.cd_intake/cd_exhaust: expected 0..1")
     if not 1.0 < x.gamma < 1.67 or not x.r_gas > 0.0:
         raise PlantConfigError("gas_exchange.gamma/r_gas: expected 1..1.67 and > 0")
-    if not 0.0 < x.fine_cad <= x.coarse_cad <= 20.0:
-        raise PlantConfigError("gas_exchange: expected 0 < fine_cad <= coarse_cad <= 20 CAD")
+    if not (0.0 < x.overlap_cad <= x.coarse_cad <= 20.0 and 0.0 < x.event_cad <= x.coarse_cad):
+        raise PlantConfigError("gas_exchange: expected 0 < overlap_cad, event_cad <= coarse_cad <= 20 CAD")
     if len(x.exhaust_branch) != g.n_cyl or not set(x.exhaust_branch) <= {1, 2}:
         raise PlantConfigError(f"gas_exchange.exhaust_branch: expected {g.n_cyl} values of 1 or 2")
     for name in ("branch_volume_m3", "blowdown_width_cad", "stale_cycles"):

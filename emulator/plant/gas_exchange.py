@@ -24,8 +24,10 @@ The cylinder is an open single zone (ideal gas, one gamma) between its exhaust b
   cycle mean of the pulse is zero, so the mean stays the air path's p_em. m_bd = m_EVO (1 - (p_em/p_EVO)^(1/g))
   from each cylinder's last EVO state.
 
-Grid: ``fine_cad`` (2 CAD) over EVO..EVO+40 (blowdown), IVO-10..EVC+10 (overlap) and IVC-20..IVC,
-``coarse_cad`` (12 CAD) elsewhere: 76 steps EVO -> IVC for the Maxxforce 13 events.
+Grid: ``event_cad`` (4 CAD) over EVO..EVO+40 (blowdown) and IVC-20..IVC, ``overlap_cad`` (3 CAD) over
+IVO-10..EVC+10, ``coarse_cad`` (12 CAD) elsewhere: 61 steps EVO -> IVC for the Maxxforce 13 events. Against a
+0.25 CAD solution this grid puts x_r about +0.005-0.007 high (first-order implicit steps), P_IVC -0.3 %,
+T_IVC within 1 K (tests/plant/test_gas_exchange.py bounds the difference).
 """
 
 from __future__ import annotations
@@ -87,21 +89,28 @@ class GasExchangeModel:
         Engine-file sections (angles in CAD aTDC firing; the gas exchange runs from EVO to IVC + 720).
     """
 
+    window_steps: tuple[float, float, float] | None = None  #: override of the window steps (EVO, overlap, IVC)
+
     def __init__(self, geo: Geometry, valves: Valves, gx: GasExchange, cyl: Cylinders) -> None:
         self.geo, self.gx = geo, gx
+        self.theta_impl = 1.0  # implicitness of the linearised valve flows (1: backward Euler)
         g = gx.gamma
         self.g, self.R, self.cv = g, gx.r_gas, gx.r_gas / (g - 1.0)
         start, end = geo.evo_cad, geo.ivc_cad + 720.0
         ivo, evc = geo.ivo_cad + 720.0, geo.evc_cad
-        fine = [(start + _WINDOWS[0][0], start + _WINDOWS[0][1]), (ivo + _WINDOWS[1][0], evc + _WINDOWS[1][1]),
-                (end + _WINDOWS[2][0], end + _WINDOWS[2][1])]
+        fs = self.window_steps or (gx.event_cad, gx.overlap_cad, gx.event_cad)
+        fine = [(start + _WINDOWS[0][0], start + _WINDOWS[0][1], fs[0]),
+                (ivo + _WINDOWS[1][0], evc + _WINDOWS[1][1], fs[1]),
+                (end + _WINDOWS[2][0], end + _WINDOWS[2][1], fs[2])]
         nodes = [start]
         while nodes[-1] < end - 1e-9:
             t = nodes[-1]
-            in_fine = any(a - 1e-9 <= t < b - 1e-9 for a, b in fine)
-            step = gx.fine_cad if in_fine else gx.coarse_cad
+            step = gx.coarse_cad
+            for a, b, st in fine:
+                if a - 1e-9 <= t < b - 1e-9:
+                    step = min(step, st)
             nxt = min(t + step, end)
-            for a, _b in fine:  # do not jump over the start of a fine window
+            for a, _b, _s in fine:  # do not jump over the start of a fine window
                 if t < a - 1e-9 < nxt:
                     nxt = a
             nodes.append(nxt)
@@ -128,6 +137,9 @@ class GasExchangeModel:
         area = 2.0 * ap + math.pi * geo.bore_m * (vm / ap)
         self._hA = (3.26 * geo.bore_m**-0.2 * 1e-3**0.8 * area * self.dtheta).tolist()  # x w^0.8 / (6 N)
         self._sp_coef = 2.0 * geo.stroke_m / 60.0
+        # per cylinder, per step: (V_j+1, R/V_j+1, isentropic factor, C_D A exhaust, C_D A intake, Woschni hA, dtheta)
+        self._steps = [list(zip(self._V1, (gx.r_gas / V[1:]).tolist(), self._rv, self._ex, ins, self._hA,
+                                self.dtheta.tolist(), strict=True)) for ins in self._in]
         # exhaust pulses: phases (CAD after each branch-mate's EVO) of the step mid-points, per cylinder
         n = geo.n_cyl
         pos = {c: k for k, c in enumerate(geo.firing_order)}
@@ -195,13 +207,15 @@ class GasExchangeModel:
             Engine speed (rpm) and wall temperature (K).
         """
         R, g, cv = self.R, self.g, self.cv
-        V1s, rvs, exs, ins, hAs = self._V1, self._rv, self._ex, self._in[cylinder - 1], self._hA
         c1, prc, psc, psl = self._c1, self._pr_crit, self._psi_crit, self._psi_lin
         inv_g = 1.0 / g
+        inv_cv = 1.0 / cv
+        gp1 = 1.0 + inv_g
+        two_ig = 2.0 * inv_g
+        th_ = self.theta_impl
         sqrt, exp, log = math.sqrt, math.exp, math.log
         dts = 1.0 / (6.0 * n_rpm)  # s per CAD
-        wq = (self.gx.woschni_c1 * self._sp_coef * n_rpm) ** 0.8 * dts  # x hA -> W/K per CAD step... J/K
-        dth = self.dtheta.tolist()
+        wq = (self.gx.woschni_c1 * self._sp_coef * n_rpm) ** 0.8 * dts  # hA x wq x p^0.8 T^-0.55 = J/K per step
         m = p_evo * self.v_evo / (R * t_evo)
         E = m * t_evo  # m T (kg K); U = cv E
         mb, mo = m, m * x_o2_evo
@@ -211,25 +225,20 @@ class GasExchangeModel:
         m_in = m_ex = h_in = h_ex = work = q_wall = 0.0
         kin = 1.0 / sqrt(R * t_im)
         kem = 1.0 / sqrt(R * t_em)
-        for j in range(self.n_steps):
-            V1 = V1s[j]
-            rv = rvs[j]
+        for (V1, c, rv, ce, ci, hA, dd), pm in zip(self._steps[cylinder - 1], p_b, strict=True):
             work += cv * E * (1.0 - rv)
             E *= rv
             T = E / m
-            p = R * E / V1
-            dt = dth[j] * dts
+            p = c * E
+            dt = dd * dts
             # wall heat (explicit): Woschni, gas-exchange coefficient
-            q = hAs[j] * wq * exp(0.8 * log(p) - 0.55 * log(T)) * (t_wall - T)  # J into the gas
-            a_num = E + q / cv
+            q = hA * wq * exp(0.8 * log(p) - 0.55 * log(T)) * (t_wall - T)  # J into the gas
+            a_num = E + q * inv_cv
             a_den = 1.0
-            c = R / V1
             # exhaust valve
-            ce = exs[j]
             Fe = De = 0.0
             Te = T
             if ce > 0.0:
-                pm = p_b[j]
                 if pm >= p:  # inflow from the branch
                     pr = p / pm
                     if pr <= prc:
@@ -237,7 +246,7 @@ class GasExchangeModel:
                     elif pr < _PR_LIN:
                         s = pr**inv_g
                         psi = sqrt(c1 * s * (s - pr))
-                        dpsi = c1 * s * (2.0 * s * inv_g / pr - (1.0 + inv_g)) / (2.0 * psi)
+                        dpsi = c1 * s * (two_ig * s / pr - gp1) / (2.0 * psi)
                     else:
                         psi, dpsi = psl * (1.0 - pr), -psl
                     k = ce * kem
@@ -249,15 +258,15 @@ class GasExchangeModel:
                     elif pr < _PR_LIN:
                         s = pr**inv_g
                         psi = sqrt(c1 * s * (s - pr))
-                        dpsi = c1 * s * (2.0 * s * inv_g / pr - (1.0 + inv_g)) / (2.0 * psi)
+                        dpsi = c1 * s * (two_ig * s / pr - gp1) / (2.0 * psi)
                     else:
                         psi, dpsi = psl * (1.0 - pr), -psl
                     k = ce / sqrt(R * T)
                     Fe, De = -k * p * psi, -k * (psi - pr * dpsi)
+                De *= th_
                 a_num += g * dt * Te * (Fe - De * p)
                 a_den -= c * g * dt * Te * De
             # intake valve
-            ci = ins[j]
             Fi = Di = 0.0
             Ti = T
             if ci > 0.0:
@@ -268,7 +277,7 @@ class GasExchangeModel:
                     elif pr < _PR_LIN:
                         s = pr**inv_g
                         psi = sqrt(c1 * s * (s - pr))
-                        dpsi = c1 * s * (2.0 * s * inv_g / pr - (1.0 + inv_g)) / (2.0 * psi)
+                        dpsi = c1 * s * (two_ig * s / pr - gp1) / (2.0 * psi)
                     else:
                         psi, dpsi = psl * (1.0 - pr), -psl
                     Ti = bE / bm if bm > 0.0 else t_im
@@ -281,11 +290,12 @@ class GasExchangeModel:
                     elif pr < _PR_LIN:
                         s = pr**inv_g
                         psi = sqrt(c1 * s * (s - pr))
-                        dpsi = c1 * s * (2.0 * s * inv_g / pr - (1.0 + inv_g)) / (2.0 * psi)
+                        dpsi = c1 * s * (two_ig * s / pr - gp1) / (2.0 * psi)
                     else:
                         psi, dpsi = psl * (1.0 - pr), -psl
                     k = ci / sqrt(R * T)
                     Fi, Di = -k * p * psi, -k * (psi - pr * dpsi)
+                Di *= th_
                 a_num += g * dt * Ti * (Fi - Di * p)
                 a_den -= c * g * dt * Ti * Di
             p_new = c * a_num / a_den
@@ -329,7 +339,7 @@ class GasExchangeModel:
                 bo -= dmi * xo
                 mb += dmi * xb
                 mo += dmi * xo
-            E += q / cv + he + hi
+            E += q * inv_cv + he + hi
             m += dme + dmi
             q_wall -= q
             m_in += dmi

@@ -117,7 +117,8 @@ gas_exchange:                   # crank-angle resolved EVO -> IVC, isentropic or
   gamma: 1.35                   # estimate: one gamma for burned/fresh gas at 350-900 K (Heywood ch. 4)
   r_gas: 287.0                  # J/(kg K), as the combustion model
   coarse_cad: 12.0              # implicit step away from the valve events (quasi-steady strokes)
-  fine_cad: 2.0                 # step around EVO (blowdown), IVO..EVC (overlap) and IVC
+  overlap_cad: 3.0              # step over IVO-10..EVC+10 (overlap: sets the residual)
+  event_cad: 4.0                # step over EVO..EVO+40 (blowdown) and IVC-20..IVC; 61 steps in all
   woschni_c1: 6.18              # Woschni (1967) gas-exchange coefficient
   exhaust_branch: [1, 1, 1, 2, 2, 2]   # split 3 + 3 manifold on a twin-entry turbine (estimate, common on HD 6-cyl)
   branch_volume_m3: 0.010       # estimate: half of the W-E V_em 0.020 m3
