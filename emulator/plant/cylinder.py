@@ -36,7 +36,7 @@ from .config import Combustion, Geometry, Injection
 R_GAS = 287.0  # J/(kg K), charge gas constant
 _KNOCK_WINDOW_CAD = 24.0  # first knock-integral window after SOI, CAD (extended to EVO if needed)
 _LEVELS_L = (0.1, 0.5, 0.9)  # burned-fraction crossings reported (CA10, CA50, CA90)
-_NEWTON = 3  # Newton steps on the cubic Hermite interpolant of the heat release, per crossing
+_NEWTON = 3  # (at most) Newton steps on the cubic Hermite interpolant of the heat release, per crossing
 
 
 class CycleOut(NamedTuple):
@@ -136,6 +136,8 @@ class CylinderModel:
         self._hb = comb.burn_grid_cad
         self._tau_b = np.arange(int((geo.evo_cad - geo.ivc_cad) / self._hb) + 3) * self._hb
         self._a_nozzle = inj.n_holes * math.pi / 4.0 * inj.hole_diameter_m**2
+        self._er = np.exp(np.arange(self._tau_b.size) * (self._hb / comb.kinetic_cad))  # exp(r j), r per step
+        self._exp_cache: dict[float, np.ndarray] = {}
         self._evo = float(geo.evo_cad)
         self._V_end = float(V[-1])
         # (7, 2n): [[M_f, 0], [0, M_m], [0, 1]] so that one product gives P3 and 1 - g P_mot, see cycle()
@@ -231,53 +233,59 @@ class CylinderModel:
         hb = self._hb
         nb = min(int((self._evo - soi_cad) / hb) + 2, self._tau_b.size)
         tau = self._tau_b[:nb]
-        Fi = np.minimum(tau * (1.0 / dur), 1.0)  # injected fraction of the fuel
-        # injection turbulence (Chmela-Orthaber): dE/dt = 0.5 C_turb mdot v^2 - C_diss E, k = E/(m_inj (1 + lL))
+        tb = tau + soi_cad  # crank angle of the burn nodes
+        # injection turbulence (Chmela-Orthaber): dE/dt = 0.5 C_turb mdot v^2 - C_diss E, k = E/(m_inj (1 + lL)):
+        # k/k0 = g = (exp(-c max(tau - D, 0)) - exp(-c tau)) / (c min(tau, D)), g(0) = 1 (closed form)
         cd = c.c_diss_per_ms * ms_cad  # 1/CAD
-        x = np.minimum(tau, dur) * cd
-        x += 1e-12
-        g1 = -np.expm1(-x)
-        g1 /= x
-        if tau[-1] > dur:
-            g1 *= np.exp(np.minimum(dur - tau, 0.0) * cd)
+        e1 = self._exp_table(cd)[:nb]  # exp(-cd tau), cached per cd (exact)
+        tm = np.minimum(tau, dur)
+        fh = tm * (0.5 / dur)  # half the injected fraction of the fuel (the 0.5 of the step averages)
+        g1 = e1 * math.exp(cd * dur)
+        np.minimum(g1, 1.0, out=g1)
+        g1 -= e1
+        tm *= cd
+        tm[0] = 1.0
+        g1[0] = 1.0
+        g1 /= tm
         # stoichiometric gas/fuel ratio of the diluted charge: L_st ~ 1/x_O2 (more gas to entrain per fuel)
         k0 = 0.5 * c.c_turb * v_inj * v_inj / (1.0 + c.mix_air_ratio * c.o2_ref / x_o2)
-        # mixing rate a = C_mod (x_O2/x_ref)^e exp(C_rate sqrt(k) / V^(1/3)), 1/CAD
-        vth = np.interp(tau + soi_cad, self._vt_th, self._vt)
-        arg = np.sqrt(g1)
-        arg *= vth
-        arg *= c.c_rate_s * math.sqrt(k0)
-        a = np.exp(arg)
-        a *= c.c_mod_per_ms * ms_cad * (x_o2 / c.o2_ref) ** c.o2_rate_exp * (p_ivc_pa / c.p_ref_pa) ** c.p_exp * hb
+        # mixing rate a = C_mod (x_O2/x_ref)^e (p_IVC/p_ref)^e2 exp(C_rate sqrt(k) / V^(1/3)), per burn step
+        np.sqrt(g1, out=g1)
+        g1 *= np.interp(tb, self._vt_th, self._vt)
+        g1 *= c.c_rate_s * math.sqrt(k0)
+        a = np.exp(g1)
+        a *= (0.5 * hb * c.c_mod_per_ms * ms_cad * (x_o2 / c.o2_ref) ** c.o2_rate_exp
+              * (p_ivc_pa / c.p_ref_pa) ** c.p_exp)  # half rate: a[1:] + a[:-1] is the step mean
         # prepared fuel M: exact for a piecewise-constant rate per step (integrating factor)
-        am = a[1:] + a[:-1]
-        am *= 0.5
-        A = np.concatenate(((0.0,), np.add.accumulate(am)))
+        A = np.empty(nb)
+        A[0] = 0.0
+        np.add.accumulate(a[1:] + a[:-1], out=A[1:])
         eA = np.exp(A)
-        fm = Fi[1:] + Fi[:-1]
-        fm *= 0.5
-        inc = np.diff(eA)
-        inc *= fm
-        M = np.concatenate(((0.0,), np.add.accumulate(inc)))
+        inc = eA[1:] - eA[:-1]
+        inc *= fh[1:] + fh[:-1]
+        M = np.empty(nb)
+        M[0] = 0.0
+        np.add.accumulate(inc, out=M[1:])
         M /= eA
-        # heat release Q (fraction of the fuel) from SOC: dQ/dtau = r (M - Q), M piecewise linear
+        # heat release Q (fraction of the fuel) from SOC: dQ/dtau = r (M - Q), M piecewise linear: exact
         r = hb / c.kinetic_cad  # per burn step
         ts = (soc - soi_cad) / hb  # SOC in burn steps after SOI
         ks = int(ts)
         fr = ts - ks
-        sig = np.diff(M)  # M slope per step
-        m_soc = M.item(ks) + sig.item(ks) * fr
-        ej = np.exp((np.arange(ks + 1, nb) - ts) * r)  # exp(r (tau_j - tau_soc)), j = ks+1 ..
-        sr = sig[ks:] / r
-        Mm = M[ks + 1 :] - sr  # M_{j+1} - sig_j/r for j = ks ..
-        I = np.empty(nb - ks - 1)
-        I[0] = ej.item(0) * Mm.item(0) - (m_soc - sr.item(0))
-        I[1:] = ej[1:] * Mm[1:] - ej[:-1] * (M[ks + 1 : -1] - sr[1:])
+        sig = M[ks + 1 :] - M[ks:-1]  # M slope per step, steps ks ..
+        m_soc = M.item(ks) + sig.item(0) * fr
+        ej = self._er[ks + 1 : nb] * math.exp(-r * ts)  # exp(r (tau_j - tau_soc)), j = ks+1 ..
+        sig *= 1.0 / r
+        Mm = M[ks + 1 :] - sig  # M_{j+1} - sig_j/r for j = ks ..
+        I_ = ej * Mm
+        I_[1:] -= ej[:-1] * (M[ks + 1 : -1] - sig[1:])
+        I_[0] -= m_soc - sig.item(0)
         Q = np.zeros(nb)
-        Qt = np.add.accumulate(I)
+        Qt = Q[ks + 1 :]
+        np.add.accumulate(I_, out=Qt)
         Qt /= ej
-        Q[ks + 1 :] = Qt
-        dQ = (M - Q) * r  # dQ per burn step at the nodes (0 before SOC)
+        dQ = M - Q
+        dQ *= r  # dQ per burn step at the nodes (0 before SOC)
         dQ[: ks + 1] = 0.0
         premix = m_soc
         # heat release onto the pressure grid (points k-1 .. n-1, k = first point after SOC)
@@ -285,10 +293,10 @@ class CylinderModel:
         q_s = c.comb_eff * m_fuel_kg * c.lhv_J_per_kg * s_mr
         tb = tau + soi_cad
         xq = np.interp(self.th[mp - 1 :], tb, Q)
-        x_end = float(xq[-1])
+        x_end = xq.item(xq.size - 1)
         k = mp
         # everything below in scaled pressure P = p s_mr (= T/V), so T = P V needs no extra pass
-        bdq = np.diff(xq)
+        bdq = xq[1:] - xq[:-1]
         bdq *= q_s
         bdq *= self._Bf1[k - 1 :]  # B dQ of steps k-1 .. n-2
         cp = np.add.accumulate(bdq)
@@ -326,7 +334,8 @@ class CylinderModel:
             raise ArithmeticError("cylinder pressure became non-finite")
         imep = (float(np.dot(acc, self._w_imep1)) + p0 * self._w_imep0) / s_mr
         p_end = acc.item(acc.size - 1)
-        # CA10/50/90 of the heat release (normalised by its value at EVO): cubic Hermite in the burn cell
+        # CA10/50/90 of the heat release (normalised by its value at EVO): cubic Hermite in the burn cell,
+        # h(t) = y0 + d0 t + c2 t^2 + c3 t^3 on [0, 1] with the exact slopes d0, d1 (per burn step)
         qn = x_end  # Q at EVO (not at the last burn node, whose position jumps with SOI)
         brk = Q.searchsorted(np.multiply(_LEVELS_L, qn)).tolist()
         cas = [0.0, 0.0, 0.0]
@@ -336,20 +345,28 @@ class CylinderModel:
             y0, y1 = Q.item(j - 1), Q.item(j)
             d0, d1 = dQ.item(j - 1), dQ.item(j)
             lo = fr if j - 1 == ks else 0.0  # Q is 0 up to SOC inside the first cell
-            t = (lev - y0) / (y1 - y0) if y1 > y0 else 1.0
-            t = min(max(t, lo), 1.0)
             dy = y1 - y0
-            for _ in range(_NEWTON):  # Hermite basis on [0, 1] with slopes d0, d1 (per burn step)
-                t2 = t * t
-                t3 = t2 * t
-                hv = (2 * t3 - 3 * t2 + 1) * y0 + (t3 - 2 * t2 + t) * d0 + (-2 * t3 + 3 * t2) * y1 + (t3 - t2) * d1
-                hd = (6 * t2 - 6 * t) * y0 + (3 * t2 - 4 * t + 1) * d0 + (-6 * t2 + 6 * t) * y1 + (3 * t2 - 2 * t) * d1
-                if hd <= 1e-12 * (abs(dy) + 1e-30):
+            c2 = 3.0 * dy - 2.0 * d0 - d1
+            c3 = d0 + d1 - 2.0 * dy
+            t = (lev - y0) / dy if dy > 0.0 else 1.0
+            t = min(max(t, lo), 1.0)
+            for _ in range(_NEWTON):
+                hd = d0 + t * (2.0 * c2 + 3.0 * c3 * t)
+                if hd <= 1e-12 * (dy + 1e-30):
                     break
-                t = min(max(t - (hv - lev) / hd, lo), 1.0)
+                t = min(max(t - (y0 + t * (d0 + t * (c2 + c3 * t)) - lev) / hd, lo), 1.0)
             cas[m_] = soi_cad + (j - 1 + t) * hb
         return CycleOut(soc, cas[0], cas[1], cas[2], imep, p_max * 1e-5, p_end / s_mr,
                         p_end * self._V_end, q_wall, c.comb_eff * x_end, premix)
+
+    def _exp_table(self, cd: float) -> np.ndarray:
+        """exp(-cd tau) on the burn grid, cached per decay rate (exact: same cd, same table)."""
+        e = self._exp_cache.get(cd)
+        if e is None:
+            if len(self._exp_cache) > 64:
+                self._exp_cache.clear()
+            e = self._exp_cache[cd] = np.exp(-cd * self._tau_b)
+        return e
 
     def _knock(
         self, i0: int, soi_cad: float, c0: float, c1: float, c2: float, h: float, ea_mr: float

@@ -137,8 +137,8 @@ class GasExchangeModel:
         area = 2.0 * ap + math.pi * geo.bore_m * (vm / ap)
         self._hA = (3.26 * geo.bore_m**-0.2 * 1e-3**0.8 * area * self.dtheta).tolist()  # x w^0.8 / (6 N)
         self._sp_coef = 2.0 * geo.stroke_m / 60.0
-        # per cylinder, per step: (V_j+1, R/V_j+1, isentropic factor, C_D A exhaust, C_D A intake, Woschni hA, dtheta)
-        self._steps = [list(zip(self._V1, (gx.r_gas / V[1:]).tolist(), self._rv, self._ex, ins, self._hA,
+        # per cylinder and step: (R/V_j+1, isentropic factor, C_D A exhaust, C_D A intake, Woschni hA, dtheta)
+        self._steps = [list(zip((gx.r_gas / V[1:]).tolist(), self._rv, self._ex, ins, self._hA,
                                 self.dtheta.tolist(), strict=True)) for ins in self._in]
         # exhaust pulses: phases (CAD after each branch-mate's EVO) of the step mid-points, per cylinder
         n = geo.n_cyl
@@ -225,14 +225,14 @@ class GasExchangeModel:
         m_in = m_ex = h_in = h_ex = work = q_wall = 0.0
         kin = 1.0 / sqrt(R * t_im)
         kem = 1.0 / sqrt(R * t_em)
-        for (V1, c, rv, ce, ci, hA, dd), pm in zip(self._steps[cylinder - 1], p_b, strict=True):
+        for (c, rv, ce, ci, hA, dd), pm in zip(self._steps[cylinder - 1], p_b, strict=True):
             work += cv * E * (1.0 - rv)
             E *= rv
             T = E / m
             p = c * E
             dt = dd * dts
-            # wall heat (explicit): Woschni, gas-exchange coefficient
-            q = hA * wq * exp(0.8 * log(p) - 0.55 * log(T)) * (t_wall - T)  # J into the gas
+            # wall heat (explicit): Woschni, gas-exchange coefficient; p^0.8 T^-0.55 = (p/T)^0.8 T^0.25
+            q = hA * wq * (c * m) ** 0.8 * sqrt(sqrt(T)) * (t_wall - T)  # J into the gas
             a_num = E + q * inv_cv
             a_den = 1.0
             # exhaust valve
