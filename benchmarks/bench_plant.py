@@ -119,13 +119,13 @@ def run_micro(n_calls: int, rpm: float) -> None:
     print(f"micro combust() (fired, SOI -10..0): {_pct(ts[warm:] * 1e6)}")
 
     cyl = eng.cyl
-    p_ivc, t_ivc, n, phi, x_o2, x_dil = 2.0e5, 337.6, rpm, 0.728, 0.1766, 0.324
+    p_ivc, t_ivc, n, phi, x_o2, t_wall = 2.11e5, 340.0, rpm, 0.728, 0.1766, 450.0
     m_f = 1.784e-4
     for label, mf in (("fired", m_f), ("motored", 0.0)):
         for i in range(ts.size):
             s = float(socs[i % socs.size])
             a = pc()
-            cyl.cycle(p_ivc, t_ivc, n, phi, x_o2, x_dil, s, mf)
+            cyl.cycle(p_ivc, t_ivc, n, phi, x_o2, s, mf, t_wall)
             ts[i] = pc() - a
         print(f"micro CylinderModel.cycle() ({label}): {_pct(ts[warm:] * 1e6)}")
 

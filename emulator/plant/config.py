@@ -197,7 +197,7 @@ class Injection:
 
 @dataclass(frozen=True)
 class Combustion:
-    """Crank-angle model constants: grid, Woschni, ignition delay, mixing-controlled (Chmela-Orthaber) burn."""
+    """Crank-angle model constants: grid, Woschni, ignition delay, mixing-controlled (Chmela-Orthaber)."""
 
     grid_cad: float
     gamma_motored: float
@@ -323,7 +323,7 @@ def _validate_cylinder(cfg: EngineConfig) -> None:
         raise PlantConfigError("geometry: expected compression_ratio > 1, conrod > stroke/2 > 0, bore > 0")
     if not (-720.0 < g.ivo_cad < g.ivc_cad < 0.0 < g.evo_cad < g.evc_cad < g.ivc_cad + 720.0
             and g.evo_cad < g.ivo_cad + 720.0):
-        raise PlantConfigError("geometry: expected ivo < ivc < 0 < evo < evc < ivc + 720, evo < ivo + 720 (CAD)")
+        raise PlantConfigError("geometry: expected ivo < ivc < 0 < evo < evc < ivc + 720, evo < ivo + 720")
     for name in ("intake_diameter_m", "intake_max_lift_m", "exhaust_diameter_m", "exhaust_max_lift_m",
                  "lift_shape_exp"):
         if not getattr(v, name) > 0.0:
@@ -343,13 +343,14 @@ def _validate_cylinder(cfg: EngineConfig) -> None:
     for name in ("branch_volume_m3", "blowdown_width_cad", "stale_cycles"):
         if not getattr(x, name) > 0.0:
             raise PlantConfigError(f"gas_exchange.{name}: expected > 0")
-    if not (w.resistance_K_per_W > 0.0 and w.capacity_J_per_K > 0.0 and w.coolant_K > 0.0 and w.initial_K > 0.0):
+    if not min(w.resistance_K_per_W, w.capacity_J_per_K, w.coolant_K, w.initial_K) > 0.0:
         raise PlantConfigError("walls: expected positive resistance, capacity and temperatures")
     if not (300.0 < j.rail_min_bar <= j.rail_pressure_bar <= j.rail_max_bar and j.rail_ref_fuel_mg > 0.0
             and j.n_holes >= 1 and j.hole_diameter_m > 0.0
             and 0.0 < j.nozzle_cd <= 1.0 and j.fuel_density_kg_m3 > 0.0):
         raise PlantConfigError("injection: expected rail > 300 bar, >= 1 hole, diameter > 0, 0 < C_d <= 1")
-    for name in ("grid_cad", "burn_grid_cad", "c_mod_per_ms", "c_diss_per_ms", "kinetic_cad", "o2_ref", "p_ref_pa",
+    for name in ("grid_cad", "burn_grid_cad", "c_mod_per_ms", "c_diss_per_ms", "kinetic_cad", "o2_ref",
+                 "p_ref_pa",
                  "lhv_J_per_kg"):
         if not getattr(c, name) > 0.0:
             raise PlantConfigError(f"combustion.{name}: expected > 0")

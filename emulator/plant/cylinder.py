@@ -234,7 +234,7 @@ class CylinderModel:
         nb = min(int((self._evo - soi_cad) / hb) + 2, self._tau_b.size)
         tau = self._tau_b[:nb]
         tb = tau + soi_cad  # crank angle of the burn nodes
-        # injection turbulence (Chmela-Orthaber): dE/dt = 0.5 C_turb mdot v^2 - C_diss E, k = E/(m_inj (1 + lL)):
+        # injection turbulence (Chmela-Orthaber): dE/dt = 0.5 C_turb mdot v^2 - C_diss E, k = E/(m_inj(1+lL)):
         # k/k0 = g = (exp(-c max(tau - D, 0)) - exp(-c tau)) / (c min(tau, D)), g(0) = 1 (closed form)
         cd = c.c_diss_per_ms * ms_cad  # 1/CAD
         e1 = self._exp_table(cd)[:nb]  # exp(-cd tau), cached per cd (exact)

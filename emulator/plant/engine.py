@@ -1,8 +1,8 @@
 """Engine facade: air path + per-cylinder gas exchange + crank-angle combustion, walls, noise and bias.
 
 Per cylinder the engine keeps the state its last event left behind: the EVO state (p, T, O2) that starts the
-next gas exchange and drives that cylinder's blowdown pulse in its exhaust branch, the residual fraction of its
-last IVC, and its lumped wall temperature with the wall heat flow of its last cycle.
+next gas exchange and drives that cylinder's blowdown pulse in its exhaust branch, the residual fraction of
+its last IVC, and its lumped wall temperature with the wall heat flow of its last cycle.
 """
 
 from __future__ import annotations
@@ -15,8 +15,8 @@ import numpy as np
 from .airpath import AirPath
 from .config import EngineConfig
 from .cylinder import CycleOut, CylinderModel
-from .gas_exchange import GasExchangeModel, GasExchangeOut
 from .errors import PlantInputError, check_range
+from .gas_exchange import GasExchangeModel, GasExchangeOut
 
 DIESEL_DENSITY_KG_L = 0.832
 ENVELOPE = {  # name: (lo, hi, unit)
@@ -154,8 +154,8 @@ class Engine:
         self.gx = GasExchangeModel(cfg.geometry, cfg.valves, cfg.gas_exchange, cfg.cylinders)
         self.time_s = 0.0
         n = cfg.geometry.n_cyl
-        #: per cylinder: EVO state (p Pa, T K, x_O2, time s) of its last event, or None
-        self._evo: list[tuple[float, float, float, float] | None] = [None] * n
+        #: per cylinder: EVO state (p Pa, T K, x_O2, time s, blowdown mass kg) of its last event, or None
+        self._evo: list[tuple[float, float, float, float, float] | None] = [None] * n
         self._xr_last: list[float | None] = [None] * n  #: residual fraction of its last IVC
         self._t_wall = [cfg.walls.initial_K] * n  #: lumped wall temperature, K
         self._t_wall_time = [0.0] * n  #: engine time of the last wall update, s
@@ -270,10 +270,12 @@ class Engine:
         a, gx, p = self.air, self.gx, self.cfg.airpath
         i = cylinder - 1
         p_em, t_em = a.p_em, a.out.T_em
-        m_bd = []
-        for j in gx.mates[i]:
-            ej = evo if j == i else (self._evo_state(j) or evo)
-            m_bd.append(gx.blowdown_mass(ej[0], ej[1], p_em))
+        own = gx.blowdown_mass(evo[0], evo[1], p_em)
+        stale = self.time_s - self.cfg.gas_exchange.stale_cycles * 120.0 / a.n_e
+        m_bd = [own]
+        for j in gx.mates[i][1:]:  # branch-mates: blowdown mass stored at their last EVO (own if stale)
+            e = self._evo[j]
+            m_bd.append(e[4] if e is not None and e[3] >= stale else own)
         p_b = gx.branch_pressure(cylinder, p_em, t_em, self._branch_tau_cad(), m_bd).tolist()
         egr = self._runner_egr(cylinder)
         x_chg = (1.0 - egr) * p.X_Oc + egr * a.X_Oem
@@ -330,7 +332,8 @@ class Engine:
         The cylinder's gas exchange (from its last EVO state, with the manifold states now and its branch's
         pulses) gives the IVC state; its wall temperature is advanced by the engine time since its last
         event; the closed cycle then runs with the injector's actual SOI and fuel. If the cylinder had no
-        event for more than ``gas_exchange.stale_cycles`` cycles, a warm-up cycle re-makes its EVO state first.
+        event for more than ``gas_exchange.stale_cycles`` cycles, a warm-up cycle re-makes its EVO state
+        first.
 
         Parameters
         ----------
@@ -361,7 +364,7 @@ class Engine:
         if evo is None:  # warm-up cycle: no recent EVO state of this cylinder
             evo = self._cycle(cylinder, soi, m_f, self._default_evo())[4]
         g, egr, phi, out, evo_next = self._cycle(cylinder, soi, m_f, evo)
-        self._evo[i] = (*evo_next, self.time_s)
+        self._evo[i] = (*evo_next, self.time_s, self.gx.blowdown_mass(evo_next[0], evo_next[1], a.p_em))
         self._xr_last[i] = g.x_r
         self._q_wall_w[i] = (g.q_wall_j + out.q_wall_j) * a.n_e / 120.0
         x_r, p_ivc, t_ivc = g.x_r, g.p_ivc_pa, g.t_ivc_k

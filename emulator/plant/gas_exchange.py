@@ -21,8 +21,8 @@ The cylinder is an open single zone (ideal gas, one gamma) between its exhaust b
   firing order from the geometry). A branch volume V_b filled by blowdown pulses (mass m_bd each, width w)
   and emptied linearly through the turbine: dp/dtheta = R T_em/V_b (q - q_mean) - p/tau. Its periodic
   (720 CAD) solution for a rectangular pulse is closed form and is evaluated on the step mid-points; the
-  cycle mean of the pulse is zero, so the mean stays the air path's p_em. m_bd = m_EVO (1 - (p_em/p_EVO)^(1/g))
-  from each cylinder's last EVO state.
+  cycle mean of the pulse is zero, so the mean stays the air path's p_em.
+  m_bd = m_EVO (1 - (p_em/p_EVO)^(1/g)) from each cylinder's last EVO state.
 
 Grid: ``event_cad`` (4 CAD) over EVO..EVO+40 (blowdown) and IVC-20..IVC, ``overlap_cad`` (3 CAD) over
 IVO-10..EVC+10, ``coarse_cad`` (12 CAD) elsewhere: 61 steps EVO -> IVC for the Maxxforce 13 events. Against a
@@ -89,11 +89,10 @@ class GasExchangeModel:
         Engine-file sections (angles in CAD aTDC firing; the gas exchange runs from EVO to IVC + 720).
     """
 
-    window_steps: tuple[float, float, float] | None = None  #: override of the window steps (EVO, overlap, IVC)
+    window_steps: tuple[float, float, float] | None = None  #: override of the steps (EVO, overlap, IVC)
 
     def __init__(self, geo: Geometry, valves: Valves, gx: GasExchange, cyl: Cylinders) -> None:
         self.geo, self.gx = geo, gx
-        self.theta_impl = 1.0  # implicitness of the linearised valve flows (1: backward Euler)
         g = gx.gamma
         self.g, self.R, self.cv = g, gx.r_gas, gx.r_gas / (g - 1.0)
         start, end = geo.evo_cad, geo.ivc_cad + 720.0
@@ -212,10 +211,9 @@ class GasExchangeModel:
         inv_cv = 1.0 / cv
         gp1 = 1.0 + inv_g
         two_ig = 2.0 * inv_g
-        th_ = self.theta_impl
-        sqrt, exp, log = math.sqrt, math.exp, math.log
+        sqrt = math.sqrt
         dts = 1.0 / (6.0 * n_rpm)  # s per CAD
-        wq = (self.gx.woschni_c1 * self._sp_coef * n_rpm) ** 0.8 * dts  # hA x wq x p^0.8 T^-0.55 = J/K per step
+        wq = (self.gx.woschni_c1 * self._sp_coef * n_rpm) ** 0.8 * dts  # hA wq p^0.8 T^-0.55: J/K per step
         m = p_evo * self.v_evo / (R * t_evo)
         E = m * t_evo  # m T (kg K); U = cv E
         mb, mo = m, m * x_o2_evo
@@ -231,6 +229,7 @@ class GasExchangeModel:
             T = E / m
             p = c * E
             dt = dd * dts
+            gdt = g * dt
             # wall heat (explicit): Woschni, gas-exchange coefficient; p^0.8 T^-0.55 = (p/T)^0.8 T^0.25
             q = hA * wq * (c * m) ** 0.8 * sqrt(sqrt(T)) * (t_wall - T)  # J into the gas
             a_num = E + q * inv_cv
@@ -263,9 +262,9 @@ class GasExchangeModel:
                         psi, dpsi = psl * (1.0 - pr), -psl
                     k = ce / sqrt(R * T)
                     Fe, De = -k * p * psi, -k * (psi - pr * dpsi)
-                De *= th_
-                a_num += g * dt * Te * (Fe - De * p)
-                a_den -= c * g * dt * Te * De
+                w_ = gdt * Te
+                a_num += w_ * (Fe - De * p)
+                a_den -= c * w_ * De
             # intake valve
             Fi = Di = 0.0
             Ti = T
@@ -295,19 +294,20 @@ class GasExchangeModel:
                         psi, dpsi = psl * (1.0 - pr), -psl
                     k = ci / sqrt(R * T)
                     Fi, Di = -k * p * psi, -k * (psi - pr * dpsi)
-                Di *= th_
-                a_num += g * dt * Ti * (Fi - Di * p)
-                a_den -= c * g * dt * Ti * Di
-            p_new = c * a_num / a_den
-            dme = dt * (Fe + De * (p_new - p))
-            dmi = dt * (Fi + Di * (p_new - p))
+                w_ = gdt * Ti
+                a_num += w_ * (Fi - Di * p)
+                a_den -= c * w_ * Di
+            dp = c * a_num / a_den - p
+            dme = dt * (Fe + De * dp)
+            dmi = dt * (Fi + Di * dp)
             out_lim = -0.5 * m
             if dme < out_lim:
                 dme = out_lim
             if dmi < out_lim:
                 dmi = out_lim
             # book the flows: energy with the source temperature of the actual direction
-            xb, xo = mb / m, mo / m
+            if dme < 0.0 or dmi < 0.0:
+                xb, xo = mb / m, mo / m
             if dme >= 0.0:
                 he = g * t_em * dme
                 mb += dme

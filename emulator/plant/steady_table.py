@@ -1,7 +1,8 @@
 """Print the plant's steady state at the paper's operating points as a Markdown table.
 
-``python -m emulator.plant.steady_table``: 10 s from ambient at each point, then per cylinder the SOI
-(CAD aTDC) that gives the noise-free CA50 = 8 CAD, found by bisection on the plant itself.
+``python -m emulator.plant.steady_table``: 10 s from ambient at each point and one cycle in firing order (so
+each cylinder's residual memory is of the settled state), then per cylinder the SOI (CAD aTDC) that gives the
+noise-free CA50 = 8 CAD, found by bisection on the plant itself.
 """
 
 from __future__ import annotations
@@ -34,6 +35,9 @@ def table(settle_s: float = 10.0) -> str:
         for cylinder in range(1, 7):
             engine.combust(cylinder, -5.0, True)
         engine.advance(settle_s)
+        for cylinder in cfg.geometry.firing_order:  # one cycle at the settled state (per-cylinder memory)
+            engine.advance(120.0 / targets.speed_rpm / cfg.geometry.n_cyl)
+            engine.combust(cylinder, -5.0, True)
         sensors = engine.sensors()
         sois = " ".join(f"{engine.soi_for_ca50(c, 8.0):.2f}" for c in range(1, 7))
         label = f"{name} {targets.speed_rpm:.0f} / {targets.boost_bar} / {targets.phi} / {targets.egr:.0%}"

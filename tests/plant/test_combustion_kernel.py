@@ -154,8 +154,9 @@ def test_more_fuel_at_a_fixed_rail_pressure_injects_longer_and_burns_later_at_fi
 
 
 def test_higher_rail_pressure_burns_faster_cad(model):
-    lo = CylinderModel(model.geo, model.c, dataclasses.replace(model.inj, rail_fuel_exp=0.0, rail_pressure_bar=1200.0,
-                                                              rail_min_bar=1000.0))
-    hi = CylinderModel(model.geo, model.c, dataclasses.replace(model.inj, rail_fuel_exp=0.0, rail_pressure_bar=2200.0))
+    flat = dict(rail_fuel_exp=0.0)
+    lo = CylinderModel(model.geo, model.c,
+                       dataclasses.replace(model.inj, rail_pressure_bar=1200.0, rail_min_bar=1000.0, **flat))
+    hi = CylinderModel(model.geo, model.c, dataclasses.replace(model.inj, rail_pressure_bar=2200.0, **flat))
     a, b = _run(lo, "case2", -5.0), _run(hi, "case2", -5.0)
     assert b.ca50_cad < a.ca50_cad and b.ca90_cad - b.ca10_cad < a.ca90_cad - a.ca10_cad

@@ -58,7 +58,8 @@ def test_ca50_later_with_lower_boost_at_fixed_soi_cad():
 
 
 def test_ca50_later_with_more_egr_at_every_step_of_an_egr_sweep_cad():
-    ca50 = [settled_engine(1200, 2.0, 0.7, egr, t_s=6.0).combust(1, -5.0).ca50_cad for egr in (0.0, 0.15, 0.3, 0.45)]
+    egrs = (0.0, 0.15, 0.3, 0.45)
+    ca50 = [settled_engine(1200, 2.0, 0.7, egr, t_s=6.0).combust(1, -5.0).ca50_cad for egr in egrs]
     assert np.all(np.diff(ca50) > 0.0)
 
 

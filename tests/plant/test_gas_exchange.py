@@ -1,4 +1,4 @@
-"""Gas exchange EVO -> IVC (emulator/plant/gas_exchange.py): balances, orifice flow, residual trends, pulses."""
+"""Gas exchange EVO -> IVC (emulator/plant/gas_exchange.py): balances, orifice flow, residual, pulses."""
 
 import dataclasses
 
@@ -12,7 +12,8 @@ EVO = (6.0e5, 1100.0, 0.12)  # p Pa, T K, x_O2 at EVO (a fired cycle near Case 2
 
 
 def _model(cfg, **gx):
-    return GasExchangeModel(cfg.geometry, cfg.valves, dataclasses.replace(cfg.gas_exchange, **gx), cfg.cylinders)
+    gxc = dataclasses.replace(cfg.gas_exchange, **gx)
+    return GasExchangeModel(cfg.geometry, cfg.valves, gxc, cfg.cylinders)
 
 
 def _run(gx, p_im=2.0e5, p_em=2.4e5, n=1200.0, t_em=800.0, evo=EVO, cylinder=1, pulses=True):
@@ -41,7 +42,7 @@ def test_energy_balance_over_a_gas_exchange_period_to_round_off_j(gx, p_em):
     rhs = o.h_in_j + o.h_ex_j - o.work_j - o.q_wall_j
     assert abs(lhs - rhs) < 1e-9 * abs(o.u_evo_j)
     assert o.m_in_kg > 0.0
-    assert (o.work_j > 0.0) == (p_em < 2.0e5)  # pumping work: positive with p_em < p_im (boosted, open turbine)
+    assert (o.work_j > 0.0) == (p_em < 2.0e5)  # pumping work is positive with p_em < p_im
 
 
 def test_reverse_flow_into_the_intake_port_happens_with_p_em_above_p_im(gx):
@@ -93,8 +94,8 @@ def test_residual_falls_with_engine_speed(gx, ratio):
 
 
 def test_branch_pulses_move_the_residual_and_scale_with_the_runner_gain(cfg, gx):
-    """The mate's blowdown arrives 240 CAD after this cylinder's EVO (at 377 CAD, 12 CAD before EVC); before it
-    the branch is in its trough, which helps scavenging in the early overlap: the pulses change x_r, and a
+    """The mate's blowdown arrives 240 CAD after this cylinder's EVO (at 377 CAD, 12 CAD before EVC); before
+    it the branch is in its trough, which helps scavenging in the early overlap: the pulses change x_r, and a
     larger pulse at the valve (runner gain) changes it further in the same direction."""
     with_p = _run(gx, p_em=2.4e5)
     without = _run(gx, p_em=2.4e5, pulses=False)
@@ -109,7 +110,8 @@ def test_branch_pulse_has_zero_cycle_mean_and_follows_the_firing_order(cfg, gx):
     """Full-cycle check of the pulse model: mean = p_em, one peak per branch-mate EVO (240 CAD apart)."""
     theta = np.arange(0.0, 720.0, 0.5)
     g = _model(cfg)
-    g._phase[0] = np.mod(theta[None, :] - (cfg.geometry.evo_cad + np.array([0.0, 240.0, 480.0])[:, None]), 720.0)
+    evo = cfg.geometry.evo_cad + np.array([0.0, 240.0, 480.0])[:, None]
+    g._phase[0] = np.mod(theta[None, :] - evo, 720.0)
     g._mask[0] = (g._phase[0] < g._w).astype(float)
     g._maskc[0] = 1.0 - g._mask[0]
     p = g.branch_pressure(1, 2.4e5, 800.0, 300.0, [3e-3] * 3)
