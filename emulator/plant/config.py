@@ -216,11 +216,14 @@ class Combustion:
     c_turb: float  #: fraction of the injection kinetic energy that feeds turbulence, -
     c_diss_per_ms: float  #: dissipation rate of the injection turbulence, 1/ms
     mix_air_ratio: float  #: lambda_diff L_st: air mass entrained per fuel mass in the spray, -
+    lst_o2_exp: float  #: L_st of the diluted charge ~ (x_O2,ref / x_O2)^k (1: stoichiometric gas need), -
     o2_ref: float  #: reference O2 mass fraction of the mixing rate (x_O2 / o2_ref)^o2_rate_exp, -
     o2_rate_exp: float
     p_ref_pa: float  #: reference IVC pressure of the charge-density factor (p_IVC/p_ref)^p_exp
     p_exp: float  #: boost (charge density) effect on the spray mixing rate, -
-    kinetic_cad: float  #: time constant of the heat release behind the prepared fuel (premixed spike), CAD
+    premix_prep_frac: float  #: b: the premixed pool is prepared at b x the mixing rate (0 < b <= 1), -
+    premix_dur_cad: float  #: premixed burn duration (Wiebe, 99.9 %), CAD
+    premix_wiebe_m: float  #: premixed Wiebe shape m, -
     comb_eff: float
     lhv_J_per_kg: float
 
@@ -349,13 +352,15 @@ def _validate_cylinder(cfg: EngineConfig) -> None:
             and j.n_holes >= 1 and j.hole_diameter_m > 0.0
             and 0.0 < j.nozzle_cd <= 1.0 and j.fuel_density_kg_m3 > 0.0):
         raise PlantConfigError("injection: expected rail > 300 bar, >= 1 hole, diameter > 0, 0 < C_d <= 1")
-    for name in ("grid_cad", "burn_grid_cad", "c_mod_per_ms", "c_diss_per_ms", "kinetic_cad", "o2_ref",
+    for name in ("grid_cad", "burn_grid_cad", "c_mod_per_ms", "c_diss_per_ms", "premix_dur_cad", "o2_ref",
                  "p_ref_pa",
                  "lhv_J_per_kg"):
         if not getattr(c, name) > 0.0:
             raise PlantConfigError(f"combustion.{name}: expected > 0")
     if not 0.0 < c.comb_eff <= 1.0:
         raise PlantConfigError("combustion.comb_eff: expected 0..1")
+    if not 0.0 < c.premix_prep_frac <= 1.0:
+        raise PlantConfigError("combustion.premix_prep_frac: expected 0 < b <= 1 (CA50 monotonic in SOC)")
 
 
 def _validate_airpath(cfg: EngineConfig) -> None:

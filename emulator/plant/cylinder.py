@@ -136,7 +136,10 @@ class CylinderModel:
         self._hb = comb.burn_grid_cad
         self._tau_b = np.arange(int((geo.evo_cad - geo.ivc_cad) / self._hb) + 3) * self._hb
         self._a_nozzle = inj.n_holes * math.pi / 4.0 * inj.hole_diameter_m**2
-        self._er = np.exp(np.arange(self._tau_b.size) * (self._hb / comb.kinetic_cad))  # exp(r j), r per step
+        self._jb = np.arange(self._tau_b.size, dtype=float)  # burn-node index (steps after SOI)
+        self._w_m1 = comb.premix_wiebe_m + 1.0
+        # premixed Wiebe in burn steps: a_w (x / d)^(m+1) = (x w_scale)^(m+1)
+        self._w_scale = 6.908 ** (1.0 / self._w_m1) * self._hb / comb.premix_dur_cad
         self._exp_cache: dict[float, np.ndarray] = {}
         self._evo = float(geo.evo_cad)
         self._V_end = float(V[-1])
@@ -248,7 +251,7 @@ class CylinderModel:
         g1[0] = 1.0
         g1 /= tm
         # stoichiometric gas/fuel ratio of the diluted charge: L_st ~ 1/x_O2 (more gas to entrain per fuel)
-        k0 = 0.5 * c.c_turb * v_inj * v_inj / (1.0 + c.mix_air_ratio * c.o2_ref / x_o2)
+        k0 = 0.5 * c.c_turb * v_inj * v_inj / (1.0 + c.mix_air_ratio * (c.o2_ref / x_o2) ** c.lst_o2_exp)
         # mixing rate a = C_mod (x_O2/x_ref)^e (p_IVC/p_ref)^e2 exp(C_rate sqrt(k) / V^(1/3)), per burn step
         np.sqrt(g1, out=g1)
         g1 *= np.interp(tb, self._vt_th, self._vt)
@@ -256,38 +259,54 @@ class CylinderModel:
         a = np.exp(g1)
         a *= (0.5 * hb * c.c_mod_per_ms * ms_cad * (x_o2 / c.o2_ref) ** c.o2_rate_exp
               * (p_ivc_pa / c.p_ref_pa) ** c.p_exp)  # half rate: a[1:] + a[:-1] is the step mean
-        # prepared fuel M: exact for a piecewise-constant rate per step (integrating factor)
+        # Chmela-Orthaber integrating factor, rate a piecewise constant per step: A_j = int_0^tau_j a,
+        # J_j = int_0^tau_j a e^A F (exact for the step means of F)
         A = np.empty(nb)
         A[0] = 0.0
         np.add.accumulate(a[1:] + a[:-1], out=A[1:])
         eA = np.exp(A)
+        fm = fh[1:] + fh[:-1]  # injected fraction, step means
         inc = eA[1:] - eA[:-1]
-        inc *= fh[1:] + fh[:-1]
-        M = np.empty(nb)
-        M[0] = 0.0
-        np.add.accumulate(inc, out=M[1:])
-        M /= eA
-        # heat release Q (fraction of the fuel) from SOC: dQ/dtau = r (M - Q), M piecewise linear: exact
-        r = hb / c.kinetic_cad  # per burn step
+        inc *= fm
+        J = np.empty(nb)
+        J[0] = 0.0
+        np.add.accumulate(inc, out=J[1:])
         ts = (soc - soi_cad) / hb  # SOC in burn steps after SOI
         ks = int(ts)
         fr = ts - ks
-        sig = M[ks + 1 :] - M[ks:-1]  # M slope per step, steps ks ..
-        m_soc = M.item(ks) + sig.item(0) * fr
-        ej = self._er[ks + 1 : nb] * math.exp(-r * ts)  # exp(r (tau_j - tau_soc)), j = ks+1 ..
-        sig *= 1.0 / r
-        Mm = M[ks + 1 :] - sig  # M_{j+1} - sig_j/r for j = ks ..
-        I_ = ej * Mm
-        I_[1:] -= ej[:-1] * (M[ks + 1 : -1] - sig[1:])
-        I_[0] -= m_soc - sig.item(0)
+        ak = a.item(ks) + a.item(ks + 1)  # rate x step of the SOC cell
+        fk = fm.item(ks)
+        # premixed pool P: fuel prepared during the delay, dM/dt = b a (F - M) from SOI (b <= 1), at SOC
+        bA = A[: ks + 1] * c.premix_prep_frac
+        ebA = np.exp(bA)
+        Jb = float(np.dot(ebA[1:] - ebA[:-1], fm[:ks])) if ks > 0 else 0.0
+        m_k = Jb / ebA.item(ks)  # M at the start of the SOC cell
+        premix = fk + (m_k - fk) * math.exp(-c.premix_prep_frac * ak * fr)
+        # diffusion burn from SOC on the fuel not in the pool: dQd/dt = a (F - P - Qd), Qd(SOC) = 0:
+        # Qd_j = (J_j - J_soc - P (e^A_j - e^A_soc)) / e^A_j
+        e_soc = math.exp(A.item(ks) + ak * fr)
+        j_soc = J.item(ks) + (e_soc - eA.item(ks)) * fk
+        eAs = eA[ks + 1 :]
+        Qd = J[ks + 1 :] - (j_soc - premix * e_soc)
+        Qd -= premix * eAs
+        Qd /= eAs
+        # premixed burn: P W(tau - tau_SOC), W = 1 - exp(-a_w (x/dur)^(m+1)) (Wiebe)
+        xw = self._jb[ks + 1 : nb] - ts
+        xw *= self._w_scale
+        wr = np.power(xw, self._w_m1) if self._w_m1 != 2.0 else xw * xw
+        ew = np.exp(-wr)
         Q = np.zeros(nb)
         Qt = Q[ks + 1 :]
-        np.add.accumulate(I_, out=Qt)
-        Qt /= ej
-        dQ = M - Q
-        dQ *= r  # dQ per burn step at the nodes (0 before SOC)
-        dQ[: ks + 1] = 0.0
-        premix = m_soc
+        np.subtract(premix + Qd, premix * ew, out=Qt)
+        # slopes per burn step at the nodes (for the Hermite crossings): diffusion + premixed
+        dQ = np.zeros(nb)
+        dQt = dQ[ks + 1 :]
+        np.subtract(fh[ks + 1 :] * 2.0 - premix, Qd, out=dQt)
+        dQt *= a[ks + 1 :]
+        dQt *= 2.0
+        wr *= ew
+        wr /= xw
+        dQt += wr * (premix * self._w_m1 * self._w_scale)
         # heat release onto the pressure grid (points k-1 .. n-1, k = first point after SOC)
         mp = min(bisect_right(self._th_l, soc), n - 1)
         q_s = c.comb_eff * m_fuel_kg * c.lhv_J_per_kg * s_mr

@@ -155,16 +155,19 @@ combustion:
   tau_phi_exp: 0.2
   tau_o2_exp: 1.0               # estimate: dilution (lower O2) lengthens the delay, tau ~ X_O2^-1
   burn_grid_cad: 1.0            # burn grid starts at the actual SOI (heat release smooth in SOI)
-  c_mod_per_ms: 0.70            # Chmela & Orthaber (1999) C_mod, tuned: CA50 = 8 CAD with SOI -10.5..-3.4 at the paper points
+  c_mod_per_ms: 0.45            # Chmela & Orthaber (1999) C_mod, tuned: CA50 = 8 CAD with SOI -10..-2.5 at the paper points
   c_rate_s: 0.0034              # Chmela & Orthaber (1999) C_rate: exp(C_rate sqrt(k)/V^(1/3)) ~ 7 at TDC during injection
   c_turb: 0.2                   # estimate (Chmela & Orthaber: C_turb)
   c_diss_per_ms: 0.5            # estimate (Chmela & Orthaber: C_diss), turbulence decay after the injection
   mix_air_ratio: 20.0           # estimate lambda_diff L_st = 1.4 x 14.5 (Chmela & Orthaber)
+  lst_o2_exp: 0.5               # estimate: L_st of diluted gas ~ (0.232/x_O2)^0.5 (more gas to entrain per fuel; 1 = full stoichiometric need)
   o2_ref: 0.232                 # fresh-air O2 mass fraction: rate x (x_O2/0.232)^k
   o2_rate_exp: 1.0              # rate x x_O2/x_O2,ref (plus L_st ~ 1/x_O2 in k: more gas to entrain per fuel)
   p_ref_pa: 2.1e+5              # reference IVC pressure (2 bar boost)
   p_exp: 1.3                    # estimate, tuned: rate x (p_IVC/p_ref)^1.3: spray entrainment grows with charge density (~ sqrt(rho_a), Naber & Siebers 1996) plus denser-charge mixing; on pressure, so the charge temperature acts only through the delay
-  kinetic_cad: 2.0              # estimate: heat release lags the prepared fuel (premixed spike ~5 CAD)
+  premix_prep_frac: 0.4         # estimate: pool prepared during the delay at 0.4 x the mixing rate (b <= 1 keeps CA50 monotonic in SOC)
+  premix_dur_cad: 6.0           # estimate: premixed burn 4-8 CAD (plant-physics-v2.md)
+  premix_wiebe_m: 1.0           # estimate
   comb_eff: 0.98
   lhv_J_per_kg: 4.29e+7
 

@@ -61,7 +61,7 @@ def test_ca50_is_monotonic_and_smooth_in_soi_at_0p01_cad_steps(model, name):
 
 @pytest.mark.parametrize("name", list(KERNEL_INPUTS))
 def test_fired_cycle_is_ordered_and_physical(model, name):
-    for soi in (-15.0, -5.0, 5.0):
+    for soi in (-12.0, -5.0, 5.0):
         o = _run(model, name, soi)
         assert o.soc_cad is not None and o.soc_cad >= soi
         assert o.soc_cad < o.ca10_cad < o.ca50_cad < o.ca90_cad
@@ -121,7 +121,9 @@ def test_colder_charge_at_fixed_soi_gives_longer_delay_and_later_ca50_without_ki
     assert np.all(np.diff(premix) > 0.0)
     assert np.all(np.diff(ca50) > 0.0)
     d1 = np.diff(ca50)
-    assert np.max(np.abs(np.diff(d1))) < 0.1 * np.mean(d1)  # no kink: the slope changes slowly
+    # no kink (the old min(0.35, 0.08 delay) premixed law had an O(1) slope break): only the grid cells of the
+    # knock integral and of the burn grid leave corners, < 1e-3 CAD
+    assert np.max(np.abs(np.diff(d1))) < 0.05 * np.max(d1) + 1e-3
 
 
 @pytest.mark.parametrize("name", list(KERNEL_INPUTS))

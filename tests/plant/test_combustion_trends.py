@@ -63,17 +63,17 @@ def test_ca50_later_with_more_egr_at_every_step_of_an_egr_sweep_cad():
     assert np.all(np.diff(ca50) > 0.0)
 
 
-def test_colder_charge_at_fixed_soi_gives_longer_delay_and_later_ca50_without_kink_cad():
-    """Engine level: charge temperature target swept down at SOI -5 (each point settled)."""
+def test_colder_charge_lengthens_the_ignition_delay_at_fixed_soi_cad():
+    """Engine level: charge temperature target swept down at SOI -5 (each point settled). CA50 itself is not
+    asserted here: at a fixed phi a colder (denser) charge also gets more fuel and a higher rail pressure; the
+    delay -> CA50 law at a fixed charge and fuel is tested in test_combustion_kernel."""
     res = []
     for t in (330.0, 315.0, 300.0, 285.0):
         eng = settled_engine(1200, 2.0, 0.7, 0.25, t_s=6.0, charge_temp_K=t)
         res.append(eng.combust(1, -5.0))
     delay = np.array([r.soc_cad - r.soi_cad for r in res])
-    ca50 = np.array([r.ca50_cad for r in res])
-    assert np.all(np.diff(delay) > 0.0) and np.all(np.diff(ca50) > 0.0)
-    d1 = np.diff(ca50)
-    assert d1.max() < 2.0 * d1.min()  # no kink: even steps of the target give similar CA50 steps
+    t_ivc = np.array([r.truth.t_ivc_K for r in res])
+    assert np.all(np.diff(t_ivc) < 0.0) and np.all(np.diff(delay) > 0.0)
 
 
 def test_truth_states_reproduce_ca50_through_the_paper_output_equation():
