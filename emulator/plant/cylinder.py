@@ -14,10 +14,13 @@ Evaluation:
 * Ignition delay: the knock integral (trapezoidal on the grid, from the cell holding SOI) is a scalar loop
   over the few cells SOI..SOC (vectorised only past ``_KNOCK_WINDOW_CAD``, e.g. towards a misfire).
 * Heat release on a burn grid that starts at the actual SOI (so it is smooth in SOI): top-hat injection rate
-  from the nozzle flow, injection turbulence k (Chmela-Orthaber source/decay, closed form), prepared fuel
-  dM/dt = C_mod (x_O2/x_ref) exp(C_rate sqrt(k)/V^(1/3)) (F - M) from SOI, heat release
-  dQ/dt = (M - Q)/tau_kin from SOC (exact exponential discretisation of both linear ODEs). The fuel prepared
-  during the delay is the premixed part. CA10/50/90 by cubic Hermite interpolation (dQ/dt known exactly).
+  from the nozzle flow (rail-pressure map), injection turbulence k (Chmela-Orthaber source/decay, closed
+  form), mixing rate a = C_mod (x_O2/x_ref) (p_IVC/p_ref)^e exp(C_rate sqrt(k)/V^(1/3)). Premixed pool
+  P = M(SOC) with dM/dt = b a (F - M) from SOI (b <= 1: fuel prepared during the delay), burned by a Wiebe
+  from SOC; diffusion dQd/dt = a (F - P - Qd) from SOC (Chmela-Orthaber on the fuel not in the pool). Both
+  linear ODEs are integrated exactly for a piecewise-constant rate per step. For b <= 1,
+  dQ(t)/dSOC = a (F - P) [b (W - 1) + (b - 1) e^-A] - P W' <= 0: CA50 is later for any later SOC.
+  CA10/50/90 by cubic Hermite interpolation (dQ/dt known exactly at the nodes).
 * Pass 4 Woschni is factorised as ``K' P^0.25 (P V^0.45 A - T_wall V^-0.55 A) z^0.8`` with
   ``z = 1 + C2 V_d max(P3 - P_mot, 0) / w`` (1 before SOC/gamma switch); one (7, 2n) matrix product
   yields both P3 and 1 - g P_mot.

@@ -127,8 +127,8 @@ gas_exchange:                   # crank-angle resolved EVO -> IVC, isentropic or
 
 walls:                          # lumped wall temperature per cylinder (plant-physics-v2.md: tau 20-60 s)
   coolant_K: 363.0              # estimate, 90 C coolant
-  resistance_K_per_W: 0.0095    # estimate: T_w ~ 450 K at Case 2 (wall heat ~9 kW per cylinder at 1200 rpm)
-  capacity_J_per_K: 4200.0      # estimate: tau = R C = 40 s
+  resistance_K_per_W: 0.0059    # estimate: steady T_w 450 K at Case 2 (wall heat 14.8 kW per cylinder at 1200 rpm)
+  capacity_J_per_K: 6800.0      # estimate: tau = R C = 40 s
   initial_K: 450.0              # warm engine at start (test cell)
 
 injection:                      # common rail (plant-physics-v2.md: 1200-2200 bar, 8 holes 0.15-0.20 mm)
