@@ -205,6 +205,7 @@ class Combustion:
     gamma_switch_cad: float
     woschni_c1: float
     woschni_c2: float
+    woschni_z_max: float  #: limit of (w + w_combustion)/w in the fired Woschni pass, -
     tau_A_ms: float
     tau_Ea_K: float
     tau_p_exp: float
@@ -357,6 +358,8 @@ def _validate_cylinder(cfg: EngineConfig) -> None:
                  "lhv_J_per_kg"):
         if not getattr(c, name) > 0.0:
             raise PlantConfigError(f"combustion.{name}: expected > 0")
+    if not c.woschni_z_max >= 1.0:
+        raise PlantConfigError("combustion.woschni_z_max: expected >= 1")
     if not 0.0 < c.comb_eff <= 1.0:
         raise PlantConfigError("combustion.comb_eff: expected 0..1")
     if not 0.0 < c.premix_prep_frac <= 1.0:

@@ -332,13 +332,14 @@ class CylinderModel:
         p3 = both[:n]
         p3[k:] += cp
         # pass 4: fired with Woschni incl. the combustion term C2 vd T_ivc/(p_ivc V_ivc) (p - p_mot):
-        # h ~ (w + dp_c)^0.8 = w^0.8 z^0.8 with z = 1 + g max(P3 - P_mot, 0), only from where P3 can differ
+        # h ~ (w + dp_c)^0.8 = w^0.8 z^0.8 with z = 1 + g max(P3 - P_mot, 0), only from where P3 can differ;
+        # z <= woschni_z_max: P3 has no loss, so the explicit term overshoots at low speed / early combustion
         u = np.sqrt(np.sqrt(p3))
         u *= p3 * self._av1 - t_wall_k * self._av0
         wl = min(k, self._i_gamma)
         z = p3[wl:] * g
         z += both[n + wl :]
-        np.maximum(z, 1.0, out=z)
+        np.clip(z, 1.0, c.woschni_z_max, out=z)
         np.power(z, 0.8, out=z)
         u[wl:] *= z
         loss = -(self._woschni_k * (1e-3 * w) ** 0.8 * s_mr**0.2 * 0.5 * dth / (6.0 * n_rpm))

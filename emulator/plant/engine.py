@@ -301,7 +301,10 @@ class Engine:
                              self._t_wall[cylinder - 1])
         m_b = out.x_burn * m_f
         x_o2_evo = max(0.0, (g.m_ivc_kg * g.x_o2 - m_b * p.AFs * p.X_Oc) / (g.m_ivc_kg + m_b))
-        return g, egr, phi, out, (out.p_evo_pa, out.t_evo_k, x_o2_evo)
+        evo_next = (out.p_evo_pa, out.t_evo_k, x_o2_evo)
+        if not (out.p_evo_pa > 0.2 * self.air.p_im and out.t_evo_k > 250.0):  # guard: never start from a
+            evo_next = (*self._default_evo()[:2], x_o2_evo)  # non-physical EVO state (extreme SOI)
+        return g, egr, phi, out, evo_next
 
     def _update_wall(self, i: int) -> None:
         """Advance cylinder i's (0-based) wall temperature to now with its last cycle's heat flow."""

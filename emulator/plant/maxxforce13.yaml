@@ -127,8 +127,8 @@ gas_exchange:                   # crank-angle resolved EVO -> IVC, isentropic or
 
 walls:                          # lumped wall temperature per cylinder (plant-physics-v2.md: tau 20-60 s)
   coolant_K: 363.0              # estimate, 90 C coolant
-  resistance_K_per_W: 0.0059    # estimate: steady T_w 450 K at Case 2 (wall heat 14.8 kW per cylinder at 1200 rpm)
-  capacity_J_per_K: 6800.0      # estimate: tau = R C = 40 s
+  resistance_K_per_W: 0.0064    # estimate: steady T_w 450 K at Case 2 (wall heat 13.6 kW per cylinder at 1200 rpm)
+  capacity_J_per_K: 6250.0      # estimate: tau = R C = 40 s
   initial_K: 450.0              # warm engine at start (test cell)
 
 injection:                      # common rail (plant-physics-v2.md: 1200-2200 bar, 8 holes 0.15-0.20 mm)
@@ -149,6 +149,7 @@ combustion:
   gamma_switch_cad: -5.0
   woschni_c1: 2.28              # Woschni (1967), compression/combustion
   woschni_c2: 3.24e-3           # Woschni (1967), combustion term
+  woschni_z_max: 3.0            # estimate: combustion term <= 2x the motored gas velocity (explicit pass: bounded loss at low speed)
   tau_A_ms: 2.4                 # Assanis et al. (2003) ignition delay, tau = A phi^-0.2 p^-1.02 exp(Ea/T) (X_O2/0.232)^-k
   tau_Ea_K: 2100.0
   tau_p_exp: 1.02
