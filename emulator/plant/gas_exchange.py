@@ -89,15 +89,13 @@ class GasExchangeModel:
         Engine-file sections (angles in CAD aTDC firing; the gas exchange runs from EVO to IVC + 720).
     """
 
-    window_steps: tuple[float, float, float] | None = None  #: override of the steps (EVO, overlap, IVC)
-
     def __init__(self, geo: Geometry, valves: Valves, gx: GasExchange, cyl: Cylinders) -> None:
         self.geo, self.gx = geo, gx
         g = gx.gamma
         self.g, self.R, self.cv = g, gx.r_gas, gx.r_gas / (g - 1.0)
         start, end = geo.evo_cad, geo.ivc_cad + 720.0
         ivo, evc = geo.ivo_cad + 720.0, geo.evc_cad
-        fs = self.window_steps or (gx.event_cad, gx.overlap_cad, gx.event_cad)
+        fs = (gx.event_cad, gx.overlap_cad, gx.event_cad)
         fine = [(start + _WINDOWS[0][0], start + _WINDOWS[0][1], fs[0]),
                 (ivo + _WINDOWS[1][0], evc + _WINDOWS[1][1], fs[1]),
                 (end + _WINDOWS[2][0], end + _WINDOWS[2][1], fs[2])]
