@@ -77,6 +77,8 @@ class AirPath:
     mix_volume_m3 : float, optional
         Volume of the well-mixed zone downstream of the EGR mixer that carries the intake O2 / EGR fraction
         dynamics, m3 (default: V_im, the W-E lumped manifold).
+    compression_ratio : float
+        Geometric compression ratio (Seliger cycle), -.
 
     Attributes set by the engine: ``n_e`` (rpm), ``phi`` (requested equivalence ratio), ``fuel_frac``
     (fraction of fuelled cylinders), ``boost_Pa``, ``egr_target`` (-), ``T_target`` (K). For open-loop
@@ -86,10 +88,11 @@ class AirPath:
     """
 
     def __init__(self, p: AirPathParams, ct: ChargeTemp, ctl: AirPathControl, n_cyl: int,
-                 mix_volume_m3: float | None = None) -> None:
+                 mix_volume_m3: float | None = None, compression_ratio: float = 17.0) -> None:
         self.p, self.ct, self.ctl, self.n_cyl = p, ct, ctl, n_cyl
         self.V_mix = p.V_im if mix_volume_m3 is None else mix_volume_m3
-        self.controller = AirPathController(p, ctl)
+        self.rc = compression_ratio  # geometry.compression_ratio (Engine); 17 = the W-E engine's
+        self.controller = AirPathController(p, ctl, compression_ratio)
         h = p.substep_s
         self.h = h
         self.p_im = p.p_amb
@@ -140,7 +143,7 @@ class AirPath:
         p, ct = self.p, self.ct
         h = self.h
         ga, ge = p.gamma_a, p.gamma_e
-        rc = 17.0
+        rc = self.rc
         ce1, ce2, ce3 = p.c_egr
         m1, m2, m3 = p.c_m
         return (
@@ -450,7 +453,7 @@ class AirPath:
         """W-E brake torque, N m, at the current state (last substep's fuel and lambda)."""
         p = self.p
         u_delta_mg, lambda_o = self.out.u_delta_mg, self.out.lambda_o
-        W_ig = (p.eta_igch * min(1.0, lambda_o) * (1.0 - 17.0 ** (1.0 - p.gamma_cyl))
+        W_ig = (p.eta_igch * min(1.0, lambda_o) * (1.0 - self.rc ** (1.0 - p.gamma_cyl))
                 * u_delta_mg * 1e-6 * p.q_HV * self.n_cyl)
         W_p = p.V_d * (self.p_em - self.p_im)
         nn = self.n_e * 1e-3
