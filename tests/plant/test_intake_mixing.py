@@ -8,7 +8,7 @@ import pytest
 from conftest import CASES, settled_engine
 
 from emulator.plant import Targets
-from emulator.plant.config import PlantConfigError, _validate
+from emulator.plant.config import PlantConfigError, parse_engine_config
 from emulator.plant.intake_mixing import IntakeMixing
 
 H = 1e-4
@@ -136,5 +136,5 @@ def test_runner_egr_is_read_without_advancing_the_mixing_state():
 def test_jet_pattern_must_have_zero_mean(cfg):
     bad = dataclasses.replace(cfg, intake_mixing=dataclasses.replace(
         cfg.intake_mixing, jet_pattern=(1.0, 0.0, 0.0, 0.0, 0.0, 0.0)))
-    with pytest.raises(PlantConfigError, match="jet_pattern"):
-        _validate(bad)
+    with pytest.raises(PlantConfigError, match="intake_mixing.jet_pattern: expected zero mean"):
+        parse_engine_config(dataclasses.asdict(bad))

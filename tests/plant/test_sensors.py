@@ -183,12 +183,12 @@ def test_intake_o2_reading_lags_the_true_egr_change_in_a_case4_egr_step_0_to_50_
 
 
 def test_sensor_config_rejects_nonpositive_time_constants():
-    from emulator.plant.config import PlantConfigError, _validate
+    from emulator.plant.config import PlantConfigError, parse_engine_config
 
     cfg = load_engine_config()
     bad = dataclasses.replace(cfg, sensors=dataclasses.replace(cfg.sensors, maf_tau_s=0.0))
-    with pytest.raises(PlantConfigError, match="sensors.maf_tau_s"):
-        _validate(bad)
+    with pytest.raises(PlantConfigError, match=r"^sensors.maf_tau_s: expected > 0 and <= 1 s, got 0.0$"):
+        parse_engine_config(dataclasses.asdict(bad))
 
 
 def test_fresh_engine_reads_ambient_before_the_first_advance():

@@ -76,7 +76,7 @@ def test_unknown_yaml_key_is_rejected(tmp_path):
     src = engines.resolve(None).read_text()
     bad = tmp_path / "bad.yaml"
     bad.write_text(src.replace("  grid_cad:", "  grid_cadd: 1.0\n  grid_cad:"))
-    with pytest.raises(PlantConfigError, match="unknown key.*grid_cadd"):
+    with pytest.raises(PlantConfigError, match=r"bad.yaml: combustion.grid_cadd: unknown key; allowed: "):
         load_engine_config(bad)
 
 
