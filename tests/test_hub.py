@@ -108,3 +108,59 @@ def test_with_nothing_configured_the_nodes_join_the_embedded_hub(monkeypatch, tm
     assert (config["interface"], config["channel"], config["host"], config["port"]) == (
         "socketcand", "hil0", "127.0.0.1", 29536,
     )  # fmt: skip
+
+
+def test_a_frame_sent_just_before_the_sender_leaves_is_still_delivered() -> None:
+    """The flaky-spoofer case: a client sends a frame and closes its socket with frames of ours
+    unread (so the connection is reset); the hub's next write to it fails before it has read that
+    last frame. Driven step by step, without the hub's thread, so the order is the failing one."""
+    import socket
+
+    hub = Hub(port=0)
+    hub.bind()
+    socks = []
+    try:
+        for _ in range(3):  # listener, talker, leaver
+            sock = socket.create_connection(("127.0.0.1", hub.port), timeout=2.0)
+            socks.append(sock)
+            hub._accept()
+            client = list(hub._clients.values())[-1]
+            assert sock.recv(64) == b"< hi >"
+            for command in (b"< open hil0 >", b"< rawmode >"):
+                sock.sendall(command)
+                _settle()
+                hub._read(client)
+                assert sock.recv(64) == b"< ok >"
+        listener, talker, leaver = socks
+        clients = dict(zip(("listener", "talker", "leaver"), hub._clients.values(), strict=True))
+
+        talker.sendall(b"< send 100 1 01 >")
+        _settle()
+        hub._read(clients["talker"])  # reaches the leaver too, which never reads it
+        leaver.sendall(b"< send 200 1 02 >")
+        leaver.close()  # unread input: a reset, not a FIN
+        _settle()
+        talker.sendall(b"< send 100 1 03 >")
+        _settle()
+        hub._read(clients["talker"])  # writing to the leaver fails: it is dropped
+        hub._handle_departed()
+        assert clients["leaver"].sock not in hub._clients
+
+        listener.settimeout(2.0)
+        got = b""
+        while got.count(b">") < 3:
+            got += listener.recv(256)
+        frames = [tuple(f.split()[2:5:2]) for f in got.split(b">")[:3]]  # "< frame ID SECS DATA"
+        # the leaver's last frame comes after the frame whose delivery found it gone
+        assert frames == [(b"100", b"01"), (b"100", b"03"), (b"200", b"02")]
+    finally:
+        for sock in socks:
+            sock.close()
+        hub._close_all()
+
+
+def _settle() -> None:
+    """Loopback delivery is immediate, but leave the kernel a moment."""
+    import time
+
+    time.sleep(0.05)

@@ -58,6 +58,7 @@ class Hub:
         self._requested_port = port
         self._selector = selectors.DefaultSelector()
         self._clients: dict[socket.socket, _Client] = {}
+        self._departed: list[_Client] = []  #: dropped clients whose last commands are still to handle
         self._server: socket.socket | None = None
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
@@ -125,12 +126,13 @@ class Hub:
                             self._read(client)
                         if events & selectors.EVENT_WRITE and client.sock in self._clients:
                             self._flush(client)
+                    self._handle_departed()
         finally:
             self._close_all()
 
     def _close_all(self) -> None:
         for client in list(self._clients.values()):
-            self._drop(client)
+            self._drop(client, deliver_pending=False)
         if self._server is not None:
             try:
                 self._selector.unregister(self._server)
@@ -155,13 +157,40 @@ class Hub:
         self._selector.register(sock, selectors.EVENT_READ, "client")
         self._queue(client, b"< hi >")
 
-    def _drop(self, client: _Client) -> None:
-        self._clients.pop(client.sock, None)
+    def _drop(self, client: _Client, *, deliver_pending: bool = True) -> None:
+        """Close a client. What it sent before it went is still delivered (``deliver_pending``): a
+        frame on a bus is not taken back when its sender leaves. (A client that closes its socket
+        with frames of ours unread resets the connection: the next write to it fails while its last
+        commands still wait, unread, in our receive buffer.) They are handled by
+        :meth:`_handle_departed` once the current event is done, so that every client sees frames
+        in the same order."""
+        if self._clients.pop(client.sock, None) is None:
+            return  # dropped already
         try:
             self._selector.unregister(client.sock)
         except (KeyError, ValueError):
             pass
+        if deliver_pending:
+            self._read_pending(client)
+            if client.inbuf:
+                self._departed.append(client)
         client.sock.close()
+
+    @staticmethod
+    def _read_pending(client: _Client) -> None:
+        """Take what a departing client's socket still holds (at most :data:`MAX_OUTBUF` bytes)."""
+        while len(client.inbuf) < MAX_OUTBUF:
+            try:
+                data = client.sock.recv(65536)
+            except OSError:  # BlockingIOError: nothing more
+                return
+            if not data:
+                return
+            client.inbuf += data
+
+    def _handle_departed(self) -> None:
+        while self._departed:
+            self._commands(self._departed.pop(0))
 
     def _read(self, client: _Client) -> None:
         try:
@@ -174,6 +203,10 @@ class Hub:
             self._drop(client)
             return
         client.inbuf += data
+        self._commands(client)
+
+    def _commands(self, client: _Client) -> None:
+        """Handle every complete command in the client's input buffer."""
         while True:
             start = client.inbuf.find(b"<")
             end = client.inbuf.find(b">", start + 1) if start >= 0 else -1
@@ -184,8 +217,6 @@ class Hub:
             command = bytes(client.inbuf[start + 1 : end]).split()
             del client.inbuf[: end + 1]
             self._handle(client, command)
-            if client.sock not in self._clients:
-                return
 
     def _handle(self, client: _Client, command: list[bytes]) -> None:
         if not command:
@@ -228,6 +259,8 @@ class Hub:
                 self._queue(client, frame)
 
     def _queue(self, client: _Client, data: bytes) -> None:
+        if client.sock not in self._clients:
+            return  # dropped (its pending commands may still be handled): no answers
         flushing = bool(client.outbuf)
         if len(client.outbuf) + len(data) > MAX_OUTBUF:
             self._drop(client)  # it stopped reading: a bus would not wait for it either
