@@ -124,6 +124,7 @@ class NodeProcess:
 
     :param name: ``"emulator"`` or ``"controller"`` (also the module).
     :param on_progress: called with (simulated s, duration s) for each ``progress`` event.
+    :param cwd: the node's working directory (default: ours).
     """
 
     def __init__(
@@ -133,6 +134,7 @@ class NodeProcess:
         *,
         env: dict[str, str] | None = None,
         on_progress: Callable[[float, float], None] | None = None,
+        cwd: str | Path | None = None,
     ) -> None:
         self.name = name
         self.stderr_lines: list[str] = []
@@ -144,7 +146,7 @@ class NodeProcess:
             self.proc = subprocess.Popen(
                 [sys.executable, "-m", name, *args, "--status-fd", str(write_fd)],
                 pass_fds=(write_fd,), stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True,
-                env={**(env or os.environ), "PYTHONUNBUFFERED": "1"},
+                env={**(env or os.environ), "PYTHONUNBUFFERED": "1"}, cwd=cwd,
             )  # fmt: skip
         except BaseException:
             os.close(read_fd)

@@ -12,13 +12,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import signal
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
+from bench.nodes import NodeProcess, RunError
 from transport.hub import Hub
 
 REPO = Path(__file__).resolve().parents[1]
@@ -37,14 +37,12 @@ def scenario_file(directory: Path, speed_rpm: float, duration_s: float) -> Path:
 
 def run(port: int, scenario: Path, mode: str, duration_s: float, directory: Path) -> dict:
     bus = ["-i", "socketcand", "-c", "hil0", "--bus-kwargs", "host=127.0.0.1", f"port={port}"]
-    controller = subprocess.Popen(
-        [sys.executable, "-m", "controller", *bus], cwd=REPO, stderr=subprocess.PIPE, text=True
-    )
+    controller = NodeProcess("controller", bus, cwd=REPO)
     try:
-        assert controller.stderr is not None
-        while not controller.stderr.readline().startswith("controller: law"):
-            if controller.poll() is not None:
-                raise SystemExit("controller did not start")
+        try:
+            controller.wait_for("ready")
+        except RunError as exc:
+            raise SystemExit(f"controller did not start: {exc}") from None
         summary_path = directory / f"summary-{mode}.json"
         started = time.perf_counter()
         subprocess.run(
@@ -54,11 +52,7 @@ def run(port: int, scenario: Path, mode: str, duration_s: float, directory: Path
         )  # fmt: skip
         process_wall_s = time.perf_counter() - started
     finally:
-        controller.send_signal(signal.SIGINT)
-        try:
-            controller.communicate(timeout=10)
-        except subprocess.TimeoutExpired:
-            controller.kill()
+        controller.stop()
     summary = json.loads(summary_path.read_text(encoding="utf-8"))
     summary["process_wall_s"] = round(process_wall_s, 3)
     return summary
