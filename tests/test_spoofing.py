@@ -5,13 +5,13 @@
 * The controller killed mid-run: the engine falls back to its base map within its timeout and the
   lockstep run completes. The emulator killed: the controller reports the silent engine and stops
   commanding.
+
+Readiness, progress and the end of a run come from the nodes' status channel (``--status-fd``).
 """
 
 from __future__ import annotations
 
 import json
-import signal
-import subprocess
 import threading
 import time
 from pathlib import Path
@@ -19,33 +19,22 @@ from pathlib import Path
 import can
 import yaml
 
+from bench.nodes import NodeProcess
 from bench.run import bus_args
 from dbc import Codec
 from dbc.e2e import counter_of, profile2_crc, protect
 from emulator.config import load_engine_file
 from emulator.frames import BASE_MAP_TIMEOUT, COMMANDED, HELD_LAST_VALID
-from tests.helpers import spawn, wait_for_line
 
 REPO = Path(__file__).resolve().parents[1]
 SCENARIO = str(REPO / "scenarios" / "case1.yaml")
 SPOOF_SOI = 4.75  #: inside the engine's window (-20, 5), outside the controller's (-12, 2)
 WRONG_SA = 0x33
+DURATION_S = 5.0  #: the realtime run of the spoofing test; the spoofer is done after about 3 s
 
 
-def _drain_stderr(proc: subprocess.Popen) -> threading.Thread:
-    thread = threading.Thread(target=lambda: proc.stderr and proc.stderr.read(), daemon=True)
-    thread.start()
-    return thread
-
-
-def _stop(proc: subprocess.Popen) -> None:
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+def _stderr(node: NodeProcess) -> str:
+    return "\n".join(node.stderr_lines)
 
 
 def _read_log(path: Path, codec: Codec) -> list[tuple[float, bool, str, dict]]:
@@ -143,35 +132,31 @@ def test_spoofed_soi_commands_are_never_applied_and_are_counted_by_reason(
     hub_config: dict, tmp_path: Path
 ) -> None:
     log, summary = tmp_path / "engine.log", tmp_path / "engine.json"
-    controller = spawn("controller", bus_args(hub_config))
+    controller = NodeProcess("controller", bus_args(hub_config))
     try:
-        wait_for_line(controller, "controller: law", drain=True)
-        _drain_stderr(controller)
-        spoofer = Spoofer(hub_config)
+        controller.wait_for("ready")
+        spoofer = Spoofer(hub_config)  # it starts forging once it has seen the real command stream
         spoofer.start()
-        emulator = spawn(
+        sim_t: list[float] = []  # the engine's progress reports (simulated s)
+        emulator = NodeProcess(
             "emulator",
-            [
-                "--scenario",
-                SCENARIO,
-                "--mode",
-                "realtime",
-                "--duration",
-                "5",
-                "--log",
-                str(log),
-                "--summary",
-                str(summary),
-            ]
-            + bus_args(hub_config),
+            ["--scenario", SCENARIO, "--mode", "realtime", "--duration", str(DURATION_S)]
+            + ["--log", str(log), "--summary", str(summary), *bus_args(hub_config)],
+            on_progress=lambda t_s, _: sim_t.append(t_s),
         )
-        _, err = emulator.communicate(timeout=90)
-        assert emulator.returncode == 0, err
-        spoofer.join(30)
+        try:
+            emulator.wait_for("ready")
+            spoofer.join(30)
+            # every forged frame went out while the engine was still reading the bus
+            assert emulator.alive() and sim_t[-1] < DURATION_S, f"the run ended first: {sim_t}"
+            emulator.wait_for("done", timeout_s=90)
+        finally:
+            code = emulator.stop()
+        assert code == 0, _stderr(emulator)
         assert spoofer.error is None, spoofer.error
         assert not spoofer.is_alive()
     finally:
-        _stop(controller)
+        controller.stop()
     sent = spoofer.sent
     assert all(n == 3 for n in sent.values()), sent
     result = json.loads(summary.read_text())
@@ -216,36 +201,25 @@ def test_controller_killed_engine_falls_back_within_its_timeout_and_the_lockstep
     log, summary = tmp_path / "engine.log", tmp_path / "engine.json"
     engine_file = _engine_file(tmp_path, 0.05)
     _, ecu = load_engine_file(engine_file)
-    controller = spawn("controller", bus_args(hub_config))
+    controller = NodeProcess("controller", bus_args(hub_config))
     try:
-        wait_for_line(controller, "controller: law", drain=True)
-        _drain_stderr(controller)
-        emulator = spawn(
+        controller.wait_for("ready")
+        emulator = NodeProcess(
             "emulator",
-            [
-                "--scenario",
-                SCENARIO,
-                "--engine",
-                str(engine_file),
-                "--mode",
-                "lockstep",
-                "--duration",
-                "6",
-                "--progress",
-                "--log",
-                str(log),
-                "--summary",
-                str(summary),
-            ]
-            + bus_args(hub_config),
+            ["--scenario", SCENARIO, "--engine", str(engine_file), "--mode", "lockstep", "--duration", "6"]
+            + ["--log", str(log), "--summary", str(summary), *bus_args(hub_config)],
         )
-        wait_for_line(emulator, "emulator: t =    2.0", drain=True)
-        controller.kill()  # SIGKILL: no goodbye on the bus
-        controller.wait(10)
-        _, err = emulator.communicate(timeout=120)
-        assert emulator.returncode == 0, err
+        try:
+            while emulator.wait_for("progress", timeout_s=60)["t_s"] < 2.0:
+                pass
+            controller.proc.kill()  # SIGKILL: no goodbye on the bus
+            controller.proc.wait(10)
+            emulator.wait_for("done", timeout_s=120)
+        finally:
+            code = emulator.stop()
+        assert code == 0, _stderr(emulator)
     finally:
-        _stop(controller)
+        controller.stop()
     result = json.loads(summary.read_text())
     assert result["sim_time_s"] >= 5.99 and not result["stopped_early"]
     assert result["base_map_cylinders"] == [1, 2, 3, 4, 5, 6]
@@ -268,23 +242,26 @@ def test_emulator_killed_controller_reports_the_silent_engine_and_stops_commandi
     hub_config: dict, tmp_path: Path
 ) -> None:
     log, summary = tmp_path / "controller.log", tmp_path / "controller.json"
-    controller = spawn("controller", ["--log", str(log), "--summary", str(summary)] + bus_args(hub_config))
+    controller = NodeProcess(
+        "controller", ["--log", str(log), "--summary", str(summary)] + bus_args(hub_config)
+    )
     try:
-        wait_for_line(controller, "controller: law", drain=True)
-        _drain_stderr(controller)
-        emulator = spawn(
+        controller.wait_for("ready")
+        emulator = NodeProcess(
             "emulator",
             ["--scenario", SCENARIO, "--mode", "realtime", "--duration", "30"] + bus_args(hub_config),
         )
-        _drain_stderr(emulator)
-        time.sleep(3.0)
-        emulator.kill()
-        killed_at = time.time()
-        emulator.wait(10)
+        try:
+            emulator.wait_for("ready")
+            time.sleep(3.0)
+        finally:
+            emulator.proc.kill()
+            killed_at = time.time()
+            emulator.stop()
         time.sleep(2.0)  # > ENGINE_SILENT_S
     finally:
-        _stop(controller)
-    assert controller.returncode == 0
+        code = controller.stop()
+    assert code == 0, _stderr(controller)
     result = json.loads(summary.read_text())
     assert result["engine_silent_events"] >= 1
     assert result["engine_silent_now"] is True

@@ -1,12 +1,12 @@
 """Bus-level faults on a real SocketCAN vcan0: a cangen flood during a lockstep ``hil run``, spoofed
-SOI commands from cansend, and the interface going down and up during a realtime run."""
+SOI commands from cansend, and the interface going down and up during a realtime run (readiness,
+progress and the end of the nodes' runs from their status channel, ``--status-fd``)."""
 
 from __future__ import annotations
 
 import json
 import os
 import shutil
-import signal
 import subprocess
 import sys
 import time
@@ -15,15 +15,16 @@ from pathlib import Path
 import can
 import pytest
 
+from bench.nodes import NodeProcess
 from dbc import Codec
 from dbc.e2e import counter_of, protect
-from tests.helpers import spawn, wait_for_line
 
 CHANNEL = "vcan0"
 REPO = Path(__file__).resolve().parents[2]
 BUS = ["--interface", "socketcan", "--channel", CHANNEL]
 OWN_IDS = ("0CFF2000", "0CEF0027", "18FF40F9")  # COMBUSTION, SOI_CMD, BENCH_CMD
 SPOOF_SOI = 4.75
+CASE1 = str(REPO / "scenarios" / "case1.yaml")
 ENV = {**os.environ, "PYTHONUNBUFFERED": "1"}
 
 needs_can_utils = pytest.mark.skipif(
@@ -43,15 +44,8 @@ def _frames(path: Path, codec: Codec, names: set[str]) -> list[tuple[float, bool
     return out
 
 
-def _stop(proc: subprocess.Popen, sig: int = signal.SIGINT) -> int:
-    if proc.poll() is None:
-        proc.send_signal(sig)
-        try:
-            proc.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-    return proc.returncode
+def _stderr(node: NodeProcess) -> str:
+    return "\n".join(node.stderr_lines)
 
 
 def _assert_applied_soi_in_window(log: Path, codec: Codec) -> list[dict]:
@@ -138,25 +132,14 @@ def test_spoofed_soi_commands_from_cansend_are_not_applied_and_counted(tmp_path:
     log, summary = tmp_path / "engine.log", tmp_path / "engine.json"
     codec = Codec()
     spec = codec.spec("SOI_CMD")
-    controller = spawn("controller", BUS)
+    controller = NodeProcess("controller", BUS)
     try:
-        wait_for_line(controller, "controller: law", drain=True)
+        controller.wait_for("ready")
         with can.Bus(interface="socketcan", channel=CHANNEL) as watch:
-            emulator = spawn(
+            emulator = NodeProcess(
                 "emulator",
-                [
-                    "--scenario",
-                    "scenarios/case1.yaml",
-                    "--mode",
-                    "realtime",
-                    "--duration",
-                    "4",
-                    "--log",
-                    str(log),
-                    "--summary",
-                    str(summary),
-                    *BUS,
-                ],
+                ["--scenario", CASE1, "--mode", "realtime", "--duration", "4"]
+                + ["--log", str(log), "--summary", str(summary), *BUS],
             )
             real: list[can.Message] = []
             deadline = time.monotonic() + 120
@@ -188,10 +171,13 @@ def test_spoofed_soi_commands_from_cansend_are_not_applied_and_counted(tmp_path:
             for can_id, data in frames.values():
                 subprocess.run(["cansend", CHANNEL, f"{can_id}#{data.hex().upper()}"], check=True, timeout=30)
                 time.sleep(0.1)
-        _, err = emulator.communicate(timeout=120)
-        assert emulator.returncode == 0, err
+        try:
+            emulator.wait_for("done", timeout_s=120)
+        finally:
+            code = emulator.stop()
+        assert code == 0, _stderr(emulator)
     finally:
-        _stop(controller)
+        controller.stop()
     rejected = json.loads(summary.read_text())["commands_rejected"]
     assert rejected.get("source_address", 0) == 1, rejected
     assert rejected.get("crc", 0) == 1, rejected
@@ -208,40 +194,32 @@ def test_interface_down_and_up_both_processes_survive_and_resume(tmp_path: Path)
         pytest.skip("needs root to take vcan0 down (runs as root under .ci/vcan/with-vcan)")
     elog, esum = tmp_path / "engine.log", tmp_path / "engine.json"
     clog, csum = tmp_path / "controller.log", tmp_path / "controller.json"
-    controller = spawn("controller", ["--log", str(clog), "--summary", str(csum), *BUS])
+    controller = NodeProcess("controller", ["--log", str(clog), "--summary", str(csum), *BUS])
     try:
-        wait_for_line(controller, "controller: law", drain=True)
-        emulator = spawn(
+        controller.wait_for("ready")
+        emulator = NodeProcess(
             "emulator",
-            [
-                "--scenario",
-                "scenarios/case1.yaml",
-                "--mode",
-                "realtime",
-                "--duration",
-                "3.5",
-                "--progress",
-                "--log",
-                str(elog),
-                "--summary",
-                str(esum),
-                *BUS,
-            ],
+            ["--scenario", CASE1, "--mode", "realtime", "--duration", "3.5"]
+            + ["--log", str(elog), "--summary", str(esum), *BUS],
         )
-        wait_for_line(emulator, "emulator: t =    1.0", drain=True)
         try:
-            _ip("down")
-            down_at = time.time()
-            time.sleep(0.5)
+            while emulator.wait_for("progress", timeout_s=60)["t_s"] < 1.0:
+                pass
+            try:
+                _ip("down")
+                down_at = time.time()
+                time.sleep(0.5)
+            finally:
+                _ip("up")
+            up_at = time.time()
+            emulator.wait_for("done", timeout_s=120)
         finally:
-            _ip("up")
-        up_at = time.time()
-        _, err = emulator.communicate(timeout=120)
-        assert emulator.returncode == 0, err
+            code = emulator.stop()
+        assert code == 0, _stderr(emulator)
         time.sleep(0.3)
     finally:
-        rc = _stop(controller)
-    assert rc == 0
+        rc = controller.stop()
+    assert rc == 0, _stderr(controller)
     emulator_summary = json.loads(esum.read_text())
     assert emulator_summary["transport"]["send_errors"] > 0
     assert not emulator_summary["stopped_early"]
