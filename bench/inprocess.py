@@ -96,11 +96,11 @@ class MemoryBus:
         self._inbox.clear()
 
 
-def memory_bus_pair() -> tuple[MemoryBus, MemoryBus]:
-    """Two connected ends: (engine end, controller end)."""
-    engine, ctrl = MemoryBus("engine"), MemoryBus("controller")
-    engine.peer, ctrl.peer = ctrl, engine
-    return engine, ctrl
+def memory_bus_pair(peer: str = "controller") -> tuple[MemoryBus, MemoryBus]:
+    """Two connected ends: (engine end, the other end, channel ``peer``)."""
+    engine, other = MemoryBus("engine"), MemoryBus(peer)
+    engine.peer, other.peer = other, engine
+    return engine, other
 
 
 @contextlib.contextmanager
@@ -172,4 +172,3 @@ def run_in_process(spec: RunSpec, *, progress: TextIO | None = None) -> tuple[di
     if stop.is_set():
         raise KeyboardInterrupt
     return emu_summary, ctrl_summary
-

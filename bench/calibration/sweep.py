@@ -3,7 +3,8 @@
 Each operating point of a seeded, space-filling design (:mod:`bench.calibration.design`) runs the real
 engine node (:class:`emulator.node.EngineNode`) in lockstep with the ECU's calibration-tool SOI override
 (every cylinder injects at the point's SOI from cycle 2 on; no controller). The node's frames are
-recorded in memory exactly as a bus logger would see them, decoded by the bench's log decoder
+received in memory by the other end of an in-process bus (:class:`bench.inprocess.MemoryBus`) exactly
+as a bus logger would see them, decoded by the bench's log decoder
 (:mod:`bench.buslog`, the shared codec, E2E checked), and the last ``window_s`` seconds of simulated
 time are averaged per cylinder. Nothing is read from the plant directly: :func:`rows_from_frames`
 gives the same columns from a real engine's log (``bench.buslog.read_log``).
@@ -77,24 +78,6 @@ class SweepRunError(RuntimeError):
 
 
 # --------------------------------------------------------------------------------------------- one point
-
-
-class _MemoryBus:
-    """The node's transport for a sweep: records every frame sent, never receives anything."""
-
-    def __init__(self) -> None:
-        self.frames: list[can.Message] = []
-        self.send_errors = 0
-        self.recv_errors = 0
-        self.reopens = 0
-        self.last_error = ""
-
-    def send(self, msg: can.Message) -> bool:
-        self.frames.append(msg)
-        return True
-
-    def recv(self, timeout: float | None = None) -> None:
-        return None
 
 
 def _mean(values: list[float]) -> float:
@@ -254,6 +237,7 @@ def run_point(
     list of dict
         Six rows (cylinders 1..6).
     """
+    from bench.inprocess import memory_bus_pair
     from emulator.config import load_engine_file
     from emulator.node import EngineNode, SimMode
     from emulator.plant import Engine
@@ -273,7 +257,7 @@ def run_point(
     ecu = dataclasses.replace(ecu, soi_override_cad=point["soi_cad"])
     engine = Engine(plant_cfg, seed=point_seed(seed, index))
     codec = Codec.default()
-    bus = _MemoryBus()
+    bus, recorder = memory_bus_pair(peer="recorder")  # the recorder never sends: the node hears nothing
     listener = can.Logger(str(log_path)) if log_path is not None else None
     node = EngineNode(
         bus,  # type: ignore[arg-type]  # duck-typed transport: send/recv and the error counters
@@ -289,7 +273,7 @@ def run_point(
     finally:
         if listener is not None:
             listener.stop()
-    per_cyl = rows_from_frames(bus.frames, duration_s - window_s, codec)
+    per_cyl = rows_from_frames(iter(recorder.recv, None), duration_s - window_s, codec)
     setpoints = {f"set_{k}": point[k] for k in DESIGN_KEYS}
     return [SweepRow(point=index, cylinder=c, **setpoints, **per_cyl[c]) for c in range(1, N_CYL + 1)]
 
