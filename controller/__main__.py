@@ -36,6 +36,7 @@ from transport import (
     stop_on_signals,
 )
 
+from .firing import mismatch_text
 from .model import ControlModel, ModelFileError, load_model
 from .node import ControllerNode
 from .supervisor import ConfigError, ControllerConfig, LawName, load_controller_config
@@ -117,13 +118,17 @@ def finish(summary: dict[str, Any], bus: Any) -> dict[str, Any]:
 
 
 def format_summary(summary: dict[str, Any]) -> str:
-    """The human line printed when the node stops."""
-    return (
+    """The human line printed when the node stops (with the firing-order fault when there was one)."""
+    line = (
         f"controller: stopped; commands {summary['commands_by_mode']}, "
         f"faults {summary['fault_bits_raised']}, "
         f"e2e rejected {summary['e2e_rejected']}, ignored {summary['frames_ignored']}, "
         f"processing ms {summary['processing_ms']}, engine silent events {summary['engine_silent_events']}"
     )
+    firing = summary.get("firing_order") or {}
+    if firing.get("mismatch"):
+        line += f"; FIRING ORDER MISMATCH: {mismatch_text(firing['configured'], firing.get('observed'))}"
+    return line
 
 
 def prepare(args: argparse.Namespace) -> ControllerSetup:

@@ -13,9 +13,18 @@ verdict is latched.
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Sequence
 
 EVIDENCE_DESCENTS = 3  #: descents needed to declare the order wrong
 CLEAR_AFTER_FRAMES = 18  #: in-order frames in a row (three cycles of six) that clear the evidence
+
+
+def mismatch_text(configured: Sequence[int], observed: Sequence[int] | None) -> str:
+    """The words for a wrong ``firing_order`` (``observed``: :meth:`FiringOrderCheck.observed_order`,
+    ``None`` when it could not be told)."""
+    seen = "-".join(map(str, observed)) if observed else "another order"
+    wanted = "-".join(map(str, configured))
+    return f"COMBUSTION frames arrive in the order {seen}, but the configured firing_order is {wanted}"
 
 
 class FiringOrderCheck:

@@ -36,7 +36,7 @@ from dbc import Codec, CodecError, E2EReceiver
 from dbc.codec import unwrap_counter
 
 from .config import DEFAULT_FIRING_ORDER
-from .firing import FiringOrderCheck
+from .firing import FiringOrderCheck, mismatch_text
 from .laws import Ca50Feedback, Measurements
 from .model import X_O2_AMB, ControlModel
 from .modes import Fault
@@ -198,11 +198,7 @@ class ControllerNode:
         slot = self.firing_check.slot(cylinder, cycle)
         if self.firing_check.observe(cylinder, cycle):
             observed = self.firing_check.observed_order()
-            seen = "-".join(map(str, observed)) if observed else "another order"
-            log.error(
-                "controller: fault FIRING_ORDER: COMBUSTION frames arrive in the order %s, but the "
-                "configured firing_order is %s", seen, "-".join(map(str, self.firing_order)),
-            )  # fmt: skip
+            log.error("controller: fault FIRING_ORDER: %s", mismatch_text(self.firing_order, observed))
         if slot <= self._slot - self._n:
             self.stats.ignored["COMBUSTION.old"] += 1
             return

@@ -297,3 +297,19 @@ def test_a_single_out_of_order_frame_is_not_enough_for_a_firing_order_fault() ->
         if cycle == 5:
             assert check.descents == 1
     assert not check.mismatch and check.descents == 0  # three clean cycles cleared the evidence
+
+
+def test_the_exit_line_names_a_firing_order_mismatch_and_only_then() -> None:
+    from controller.__main__ import format_summary
+
+    node, _ = make_node(config=ControllerConfig(firing_order=(1, 2, 3, 4, 5, 6)))
+    feed(node, engine_stream(node.codec, 10))
+    line = format_summary(node.summary(1.0))
+    assert line.startswith("controller: stopped; ")
+    assert line.endswith(
+        "; FIRING ORDER MISMATCH: COMBUSTION frames arrive in the order 1-5-3-6-2-4, "
+        "but the configured firing_order is 1-2-3-4-5-6"
+    )
+    node, _ = make_node()
+    feed(node, engine_stream(node.codec, 10))
+    assert "FIRING" not in format_summary(node.summary(1.0))
