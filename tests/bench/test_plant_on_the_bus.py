@@ -75,7 +75,8 @@ def test_case4_intake_o2_on_the_bus_lags_the_true_egr_step(case4_log: Path) -> N
             egr.append((frame.timestamp, frame.signals["EGR"]))
     t_truth = _half_time(egr, 10.0)
     t_sensor = _half_time(o2, 10.0)
-    assert t_sensor - t_truth >= 0.1  # measured 0.14 s: the UEGO's t63 (0.15 s) plus its transport delay, less the runners'
+    # measured 0.14 s: the UEGO's t63 (0.15 s) plus its transport delay, less the runners' own delay
+    assert t_sensor - t_truth >= 0.1
 
 
 def test_peak_pressure_and_imep_stay_plausible_at_the_paper_points(case2_log: Path, case4_log: Path) -> None:
