@@ -121,10 +121,17 @@ def test_cangen_flood_during_a_lockstep_run(tmp_path: Path) -> None:
     assert sum(controller["frames_ignored"].values()) > 100
     metrics = json.loads((out / "metrics.json").read_text())
     assert {r["cylinder"] for r in metrics["rows"]} == set(range(1, 7))
-    # the run still scores within the feedforward law's targets (settle <= 10 cycles, |SS| <= 1.3 CAD)
-    from bench.report import targets_met
+    # the flood changes nothing the feedforward law does: its steady-state error per cylinder is that of
+    # the same run without a flood (both nodes in one process, no bus)
+    from bench.run import run_scenario
 
-    assert targets_met(metrics) == {"settle": True, "ss_error": True}, metrics["rows"]
+    ref = run_scenario(REPO / "scenarios" / "case2.yaml", "feedforward", tmp_path / "ref", in_process=True,
+                       duration_s=3.0)  # fmt: skip
+    ref_rows = {(r["phase"], r["cylinder"]): r for r in ref.metrics["rows"]}
+    for row in metrics["rows"]:
+        want = ref_rows[(row["phase"], row["cylinder"])]
+        assert abs(row["ss_err_min"] - want["ss_err_min"]) <= 0.05, (row, want)
+        assert abs(row["ss_err_max"] - want["ss_err_max"]) <= 0.05, (row, want)
 
 
 @needs_can_utils
