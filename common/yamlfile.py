@@ -19,7 +19,10 @@ def parse_yaml(text: str, source: str, error: type[Exception]) -> Any:
 
 
 def read_yaml(path: str | Path, what: str, error: type[Exception]) -> Any:
-    """Read and parse a YAML file; a missing or unreadable file is ``error("<path>: no such <what>")``."""
+    """Read and parse a YAML file; a missing or unreadable file is ``error("<path>: no such <what>")``.
+
+    A file that is not UTF-8 text (e.g. a binary given by mistake) is ``error("<path>: not UTF-8 text ...")``.
+    """
     source = str(path)
     try:
         text = Path(path).read_text(encoding="utf-8")
@@ -27,4 +30,6 @@ def read_yaml(path: str | Path, what: str, error: type[Exception]) -> Any:
         raise error(f"{source}: no such {what}") from None
     except OSError as exc:
         raise error(f"{source}: cannot read: {exc.strerror}") from None
+    except UnicodeDecodeError as exc:
+        raise error(f"{source}: not UTF-8 text (byte {exc.start}); expected a YAML file") from None
     return parse_yaml(text, source, error)
