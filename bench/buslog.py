@@ -19,6 +19,7 @@ count per key, with :func:`dbc.codec.unwrap_counter` (the nodes' own unwrapping)
 
 from __future__ import annotations
 
+import struct
 from collections import Counter
 from collections.abc import Collection, Iterable, Iterator
 from dataclasses import dataclass, field
@@ -30,7 +31,11 @@ import can
 from dbc import Codec, Decoded, DecodeError, E2EReceiver, UnknownMessageError
 from dbc.codec import unwrap_counter
 
-__all__ = ["CycleUnwrapper", "FrameCounts", "decode_frames", "read_log"]
+__all__ = ["CycleUnwrapper", "FrameCounts", "LogFileError", "decode_frames", "read_log"]
+
+
+class LogFileError(ValueError):
+    """A log file that python-can cannot read (unknown format, truncated or corrupt), one line naming it."""
 
 
 @dataclass
@@ -62,8 +67,15 @@ class FrameCounts:
 
 
 def read_log(path: str | Path) -> Iterator[can.Message]:
-    """The frames of a python-can log file, in file order (timestamps in s as recorded)."""
-    return iter(can.LogReader(str(path)))
+    """The frames of a python-can log file, in file order (timestamps in s as recorded).
+
+    :raises LogFileError: (while iterating) the format is unknown or the file is truncated or corrupt.
+    """
+    try:
+        with can.LogReader(str(path)) as reader:
+            yield from reader
+    except (ValueError, struct.error, EOFError, can.io.blf.BLFParseError) as exc:
+        raise LogFileError(f"{path}: cannot read the log: {exc}") from exc
 
 
 def decode_frames(

@@ -19,6 +19,7 @@ from emulator.config import EngineFileError, load_engine_file
 from engines import names as engine_names
 from transport import BusConfigError, TransportError, add_bus_arguments, open_bus, resolve_config
 
+from .buslog import LogFileError
 from .nodes import LAW_NAMES
 from .run import RunError, format_table, run_scenario, score_log
 
@@ -89,15 +90,29 @@ def _do_score(args: argparse.Namespace) -> int:
     if not log.is_file():
         raise UsageError(f"{log}: no such log file")
     meta_path = log.parent / "run.json"
-    meta = json.loads(meta_path.read_text(encoding="utf-8")) if meta_path.is_file() else {}
+    meta = _read_run_meta(meta_path) if meta_path.is_file() else {}
     scenario = args.scenario or meta.get("scenario", log.stem)
     law = args.law or meta.get("law", "unknown")
     out = Path(args.out) if args.out else log.parent
     out.mkdir(parents=True, exist_ok=True)
-    doc, plots = score_log(log, out, scenario=scenario, law=law)
+    try:
+        doc, plots = score_log(log, out, scenario=scenario, law=law)
+    except LogFileError as exc:
+        raise UsageError(str(exc)) from None
     sys.stdout.write(format_table(doc) + "\n")
     sys.stdout.write(f"metrics: {out / 'metrics.json'}\nplots: " + ", ".join(str(p) for p in plots) + "\n")
     return 0
+
+
+def _read_run_meta(path: Path) -> dict:
+    """The run description next to a log (``run.json``): a JSON object, else a usage error naming it."""
+    try:
+        meta = json.loads(path.read_text(encoding="utf-8"))
+    except (ValueError, OSError) as exc:
+        raise UsageError(f"{path}: not a run description: {exc}") from None
+    if not isinstance(meta, dict):
+        raise UsageError(f"{path}: expected a JSON object, but got {type(meta).__name__}")
+    return meta
 
 
 def _do_paper(args: argparse.Namespace) -> int:

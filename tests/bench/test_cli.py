@@ -70,6 +70,28 @@ def test_score_of_a_missing_log_is_a_one_line_error(tmp_path: Path, capsys) -> N
     assert capsys.readouterr().err.strip() == f"error: {tmp_path / 'none.blf'}: no such log file"
 
 
+def test_score_of_a_corrupt_log_is_a_one_line_usage_error(tmp_path: Path, capsys) -> None:
+    log = tmp_path / "bus.blf"
+    log.write_bytes(b"not a BLF file")
+    assert main(["score", str(log)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"error: {log}: cannot read the log: ")
+
+
+def test_score_next_to_a_run_json_that_is_not_an_object_is_a_one_line_usage_error(
+    tmp_path: Path, capsys
+) -> None:
+    log = tmp_path / "bus.asc"
+    log.write_text("", encoding="utf-8")
+    (tmp_path / "run.json").write_text("[1, 2]", encoding="utf-8")
+    assert main(["score", str(log)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == f"error: {tmp_path / 'run.json'}: expected a JSON object, but got list"
+    (tmp_path / "run.json").write_text("{", encoding="utf-8")
+    assert main(["score", str(log)]) == 2
+    assert capsys.readouterr().err.startswith(f"error: {tmp_path / 'run.json'}: not a run description: ")
+
+
 def test_hil_sweep_help_and_bad_points_go_to_the_sweeps_own_parser(capsys) -> None:
     import pytest
 
