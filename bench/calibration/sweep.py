@@ -393,9 +393,12 @@ def run_sweep(
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise SweepError(f"{out}: exists and is not a directory")
-    (out / "points").mkdir(parents=True, exist_ok=True)
-    if keep_logs:
-        (out / "logs").mkdir(exist_ok=True)
+    try:
+        (out / "points").mkdir(parents=True, exist_ok=True)
+        if keep_logs:
+            (out / "logs").mkdir(exist_ok=True)
+    except OSError as exc:
+        raise SweepError(f"{out}: cannot create the output directory: {exc.strerror}") from None
     meta = {
         "format": _FORMAT_VERSION, "points": points, "seed": seed,
         "duration_s": duration_s, "window_s": window_s, "design": "maximin-lhs",

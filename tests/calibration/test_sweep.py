@@ -130,3 +130,14 @@ def test_out_is_a_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> No
     f.write_text("x")
     assert S.main(["--points", "1", "--out", str(f)]) == 2
     assert "not a directory" in capsys.readouterr().err
+
+
+def test_out_that_cannot_be_created_is_a_one_line_error(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    f = tmp_path / "f"
+    f.write_text("x")
+    out = f / "sweep"  # below a regular file: mkdir fails with NotADirectoryError
+    assert S.main(["--points", "1", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == f"hil sweep: error: {out}: cannot create the output directory: Not a directory"
