@@ -83,12 +83,14 @@ class IntakeMixing:
         a_near = m.near_amp * (m.near_ref_flow_m3_s / Q) ** m.near_flow_exp if Q > 1e-6 else m.near_amp_max
         if a_near > m.near_amp_max:
             a_near = m.near_amp_max
-        if W_egr > 1e-9 and W_c > 0.0:
+        if W_egr <= 1e-9:
+            a_jet = -m.jet_amp
+        elif W_c <= 0.0:  # EGR into stalled fresh air (compressor off its map): the J -> inf limit
+            a_jet = m.jet_amp
+        else:
             r = W_egr / W_c
             J = r * r * (T_egr / T_air) * self._ar4
             a_jet = m.jet_amp * math.tanh(math.log(J * self._iJopt) * self._iw)
-        else:
-            a_jet = -m.jet_amp
         return a_near, a_jet
 
     def step(self, h: float, p_im: float, T_im: float, W_c: float, W_egr: float, W_ei: float, W_t: float,
@@ -102,11 +104,13 @@ class IntakeMixing:
         a_near = near_amp * (Q_ref / Q) ** k_near if Q > 1e-6 else near_max  # as amplitudes(), inline
         if a_near > near_max:
             a_near = near_max
-        if W_egr > 1e-9:
+        if W_egr <= 1e-9:
+            a_jet = -jet_amp
+        elif W_c <= 0.0:  # as amplitudes(): the compressor map gives W_c = 0 off its map
+            a_jet = jet_amp
+        else:
             r = W_egr / W_c
             a_jet = jet_amp * math.tanh(math.log(r * r * (T_egr / T_cac) * ar4 * iJopt) * iw)
-        else:
-            a_jet = -jet_amp
         vc = self._vc
         vc.append(V)
         self._hist.append((x_mz, a_near, a_jet))
