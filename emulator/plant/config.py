@@ -10,6 +10,7 @@ number of cylinders are :meth:`EngineConfig.validate`. A bad value is one line
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -436,6 +437,11 @@ class EngineConfig:
         for key, values in per_cylinder:
             if len(values) != n:
                 raise Invalid(key, f"expected {n} values (one per cylinder), got {len(values)}")
+        g = self.geometry  # the air path's displacement is the geometry's, not a second fact
+        v_d = n * math.pi / 4.0 * g.bore_m**2 * g.stroke_m
+        if abs(self.airpath.V_d - v_d) > 0.005 * v_d:
+            problem = f"expected the geometry's displacement n_cyl pi/4 bore^2 stroke = {v_d:.6f} m3"
+            raise Invalid("airpath.V_d", f"{problem} (within 0.5 %), got {self.airpath.V_d!r}")
 
 
 def parse_engine_config(data: Any, source: str | None = None) -> EngineConfig:

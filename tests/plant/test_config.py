@@ -239,3 +239,15 @@ def test_an_engine_file_error_names_the_file(tmp_path) -> None:
     problem = r"expected > 0 and <= 1e\+06 J/K, got -1.0$"
     with pytest.raises(PlantConfigError, match=rf"bad.yaml: walls.capacity_J_per_K: {problem}"):
         load_engine_config(path)
+
+
+def test_the_air_path_displacement_must_be_the_geometrys() -> None:
+    """A variant that changes bore or stroke must not keep the old air-path V_d (one fact, one value)."""
+    data = _shipped()
+    _set(data, "geometry.bore_m", 0.13)
+    with pytest.raises(PlantConfigError) as info:
+        parse_engine_config(data, SOURCE)
+    assert str(info.value).startswith(f"{SOURCE}: airpath.V_d: expected the geometry's displacement ")
+    assert str(info.value).endswith("got 0.012419")
+    _set(data, "airpath.V_d", 6 * math.pi / 4 * 0.13**2 * 0.166)
+    parse_engine_config(data, SOURCE)
