@@ -34,8 +34,9 @@ class UsageError(Exception):
 
 
 def _bus_given(args: argparse.Namespace) -> bool:
-    """Bus options on the command line (``-i``, ``-c``, ``-b``, ``--bus-kwargs``)."""
-    keys = ("interface", "channel", "bitrate", "bus_kwargs")
+    """Bus options on the command line (``-i``, ``-c``, ``-b``, ``--fd``, ``--data-bitrate``, ``--timing``,
+    ``--bus-kwargs``)."""
+    keys = ("interface", "channel", "bitrate", "fd", "data_bitrate", "timing", "bus_kwargs")
     return any(getattr(args, key, None) not in (None, {}) for key in keys)
 
 
@@ -46,7 +47,9 @@ def _in_process(args: argparse.Namespace, requested: bool, option: str) -> bool:
     if args.mode != "lockstep":
         raise UsageError(f"--mode {args.mode}: needs the nodes as processes on a bus ({option})")
     if _bus_given(args):
-        raise UsageError(f"bus options (-i/-c/-b/--bus-kwargs): only with the nodes as processes ({option})")
+        raise UsageError(
+            f"bus options (-i/-c/-b/--fd/--timing/--bus-kwargs): only with the nodes as processes ({option})"
+        )
     return True
 
 

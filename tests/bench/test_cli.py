@@ -8,6 +8,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from bench.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -113,6 +115,14 @@ def test_in_process_with_a_bus_option_is_a_usage_error_with_exit_code_2(tmp_path
                  "--out", str(tmp_path)])  # fmt: skip
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "bus options" in err[0]
+
+
+@pytest.mark.parametrize("option", [["--fd"], ["--data-bitrate", "2000000"], ["-b", "500000"]])
+def test_in_process_with_any_python_can_bus_option_is_a_usage_error(tmp_path: Path, capsys, option) -> None:
+    code = main(["run", CASE2, "--law", "pid", "--in-process", *option, "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "bus options" in err[0]
+    assert not (tmp_path / "o").exists()
 
 
 def test_studies_with_a_sweep_that_is_not_one_is_a_usage_error_before_any_run(tmp_path: Path, capsys) -> None:
