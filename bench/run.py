@@ -95,7 +95,10 @@ def run_scenario(
         tuple(extra_emulator_args or ()),
     )  # fmt: skip
     prepare_nodes(spec, outputs=False)  # every input checked by the nodes, before any process or bus
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise RunError(f"--out {out}: cannot create the output directory: {exc.strerror}", 2) from None
     start = time.perf_counter()
     if in_process:
         if bus is not None:

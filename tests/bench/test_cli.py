@@ -94,6 +94,15 @@ def test_score_next_to_a_run_json_that_is_not_an_object_is_a_one_line_usage_erro
     assert capsys.readouterr().err.startswith(f"error: {tmp_path / 'run.json'}: not a run description: ")
 
 
+def test_run_with_an_out_that_cannot_be_created_is_a_one_line_usage_error(tmp_path: Path, capsys) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("x", encoding="utf-8")
+    out = blocker / "run"
+    assert main(["run", CASE2, "--law", "pid", "--in-process", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == f"error: --out {out}: cannot create the output directory: Not a directory"
+
+
 def test_hil_sweep_help_and_bad_points_go_to_the_sweeps_own_parser(capsys) -> None:
     import pytest
 
