@@ -83,6 +83,7 @@ def _read(path: Path, depth: int) -> tuple[str, dict[str, Any]]:
     except EngineFileError as exc:
         raise EngineFileError(f"{source}: base: {exc}") from None
     _, merged = _read(base_path, depth + 1)
+    data.setdefault("name", path.stem)  # a variant is never labelled with its base's name
     return source, _merge(merged, data)
 
 

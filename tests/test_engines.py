@@ -35,6 +35,13 @@ def test_a_variant_changes_only_what_it_states(tmp_path: Path) -> None:
     assert plant.geometry.bore_m == base.geometry.bore_m and plant.airpath == base.airpath
 
 
+def test_a_variant_without_a_name_is_named_after_its_file_not_its_base(tmp_path: Path) -> None:
+    variant = tmp_path / "low-cr.yaml"
+    variant.write_text("base: maxxforce13\ngeometry: {compression_ratio: 16.0}\n")
+    plant, _ = load_engine_file(variant)
+    assert plant.name == "low-cr"
+
+
 def test_a_variant_may_name_its_base_by_a_relative_path(tmp_path: Path) -> None:
     (tmp_path / "a.yaml").write_text("base: maxxforce13\nname: a\ngeometry: {compression_ratio: 16.5}\n")
     (tmp_path / "b.yaml").write_text("base: a.yaml\nname: b\n")
