@@ -8,6 +8,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from bench.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -70,6 +72,37 @@ def test_score_of_a_missing_log_is_a_one_line_error(tmp_path: Path, capsys) -> N
     assert capsys.readouterr().err.strip() == f"error: {tmp_path / 'none.blf'}: no such log file"
 
 
+def test_score_of_a_corrupt_log_is_a_one_line_usage_error(tmp_path: Path, capsys) -> None:
+    log = tmp_path / "bus.blf"
+    log.write_bytes(b"not a BLF file")
+    assert main(["score", str(log)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"error: {log}: cannot read the log: ")
+
+
+def test_score_next_to_a_run_json_that_is_not_an_object_is_a_one_line_usage_error(
+    tmp_path: Path, capsys
+) -> None:
+    log = tmp_path / "bus.asc"
+    log.write_text("", encoding="utf-8")
+    (tmp_path / "run.json").write_text("[1, 2]", encoding="utf-8")
+    assert main(["score", str(log)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == f"error: {tmp_path / 'run.json'}: expected a JSON object, but got list"
+    (tmp_path / "run.json").write_text("{", encoding="utf-8")
+    assert main(["score", str(log)]) == 2
+    assert capsys.readouterr().err.startswith(f"error: {tmp_path / 'run.json'}: not a run description: ")
+
+
+def test_run_with_an_out_that_cannot_be_created_is_a_one_line_usage_error(tmp_path: Path, capsys) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("x", encoding="utf-8")
+    out = blocker / "run"
+    assert main(["run", CASE2, "--law", "pid", "--in-process", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == f"error: --out {out}: cannot create the output directory: Not a directory"
+
+
 def test_hil_sweep_help_and_bad_points_go_to_the_sweeps_own_parser(capsys) -> None:
     import pytest
 
@@ -91,6 +124,14 @@ def test_in_process_with_a_bus_option_is_a_usage_error_with_exit_code_2(tmp_path
                  "--out", str(tmp_path)])  # fmt: skip
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "bus options" in err[0]
+
+
+@pytest.mark.parametrize("option", [["--fd"], ["--data-bitrate", "2000000"], ["-b", "500000"]])
+def test_in_process_with_any_python_can_bus_option_is_a_usage_error(tmp_path: Path, capsys, option) -> None:
+    code = main(["run", CASE2, "--law", "pid", "--in-process", *option, "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "bus options" in err[0]
+    assert not (tmp_path / "o").exists()
 
 
 def test_studies_with_a_sweep_that_is_not_one_is_a_usage_error_before_any_run(tmp_path: Path, capsys) -> None:
