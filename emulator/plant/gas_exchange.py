@@ -76,7 +76,8 @@ def valve_cda(theta: np.ndarray, open_cad: float, close_cad: float, n: int, d: f
               ld: tuple[float, ...], cd: tuple[float, ...]) -> np.ndarray:
     """Effective flow area C_D pi D L x n (m^2) of a valve set at crank angles ``theta`` (CAD)."""
     x = np.clip((theta - open_cad) / (close_cad - open_cad), 0.0, 1.0)
-    lift = l_max * np.sin(math.pi * x) ** k
+    # exactly shut outside the opening (sin(pi) = 1.2e-16 would leave a 1e-27 m^2 leak)
+    lift = np.where((x > 0.0) & (x < 1.0), l_max * np.sin(math.pi * x) ** k, 0.0)
     return n * np.interp(lift / d, ld, cd) * math.pi * d * lift
 
 
@@ -134,9 +135,21 @@ class GasExchangeModel:
         area = 2.0 * ap + math.pi * geo.bore_m * (vm / ap)
         self._hA = (3.26 * geo.bore_m**-0.2 * 1e-3**0.8 * area * self.dtheta).tolist()  # x w^0.8 / (6 N)
         self._sp_coef = 2.0 * geo.stroke_m / 60.0
-        # per cylinder and step: (R/V_j+1, isentropic factor, C_D A exhaust, C_D A intake, Woschni hA, dtheta)
-        self._steps = [list(zip((gx.r_gas / V[1:]).tolist(), self._rv, self._ex, ins, self._hA,
-                                self.dtheta.tolist(), strict=True)) for ins in self._in]
+        # per step: R/V_j+1, 1 - isentropic factor, dtheta; runs of one valve state per cylinder (see _tables)
+        self._c = (gx.r_gas / V[1:]).tolist()
+        self._w1 = [1.0 - r for r in self._rv]
+        self._dd = self.dtheta.tolist()
+        self._runs: list[list[tuple[int, int, int]]] = []
+        for ins in self._in:
+            kinds = [(ce > 0.0) + 2 * (ci > 0.0) for ce, ci in zip(self._ex, ins, strict=True)]
+            runs: list[tuple[int, int, int]] = []
+            for j, kd in enumerate(kinds):
+                if runs and runs[-1][0] == kd:
+                    runs[-1] = (kd, runs[-1][1], j + 1)
+                else:
+                    runs.append((kd, j, j + 1))
+            self._runs.append(runs)
+        self._tab_cache: dict[tuple[int, float], list[tuple[int, int, int, list[tuple[float, ...]]]]] = {}
         # exhaust pulses: phases (CAD after each branch-mate's EVO) of the step mid-points, per cylinder
         n = geo.n_cyl
         pos = {c: k for k, c in enumerate(geo.firing_order)}
@@ -185,6 +198,38 @@ class GasExchangeModel:
         dp = np.dot(mb, Y) * k - k * float(mb.sum()) * tau / T
         return np.maximum(dp + p_em, 0.3 * p_em)
 
+    def _tables(self, cylinder: int, n_rpm: float) -> list[tuple[int, int, int, list[tuple[float, ...]]]]:
+        """Per-step tuples of ``cylinder`` (1..n) at ``n_rpm``, grouped in runs of one valve state.
+
+        Returns (kind, first step, end step, step tuples) per run; kind 0: both valves closed, 1: exhaust
+        only, 2: intake only, 3: both open. A step tuple holds (R/V_j+1, isentropic factor, 1 - factor,
+        [C_D A exhaust], [C_D A intake], Woschni hA x (C1 c_m)^0.8 dt/dCAD, dt (s), gamma dt). Cached per
+        speed (the speed-dependent entries are the products the integrator would form per step, so the
+        arithmetic is unchanged).
+        """
+        key = (cylinder, n_rpm)
+        t = self._tab_cache.get(key)
+        if t is not None:
+            return t
+        if len(self._tab_cache) > 96:
+            self._tab_cache.clear()
+        g = self.g
+        dts = 1.0 / (6.0 * n_rpm)  # s per CAD
+        wq = (self.gx.woschni_c1 * self._sp_coef * n_rpm) ** 0.8 * dts  # hA wq p^0.8 T^-0.55: J/K per step
+        ins = self._in[cylinder - 1]
+        t = []
+        for kind, a, b in self._runs[cylinder - 1]:
+            rows = []
+            for j in range(a, b):
+                dt = self._dd[j] * dts
+                head = (self._c[j], self._rv[j], self._w1[j])
+                valves = ((), (self._ex[j],), (ins[j],), (self._ex[j], ins[j]))[kind]
+                rest = (self._hA[j] * wq,) if kind == 0 else (self._hA[j] * wq, dt, g * dt)
+                rows.append(head + valves + rest)
+            t.append((kind, a, b, rows))
+        self._tab_cache[key] = t
+        return t
+
     def run(self, cylinder: int, p_evo: float, t_evo: float, x_o2_evo: float, p_b: list[float],
             p_im: float, t_im: float, x_o2_im: float, t_em: float, x_o2_em: float, n_rpm: float,
             t_wall: float) -> GasExchangeOut:
@@ -195,23 +240,28 @@ class GasExchangeModel:
         p_evo, t_evo, x_o2_evo : float
             Cylinder state at EVO (Pa, K, O2 mass fraction).
         p_b : list of float
-            Exhaust pressure at the valve per step (Pa), see :meth:`branch_pressure`.
+            Exhaust pressure at the valve per step (Pa), see :meth:`branch_pressure` (only the steps with the
+            exhaust valve open are read).
         p_im, t_im, x_o2_im : float
             Intake manifold / runner state (Pa, K, O2 mass fraction incl. EGR).
         t_em, x_o2_em : float
             Temperature and O2 fraction of exhaust-branch gas flowing back (K, -).
         n_rpm, t_wall : float
             Engine speed (rpm) and wall temperature (K).
+
+        The steps are integrated in runs of one valve state (exhaust only, overlap, intake only), each loop
+        carrying only the terms of its open valves; the per-step arithmetic is the same in every loop.
         """
+        if len(p_b) != self.n_steps:
+            raise ValueError(f"p_b: expected {self.n_steps} values, got {len(p_b)}")
         R, g, cv = self.R, self.g, self.cv
         c1, prc, psc, psl = self._c1, self._pr_crit, self._psi_crit, self._psi_lin
+        prl = _PR_LIN
         inv_g = 1.0 / g
         inv_cv = 1.0 / cv
         gp1 = 1.0 + inv_g
         two_ig = 2.0 * inv_g
         sqrt = math.sqrt
-        dts = 1.0 / (6.0 * n_rpm)  # s per CAD
-        wq = (self.gx.woschni_c1 * self._sp_coef * n_rpm) ** 0.8 * dts  # hA wq p^0.8 T^-0.55: J/K per step
         m = p_evo * self.v_evo / (R * t_evo)
         E = m * t_evo  # m T (kg K); U = cv E
         mb, mo = m, m * x_o2_evo
@@ -221,129 +271,259 @@ class GasExchangeModel:
         m_in = m_ex = h_in = h_ex = work = q_wall = 0.0
         kin = 1.0 / sqrt(R * t_im)
         kem = 1.0 / sqrt(R * t_em)
-        for (c, rv, ce, ci, hA, dd), pm in zip(self._steps[cylinder - 1], p_b, strict=True):
-            work += cv * E * (1.0 - rv)
-            E *= rv
-            T = E / m
-            p = c * E
-            dt = dd * dts
-            gdt = g * dt
-            # wall heat (explicit): Woschni, gas-exchange coefficient; p^0.8 T^-0.55 = (p/T)^0.8 T^0.25
-            q = hA * wq * (c * m) ** 0.8 * sqrt(sqrt(T)) * (t_wall - T)  # J into the gas
-            a_num = E + q * inv_cv
-            a_den = 1.0
-            # exhaust valve
-            Fe = De = 0.0
-            Te = T
-            if ce > 0.0:
-                if pm >= p:  # inflow from the branch
-                    pr = p / pm
-                    if pr <= prc:
-                        psi, dpsi = psc, 0.0
-                    elif pr < _PR_LIN:
-                        s = pr**inv_g
-                        psi = sqrt(c1 * s * (s - pr))
-                        dpsi = c1 * s * (two_ig * s / pr - gp1) / (2.0 * psi)
+        gtem = g * t_em
+        for kind, a, b, rows in self._tables(cylinder, n_rpm):
+            if kind == 1:  # exhaust valve only (blowdown, exhaust stroke): the intake port buffer is empty
+                for (c, rv, w1, ce, hAw, dt, gdt), pm in zip(rows, p_b[a:b], strict=True):
+                    work += cv * E * w1
+                    E *= rv
+                    T = E / m
+                    p = c * E
+                    # wall heat (explicit, Woschni gas-exchange C1): p^0.8 T^-0.55 = (p/T)^0.8 T^0.25
+                    q = hAw * (c * m) ** 0.8 * sqrt(sqrt(T)) * (t_wall - T)  # J into the gas
+                    if pm >= p:  # inflow from the branch
+                        pr = p / pm
+                        if pr <= prc:
+                            psi, dpsi = psc, 0.0
+                        elif pr < prl:
+                            s = pr**inv_g
+                            psi = sqrt(c1 * s * (s - pr))
+                            dpsi = c1 * s * (two_ig * s / pr - gp1) / (2.0 * psi)
+                        else:
+                            psi, dpsi = psl * (1.0 - pr), -psl
+                        k = ce * kem
+                        Fe, De = k * pm * psi, k * dpsi
+                        w_ = gdt * t_em
                     else:
-                        psi, dpsi = psl * (1.0 - pr), -psl
-                    k = ce * kem
-                    Fe, De, Te = k * pm * psi, k * dpsi, t_em
-                else:
-                    pr = pm / p
-                    if pr <= prc:
-                        psi, dpsi = psc, 0.0
-                    elif pr < _PR_LIN:
-                        s = pr**inv_g
-                        psi = sqrt(c1 * s * (s - pr))
-                        dpsi = c1 * s * (two_ig * s / pr - gp1) / (2.0 * psi)
+                        pr = pm / p
+                        if pr <= prc:
+                            psi, dpsi = psc, 0.0
+                        elif pr < prl:
+                            s = pr**inv_g
+                            psi = sqrt(c1 * s * (s - pr))
+                            dpsi = c1 * s * (two_ig * s / pr - gp1) / (2.0 * psi)
+                        else:
+                            psi, dpsi = psl * (1.0 - pr), -psl
+                        k = ce / sqrt(R * T)
+                        Fe, De = -k * p * psi, -k * (psi - pr * dpsi)
+                        w_ = gdt * T
+                    dp = c * (E + q * inv_cv + w_ * (Fe - De * p)) / (1.0 - c * w_ * De) - p
+                    dme = dt * (Fe + De * dp)
+                    if dme < -0.5 * m:
+                        dme = -0.5 * m
+                    if dme >= 0.0:
+                        he = gtem * dme
+                        mb += dme
+                        mo += dme * x_o2_em
                     else:
-                        psi, dpsi = psl * (1.0 - pr), -psl
-                    k = ce / sqrt(R * T)
-                    Fe, De = -k * p * psi, -k * (psi - pr * dpsi)
-                w_ = gdt * Te
-                a_num += w_ * (Fe - De * p)
-                a_den -= c * w_ * De
-            # intake valve
-            Fi = Di = 0.0
-            Ti = T
-            if ci > 0.0:
-                if p_im >= p:
-                    pr = p / p_im
-                    if pr <= prc:
-                        psi, dpsi = psc, 0.0
-                    elif pr < _PR_LIN:
-                        s = pr**inv_g
-                        psi = sqrt(c1 * s * (s - pr))
-                        dpsi = c1 * s * (two_ig * s / pr - gp1) / (2.0 * psi)
+                        he = g * T * dme
+                        mb += dme * (mb / m)
+                        mo += dme * (mo / m)
+                    E += q * inv_cv + he
+                    m += dme
+                    q_wall -= q
+                    m_ex += dme
+                    h_ex += cv * he
+            elif kind == 2:  # intake valve only (intake stroke to IVC)
+                for c, rv, w1, ci, hAw, dt, gdt in rows:
+                    work += cv * E * w1
+                    E *= rv
+                    T = E / m
+                    p = c * E
+                    q = hAw * (c * m) ** 0.8 * sqrt(sqrt(T)) * (t_wall - T)
+                    if p_im >= p:
+                        pr = p / p_im
+                        if pr <= prc:
+                            psi, dpsi = psc, 0.0
+                        elif pr < prl:
+                            s = pr**inv_g
+                            psi = sqrt(c1 * s * (s - pr))
+                            dpsi = c1 * s * (two_ig * s / pr - gp1) / (2.0 * psi)
+                        else:
+                            psi, dpsi = psl * (1.0 - pr), -psl
+                        if bm > 0.0:
+                            Ti = bE / bm
+                            k = ci * (1.0 / sqrt(R * Ti))
+                        else:
+                            Ti = t_im
+                            k = ci * kin
+                        Fi, Di = k * p_im * psi, k * dpsi
                     else:
-                        psi, dpsi = psl * (1.0 - pr), -psl
-                    Ti = bE / bm if bm > 0.0 else t_im
-                    k = ci * (kin if bm <= 0.0 else 1.0 / sqrt(R * Ti))
-                    Fi, Di = k * p_im * psi, k * dpsi
-                else:
-                    pr = p_im / p
-                    if pr <= prc:
-                        psi, dpsi = psc, 0.0
-                    elif pr < _PR_LIN:
-                        s = pr**inv_g
-                        psi = sqrt(c1 * s * (s - pr))
-                        dpsi = c1 * s * (two_ig * s / pr - gp1) / (2.0 * psi)
+                        pr = p_im / p
+                        if pr <= prc:
+                            psi, dpsi = psc, 0.0
+                        elif pr < prl:
+                            s = pr**inv_g
+                            psi = sqrt(c1 * s * (s - pr))
+                            dpsi = c1 * s * (two_ig * s / pr - gp1) / (2.0 * psi)
+                        else:
+                            psi, dpsi = psl * (1.0 - pr), -psl
+                        Ti = T
+                        k = ci / sqrt(R * T)
+                        Fi, Di = -k * p * psi, -k * (psi - pr * dpsi)
+                    w_ = gdt * Ti
+                    dp = c * (E + q * inv_cv + w_ * (Fi - Di * p)) / (1.0 - c * w_ * Di) - p
+                    dmi = dt * (Fi + Di * dp)
+                    if dmi < -0.5 * m:
+                        dmi = -0.5 * m
+                    if dmi >= 0.0:
+                        if bm > 0.0:  # the port buffer re-enters first
+                            take = dmi if dmi < bm else bm
+                            f = take / bm
+                            hb, bbt, bot = bE * f, bb * f, bo * f
+                            bm -= take
+                            bE -= hb
+                            bb -= bbt
+                            bo -= bot
+                            fresh = dmi - take
+                            hi = g * (hb + t_im * fresh)
+                            mb += bbt
+                            mo += bot + fresh * x_o2_im
+                        else:
+                            hi = g * (t_im * dmi)
+                            mo += dmi * x_o2_im
                     else:
-                        psi, dpsi = psl * (1.0 - pr), -psl
-                    k = ci / sqrt(R * T)
-                    Fi, Di = -k * p * psi, -k * (psi - pr * dpsi)
-                w_ = gdt * Ti
-                a_num += w_ * (Fi - Di * p)
-                a_den -= c * w_ * Di
-            dp = c * a_num / a_den - p
-            dme = dt * (Fe + De * dp)
-            dmi = dt * (Fi + Di * dp)
-            out_lim = -0.5 * m
-            if dme < out_lim:
-                dme = out_lim
-            if dmi < out_lim:
-                dmi = out_lim
-            # book the flows: energy with the source temperature of the actual direction
-            if dme < 0.0 or dmi < 0.0:
-                xb, xo = mb / m, mo / m
-            if dme >= 0.0:
-                he = g * t_em * dme
-                mb += dme
-                mo += dme * x_o2_em
-            else:
-                he = g * T * dme
-                mb += dme * xb
-                mo += dme * xo
-            if dmi >= 0.0:
-                take = dmi if dmi < bm else bm
-                if take > 0.0:
-                    f = take / bm
-                    hb, bbt, bot = bE * f, bb * f, bo * f
-                    bm -= take
-                    bE -= hb
-                    bb -= bbt
-                    bo -= bot
-                else:
-                    hb = bbt = bot = 0.0
-                fresh = dmi - take
-                hi = g * (hb + t_im * fresh)
-                mb += bbt
-                mo += bot + fresh * x_o2_im
-            else:
-                hi = g * T * dmi
-                bm -= dmi
-                bE -= T * dmi
-                bb -= dmi * xb
-                bo -= dmi * xo
-                mb += dmi * xb
-                mo += dmi * xo
-            E += q * inv_cv + he + hi
-            m += dme + dmi
-            q_wall -= q
-            m_in += dmi
-            m_ex += dme
-            h_in += cv * hi
-            h_ex += cv * he
+                        xb, xo = mb / m, mo / m
+                        hi = g * T * dmi
+                        bm -= dmi
+                        bE -= T * dmi
+                        bb -= dmi * xb
+                        bo -= dmi * xo
+                        mb += dmi * xb
+                        mo += dmi * xo
+                    E += q * inv_cv + hi
+                    m += dmi
+                    q_wall -= q
+                    m_in += dmi
+                    h_in += cv * hi
+            elif kind == 3:  # valve overlap: both valves open
+                for (c, rv, w1, ce, ci, hAw, dt, gdt), pm in zip(rows, p_b[a:b], strict=True):
+                    work += cv * E * w1
+                    E *= rv
+                    T = E / m
+                    p = c * E
+                    q = hAw * (c * m) ** 0.8 * sqrt(sqrt(T)) * (t_wall - T)
+                    # exhaust valve
+                    if pm >= p:  # inflow from the branch
+                        pr = p / pm
+                        if pr <= prc:
+                            psi, dpsi = psc, 0.0
+                        elif pr < prl:
+                            s = pr**inv_g
+                            psi = sqrt(c1 * s * (s - pr))
+                            dpsi = c1 * s * (two_ig * s / pr - gp1) / (2.0 * psi)
+                        else:
+                            psi, dpsi = psl * (1.0 - pr), -psl
+                        k = ce * kem
+                        Fe, De = k * pm * psi, k * dpsi
+                        w_ = gdt * t_em
+                    else:
+                        pr = pm / p
+                        if pr <= prc:
+                            psi, dpsi = psc, 0.0
+                        elif pr < prl:
+                            s = pr**inv_g
+                            psi = sqrt(c1 * s * (s - pr))
+                            dpsi = c1 * s * (two_ig * s / pr - gp1) / (2.0 * psi)
+                        else:
+                            psi, dpsi = psl * (1.0 - pr), -psl
+                        k = ce / sqrt(R * T)
+                        Fe, De = -k * p * psi, -k * (psi - pr * dpsi)
+                        w_ = gdt * T
+                    a_num = E + q * inv_cv + w_ * (Fe - De * p)
+                    a_den = 1.0 - c * w_ * De
+                    # intake valve
+                    if p_im >= p:
+                        pr = p / p_im
+                        if pr <= prc:
+                            psi, dpsi = psc, 0.0
+                        elif pr < prl:
+                            s = pr**inv_g
+                            psi = sqrt(c1 * s * (s - pr))
+                            dpsi = c1 * s * (two_ig * s / pr - gp1) / (2.0 * psi)
+                        else:
+                            psi, dpsi = psl * (1.0 - pr), -psl
+                        if bm > 0.0:
+                            Ti = bE / bm
+                            k = ci * (1.0 / sqrt(R * Ti))
+                        else:
+                            Ti = t_im
+                            k = ci * kin
+                        Fi, Di = k * p_im * psi, k * dpsi
+                    else:
+                        pr = p_im / p
+                        if pr <= prc:
+                            psi, dpsi = psc, 0.0
+                        elif pr < prl:
+                            s = pr**inv_g
+                            psi = sqrt(c1 * s * (s - pr))
+                            dpsi = c1 * s * (two_ig * s / pr - gp1) / (2.0 * psi)
+                        else:
+                            psi, dpsi = psl * (1.0 - pr), -psl
+                        Ti = T
+                        k = ci / sqrt(R * T)
+                        Fi, Di = -k * p * psi, -k * (psi - pr * dpsi)
+                    w_ = gdt * Ti
+                    a_num += w_ * (Fi - Di * p)
+                    a_den -= c * w_ * Di
+                    dp = c * a_num / a_den - p
+                    dme = dt * (Fe + De * dp)
+                    dmi = dt * (Fi + Di * dp)
+                    out_lim = -0.5 * m
+                    if dme < out_lim:
+                        dme = out_lim
+                    if dmi < out_lim:
+                        dmi = out_lim
+                    # book the flows: energy with the source temperature of the actual direction
+                    if dme < 0.0 or dmi < 0.0:
+                        xb, xo = mb / m, mo / m
+                    if dme >= 0.0:
+                        he = gtem * dme
+                        mb += dme
+                        mo += dme * x_o2_em
+                    else:
+                        he = g * T * dme
+                        mb += dme * xb
+                        mo += dme * xo
+                    if dmi >= 0.0:
+                        if bm > 0.0:  # the port buffer re-enters first
+                            take = dmi if dmi < bm else bm
+                            f = take / bm
+                            hb, bbt, bot = bE * f, bb * f, bo * f
+                            bm -= take
+                            bE -= hb
+                            bb -= bbt
+                            bo -= bot
+                            fresh = dmi - take
+                            hi = g * (hb + t_im * fresh)
+                            mb += bbt
+                            mo += bot + fresh * x_o2_im
+                        else:
+                            hi = g * (t_im * dmi)
+                            mo += dmi * x_o2_im
+                    else:
+                        hi = g * T * dmi
+                        bm -= dmi
+                        bE -= T * dmi
+                        bb -= dmi * xb
+                        bo -= dmi * xo
+                        mb += dmi * xb
+                        mo += dmi * xo
+                    E += q * inv_cv + he + hi
+                    m += dme + dmi
+                    q_wall -= q
+                    m_in += dmi
+                    m_ex += dme
+                    h_in += cv * hi
+                    h_ex += cv * he
+            else:  # both valves closed: compression/expansion with wall heat only
+                for c, rv, w1, hAw in rows:
+                    work += cv * E * w1
+                    E *= rv
+                    T = E / m
+                    q = hAw * (c * m) ** 0.8 * sqrt(sqrt(T)) * (t_wall - T)
+                    E += q * inv_cv
+                    q_wall -= q
         t_ivc = E / m
         return GasExchangeOut(
             R * E / self.v_ivc, t_ivc, m, mb / m, mo / m, q_wall, m0, u0, cv * E, m_in, m_ex, h_in, h_ex,
