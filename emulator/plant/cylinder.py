@@ -131,19 +131,23 @@ class CylinderModel:
         self._invV_l = self._invV.tolist()
         self._m0_l, self._m1_l, self._m2_l = (row.tolist() for row in self._M_m)
         # burn grid (starts at SOI): V^(-1/3) table at 0.125 CAD for interpolation
-        self._vt_th = np.arange(geo.ivc_cad - 1.0, geo.evo_cad + 2.0 * comb.burn_grid_cad + 1.0, 0.125)
-        self._vt = np.exp(-np.log(np.interp(self._vt_th, th, V, left=V[0], right=V[-1])) / 3.0)
-        r_t = np.radians(self._vt_th)  # exact V on the table (the linear interp above is only for the ends)
+        self._hb = comb.burn_grid_cad
+        vstep = self._hb / 8.0  # 8 table points per burn step (0.125 CAD)
+        self._vt_th = np.arange(geo.ivc_cad - 1.0, geo.evo_cad + 2.0 * comb.burn_grid_cad + 1.0, vstep)
+        r_t = np.radians(self._vt_th)  # exact V on the table
         v_t = vc + ap * (l_ + a - a * np.cos(r_t) - np.sqrt(l_**2 - (a * np.sin(r_t)) ** 2))
         self._vt = v_t ** (-1.0 / 3.0)
-        self._hb = comb.burn_grid_cad
+        self._dvt = np.diff(self._vt)
+        self._vt_th0, self._vt_inv, self._vt_th_l = float(self._vt_th[0]), 1.0 / vstep, self._vt_th.tolist()
         self._tau_b = np.arange(int((geo.evo_cad - geo.ivc_cad) / self._hb) + 3) * self._hb
         self._a_nozzle = inj.n_holes * math.pi / 4.0 * inj.hole_diameter_m**2
         self._jb = np.arange(self._tau_b.size, dtype=float)  # burn-node index (steps after SOI)
         self._w_m1 = comb.premix_wiebe_m + 1.0
         # premixed Wiebe in burn steps: a_w (x / d)^(m+1) = (x w_scale)^(m+1)
         self._w_scale = 6.908 ** (1.0 / self._w_m1) * self._hb / comb.premix_dur_cad
-        self._exp_cache: dict[float, np.ndarray] = {}
+        self._turb_cache: dict[float, tuple[np.ndarray, np.ndarray]] = {}
+        self._tau_l = self._tau_b.tolist()
+        self._jbs = self._jb * self._w_scale
         self._evo = float(geo.evo_cad)
         self._V_end = float(V[-1])
         # (7, 2n): [[M_f, 0], [0, M_m], [0, 1]] so that one product gives P3 and 1 - g P_mot, see cycle()
@@ -239,29 +243,29 @@ class CylinderModel:
         hb = self._hb
         nb = min(int((self._evo - soi_cad) / hb) + 2, self._tau_b.size)
         tau = self._tau_b[:nb]
-        tb = tau + soi_cad  # crank angle of the burn nodes
+        fh = np.minimum(tau, dur)
+        fh *= 0.5 / dur  # half the injected fraction of the fuel (the 0.5 of the step averages)
         # injection turbulence (Chmela-Orthaber): dE/dt = 0.5 C_turb mdot v^2 - C_diss E, k = E/(m_inj(1+lL)):
-        # k/k0 = g = (exp(-c max(tau - D, 0)) - exp(-c tau)) / (c min(tau, D)), g(0) = 1 (closed form)
+        # k/k0 = g = (exp(-c max(tau - D, 0)) - exp(-c tau)) / (c min(tau, D)), g(0) = 1 (closed form), i.e.
+        # sqrt(g) = sqrt((1 - e^-c tau) / (c tau)) while injecting (tau <= D),
+        # e^(-c tau / 2) sqrt((e^cD - 1) / cD) after; both tables cached per decay rate c
         cd = c.c_diss_per_ms * ms_cad  # 1/CAD
-        e1 = self._exp_table(cd)[:nb]  # exp(-cd tau), cached per cd (exact)
-        tm = np.minimum(tau, dur)
-        fh = tm * (0.5 / dur)  # half the injected fraction of the fuel (the 0.5 of the step averages)
-        g1 = e1 * math.exp(cd * dur)
-        np.minimum(g1, 1.0, out=g1)
-        g1 -= e1
-        tm *= cd
-        tm[0] = 1.0
-        g1[0] = 1.0
-        g1 /= tm
+        h1s, e1s = self._turb_tables(cd)
+        jd = bisect_right(self._tau_l, dur)  # burn nodes with tau <= D
+        if jd > nb:
+            jd = nb
         # stoichiometric gas/fuel ratio of the diluted charge: L_st ~ 1/x_O2 (more gas to entrain per fuel)
         k0 = 0.5 * c.c_turb * v_inj * v_inj / (1.0 + c.mix_air_ratio * (c.o2_ref / x_o2) ** c.lst_o2_exp)
         # mixing rate a = C_mod (x_O2/x_ref)^e (p_IVC/p_ref)^e2 exp(C_rate sqrt(k) / V^(1/3)), per burn step
-        np.sqrt(g1, out=g1)
-        g1 *= np.interp(tb, self._vt_th, self._vt)
-        g1 *= c.c_rate_s * math.sqrt(k0)
-        a = np.exp(g1)
-        a *= (0.5 * hb * c.c_mod_per_ms * ms_cad * (x_o2 / c.o2_ref) ** c.o2_rate_exp
-              * (p_ivc_pa / c.p_ref_pa) ** c.p_exp)  # half rate: a[1:] + a[:-1] is the step mean
+        kr = c.c_rate_s * math.sqrt(k0)
+        a = np.empty(nb)
+        np.multiply(h1s[:jd], kr, out=a[:jd])
+        cdd = cd * dur
+        np.multiply(e1s[jd:nb], kr * math.sqrt(math.expm1(cdd) / cdd), out=a[jd:])
+        a *= self._v13(soi_cad, nb)
+        a += math.log(0.5 * hb * c.c_mod_per_ms * ms_cad * (x_o2 / c.o2_ref) ** c.o2_rate_exp
+                      * (p_ivc_pa / c.p_ref_pa) ** c.p_exp)  # half rate: a[1:] + a[:-1] is the step mean
+        np.exp(a, out=a)
         # Chmela-Orthaber integrating factor, rate a piecewise constant per step: A_j = int_0^tau_j a,
         # J_j = int_0^tau_j a e^A F (exact for the step means of F)
         A = np.empty(nb)
@@ -286,35 +290,30 @@ class CylinderModel:
         m_k = Jb / ebA.item(ks)  # M at the start of the SOC cell
         premix = fk + (m_k - fk) * math.exp(-c.premix_prep_frac * ak * fr)
         # diffusion burn from SOC on the fuel not in the pool: dQd/dt = a (F - P - Qd), Qd(SOC) = 0:
-        # Qd_j = (J_j - J_soc - P (e^A_j - e^A_soc)) / e^A_j
+        # Qd_j = (J_j - J_soc - P (e^A_j - e^A_soc)) / e^A_j; with the premixed burn P W(tau - tau_SOC),
+        # W = 1 - exp(-a_w (x/dur)^(m+1)) (Wiebe):
+        # Q = P + Qd - P (1 - W) = (J - J_soc + P e^A_soc) / e^A - P (1 - W)
         e_soc = math.exp(A.item(ks) + ak * fr)
         j_soc = J.item(ks) + (e_soc - eA.item(ks)) * fk
-        eAs = eA[ks + 1 :]
-        Qd = J[ks + 1 :] - (j_soc - premix * e_soc)
-        Qd -= premix * eAs
-        Qd /= eAs
-        # premixed burn: P W(tau - tau_SOC), W = 1 - exp(-a_w (x/dur)^(m+1)) (Wiebe)
-        xw = self._jb[ks + 1 : nb] - ts
-        xw *= self._w_scale
-        wr = np.power(xw, self._w_m1) if self._w_m1 != 2.0 else xw * xw
-        ew = np.exp(-wr)
         Q = np.zeros(nb)
         Qt = Q[ks + 1 :]
-        np.subtract(premix + Qd, premix * ew, out=Qt)
-        # slopes per burn step at the nodes (for the Hermite crossings): diffusion + premixed
-        dQ = np.zeros(nb)
-        dQt = dQ[ks + 1 :]
-        np.subtract(fh[ks + 1 :] * 2.0 - premix, Qd, out=dQt)
-        dQt *= a[ks + 1 :]
-        dQt *= 2.0
-        wr *= ew
-        wr /= xw
-        dQt += wr * (premix * self._w_m1 * self._w_scale)
+        np.subtract(J[ks + 1 :], j_soc - premix * e_soc, out=Qt)
+        Qt /= eA[ks + 1 :]
+        w_s, w_m1 = self._w_scale, self._w_m1
+        tws = ts * w_s
+        pe = self._jbs[ks + 1 : nb] - tws  # x w_scale (Wiebe argument), then P (1 - W)
+        if w_m1 == 2.0:
+            pe *= pe
+        else:
+            np.power(pe, w_m1, out=pe)
+        np.negative(pe, out=pe)
+        np.exp(pe, out=pe)
+        pe *= premix
+        Qt -= pe
         # heat release onto the pressure grid (points k-1 .. n-1, k = first point after SOC)
         mp = min(bisect_right(self._th_l, soc), n - 1)
         q_s = c.comb_eff * m_fuel_kg * c.lhv_J_per_kg * s_mr
-        tb = tau + soi_cad
-        xq = np.interp(self.th[mp - 1 :], tb, Q)
+        xq = np.interp(self.th[mp - 1 :], tau + soi_cad, Q)
         x_end = xq.item(xq.size - 1)
         k = mp
         # everything below in scaled pressure P = p s_mr (= T/V), so T = P V needs no extra pass
@@ -334,17 +333,19 @@ class CylinderModel:
         # pass 4: fired with Woschni incl. the combustion term C2 vd T_ivc/(p_ivc V_ivc) (p - p_mot):
         # h ~ (w + dp_c)^0.8 = w^0.8 z^0.8 with z = 1 + g max(P3 - P_mot, 0), only from where P3 can differ;
         # z <= woschni_z_max: P3 has no loss, so the explicit term overshoots at low speed / early combustion
-        u = np.sqrt(np.sqrt(p3))
+        u = np.sqrt(p3)
+        np.sqrt(u, out=u)
         u *= p3 * self._av1 - t_wall_k * self._av0
         wl = min(k, self._i_gamma)
         z = p3[wl:] * g
         z += both[n + wl :]
-        np.clip(z, 1.0, c.woschni_z_max, out=z)
+        np.maximum(z, 1.0, out=z)
+        np.minimum(z, c.woschni_z_max, out=z)
         np.power(z, 0.8, out=z)
         u[wl:] *= z
         loss = -(self._woschni_k * (1e-3 * w) ** 0.8 * s_mr**0.2 * 0.5 * dth / (6.0 * n_rpm))
         step = u[1:] + u[:-1]
-        q_wall = -loss * float(step.sum()) / s_mr  # J
+        q_wall = -loss * float(np.add.reduce(step)) / s_mr  # J
         step *= self._Bf1
         step *= loss
         step[k - 1 :] += bdq
@@ -358,38 +359,68 @@ class CylinderModel:
         imep = (float(np.dot(acc, self._w_imep1)) + p0 * self._w_imep0) / s_mr
         p_end = acc.item(acc.size - 1)
         # CA10/50/90 of the heat release (normalised by its value at EVO): cubic Hermite in the burn cell,
-        # h(t) = y0 + d0 t + c2 t^2 + c3 t^3 on [0, 1] with the exact slopes d0, d1 (per burn step)
+        # h(t) = y0 + d0 t + c2 t^2 + c3 t^3 on [0, 1] with the exact slopes d0, d1 (per burn step):
+        # dQ/dj = 2 a (F - Qd - P) + P W' = 2 a (F - Q - P (1 - W)) + P m1 w_s x^(m1-1) (1 - W) from SOC,
+        # 0 before
         qn = x_end  # Q at EVO (not at the last burn node, whose position jumps with SOI)
         brk = Q.searchsorted(np.multiply(_LEVELS_L, qn)).tolist()
         cas = [0.0, 0.0, 0.0]
+        j_lo, j_hi = ks + 1, nb - 1
+        mws, m1m = w_m1 * w_s, w_m1 - 1.0
         for m_, j in enumerate(brk):
-            j = min(max(j, ks + 1), nb - 1)
+            j = j_lo if j < j_lo else (j_hi if j > j_hi else j)
             lev = _LEVELS_L[m_] * qn
             y0, y1 = Q.item(j - 1), Q.item(j)
-            d0, d1 = dQ.item(j - 1), dQ.item(j)
-            lo = fr if j - 1 == ks else 0.0  # Q is 0 up to SOC inside the first cell
+            pj = pe.item(j - j_lo)
+            d1 = 2.0 * a.item(j) * (2.0 * fh.item(j) - y1 - pj) + mws * (j * w_s - tws) ** m1m * pj
+            if j > j_lo:
+                pj = pe.item(j - 1 - j_lo)
+                d0 = (2.0 * a.item(j - 1) * (2.0 * fh.item(j - 1) - y0 - pj)
+                      + mws * ((j - 1) * w_s - tws) ** m1m * pj)
+                lo = 0.0
+            else:
+                d0 = 0.0
+                lo = fr  # Q is 0 up to SOC inside the first cell
             dy = y1 - y0
             c2 = 3.0 * dy - 2.0 * d0 - d1
             c3 = d0 + d1 - 2.0 * dy
+            c2x2, c3x3 = 2.0 * c2, 3.0 * c3
+            eps_h = 1e-12 * (dy + 1e-30)
             t = (lev - y0) / dy if dy > 0.0 else 1.0
-            t = min(max(t, lo), 1.0)
+            t = lo if t < lo else (1.0 if t > 1.0 else t)
             for _ in range(_NEWTON):
-                hd = d0 + t * (2.0 * c2 + 3.0 * c3 * t)
-                if hd <= 1e-12 * (dy + 1e-30):
+                hd = d0 + t * (c2x2 + c3x3 * t)
+                if hd <= eps_h:
                     break
-                t = min(max(t - (y0 + t * (d0 + t * (c2 + c3 * t)) - lev) / hd, lo), 1.0)
+                t -= (y0 + t * (d0 + t * (c2 + c3 * t)) - lev) / hd
+                t = lo if t < lo else (1.0 if t > 1.0 else t)
             cas[m_] = soi_cad + (j - 1 + t) * hb
         return CycleOut(soc, cas[0], cas[1], cas[2], imep, p_max * 1e-5, p_end / s_mr,
                         p_end * self._V_end, q_wall, c.comb_eff * x_end, premix)
 
-    def _exp_table(self, cd: float) -> np.ndarray:
-        """exp(-cd tau) on the burn grid, cached per decay rate (exact: same cd, same table)."""
-        e = self._exp_cache.get(cd)
-        if e is None:
-            if len(self._exp_cache) > 64:
-                self._exp_cache.clear()
-            e = self._exp_cache[cd] = np.exp(-cd * self._tau_b)
-        return e
+    def _turb_tables(self, cd: float) -> tuple[np.ndarray, np.ndarray]:
+        """sqrt((1 - e^-cd tau) / (cd tau)) (1 at tau = 0) and e^(-cd tau / 2) on the burn grid, per cd."""
+        t = self._turb_cache.get(cd)
+        if t is None:
+            if len(self._turb_cache) > 64:
+                self._turb_cache.clear()
+            x = cd * self._tau_b
+            h = np.ones_like(x)
+            h[1:] = np.sqrt(-np.expm1(-x[1:]) / x[1:])
+            t = self._turb_cache[cd] = (h, np.exp(-0.5 * x))
+        return t
+
+    def _v13(self, soi_cad: float, nb: int) -> np.ndarray:
+        """V^(-1/3) at the ``nb`` burn nodes SOI + j hb (linear interpolation in the 8-per-step table)."""
+        u = (soi_cad - self._vt_th0) * self._vt_inv
+        j0 = int(u)
+        end = j0 + 8 * (nb - 1) + 1
+        if j0 < 0 or end >= self._vt.size:
+            return np.interp(self._tau_b[:nb] + soi_cad, self._vt_th, self._vt)
+        f = (soi_cad - self._vt_th_l[j0]) * self._vt_inv
+        v = self._dvt[j0:end:8] * f
+        v += self._vt[j0:end:8]
+        return v
 
     def _knock(
         self, i0: int, soi_cad: float, c0: float, c1: float, c2: float, h: float, ea_mr: float
