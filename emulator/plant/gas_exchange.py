@@ -191,21 +191,30 @@ class GasExchangeModel:
         tw = tau / w
         y0 = tw * (1.0 - aw) * math.exp(-(T - w) / tau) / (1.0 - math.exp(-T / tau))
         yw = tw * (1.0 - aw) + y0 * aw
-        E = np.exp(self._phase[i] * (-1.0 / tau))
-        Y = E * (self._mask[i] * (y0 - tw) + self._maskc[i] * (yw / aw)) + self._mask[i] * tw
+        # Y_j = E_j (mask_j (y0 - tw) + (1 - mask_j) yw / aw) + mask_j tw per mate j, E = exp(-phase / tau):
+        # dp = k (sum_j m_j Y_j - sum_j m_j tau / T) as one product of the (3 mates x 3 terms) rows
+        ph, mask = self._phase[i], self._mask[i]
+        nm = ph.shape[0]
+        rows = np.empty((3 * nm, ph.shape[1]))
+        E = np.multiply(ph, -1.0 / tau, out=rows[2 * nm :])
+        np.exp(E, out=E)
+        np.multiply(E, mask, out=rows[:nm])
+        np.multiply(E, self._maskc[i], out=rows[nm : 2 * nm])
+        rows[2 * nm :] = mask
         k = self.R * t_em / self.gx.branch_volume_m3 * self._gain[i]
-        mb = np.asarray(m_bd)
-        dp = np.dot(mb, Y) * k - k * float(mb.sum()) * tau / T
-        return np.maximum(dp + p_em, 0.3 * p_em)
+        a, b, c = k * (y0 - tw), k * (yw / aw), k * tw
+        coef = np.array([m * a for m in m_bd] + [m * b for m in m_bd] + [m * c for m in m_bd])
+        p = np.dot(coef, rows)
+        p += p_em - k * sum(m_bd) * tau / T
+        return np.maximum(p, 0.3 * p_em, out=p)
 
     def _tables(self, cylinder: int, n_rpm: float) -> list[tuple[int, int, int, list[tuple[float, ...]]]]:
         """Per-step tuples of ``cylinder`` (1..n) at ``n_rpm``, grouped in runs of one valve state.
 
         Returns (kind, first step, end step, step tuples) per run; kind 0: both valves closed, 1: exhaust
         only, 2: intake only, 3: both open. A step tuple holds (R/V_j+1, isentropic factor, 1 - factor,
-        [C_D A exhaust], [C_D A intake], Woschni hA x (C1 c_m)^0.8 dt/dCAD, dt (s), gamma dt). Cached per
-        speed (the speed-dependent entries are the products the integrator would form per step, so the
-        arithmetic is unchanged).
+        [C_D A exhaust / sqrt(R)], [C_D A intake / sqrt(R)], Woschni hA x (C1 c_m)^0.8 dt/dCAD, dt (s),
+        gamma dt). Cached per speed.
         """
         key = (cylinder, n_rpm)
         t = self._tab_cache.get(key)
@@ -217,13 +226,15 @@ class GasExchangeModel:
         dts = 1.0 / (6.0 * n_rpm)  # s per CAD
         wq = (self.gx.woschni_c1 * self._sp_coef * n_rpm) ** 0.8 * dts  # hA wq p^0.8 T^-0.55: J/K per step
         ins = self._in[cylinder - 1]
+        ir = 1.0 / math.sqrt(self.R)
         t = []
         for kind, a, b in self._runs[cylinder - 1]:
             rows = []
             for j in range(a, b):
                 dt = self._dd[j] * dts
                 head = (self._c[j], self._rv[j], self._w1[j])
-                valves = ((), (self._ex[j],), (ins[j],), (self._ex[j], ins[j]))[kind]
+                ce, ci = self._ex[j] * ir, ins[j] * ir
+                valves = ((), (ce,), (ci,), (ce, ci))[kind]
                 rest = (self._hA[j] * wq,) if kind == 0 else (self._hA[j] * wq, dt, g * dt)
                 rows.append(head + valves + rest)
             t.append((kind, a, b, rows))
@@ -250,7 +261,9 @@ class GasExchangeModel:
             Engine speed (rpm) and wall temperature (K).
 
         The steps are integrated in runs of one valve state (exhaust only, overlap, intake only), each loop
-        carrying only the terms of its open valves; the per-step arithmetic is the same in every loop.
+        carrying only the terms of its open valves; the per-step arithmetic is the same in every loop (speed
+        work: sqrt(T) shared by the wall heat and the outflow orifice, c_v applied to the work and enthalpy
+        sums at the end; results as before to round-off).
         """
         if len(p_b) != self.n_steps:
             raise ValueError(f"p_b: expected {self.n_steps} values, got {len(p_b)}")
@@ -269,26 +282,29 @@ class GasExchangeModel:
         # intake-port buffer (gas pushed back during the overlap), re-enters first
         bm = bE = bb = bo = 0.0
         m_in = m_ex = h_in = h_ex = work = q_wall = 0.0
-        kin = 1.0 / sqrt(R * t_im)
-        kem = 1.0 / sqrt(R * t_em)
+        kin = 1.0 / sqrt(t_im)  # x C_D A / sqrt(R) from the tables: 1 / sqrt(R T)
+        kem = 1.0 / sqrt(t_em)
         gtem = g * t_em
         for kind, a, b, rows in self._tables(cylinder, n_rpm):
             if kind == 1:  # exhaust valve only (blowdown, exhaust stroke): the intake port buffer is empty
                 for (c, rv, w1, ce, hAw, dt, gdt), pm in zip(rows, p_b[a:b], strict=True):
-                    work += cv * E * w1
+                    work += E * w1
                     E *= rv
                     T = E / m
                     p = c * E
                     # wall heat (explicit, Woschni gas-exchange C1): p^0.8 T^-0.55 = (p/T)^0.8 T^0.25
-                    q = hAw * (c * m) ** 0.8 * sqrt(sqrt(T)) * (t_wall - T)  # J into the gas
+                    sT = sqrt(T)
+                    q = hAw * (c * m) ** 0.8 * sqrt(sT) * (t_wall - T)  # J into the gas
+                    qc = q * inv_cv
                     if pm >= p:  # inflow from the branch
                         pr = p / pm
                         if pr <= prc:
                             psi, dpsi = psc, 0.0
                         elif pr < prl:
                             s = pr**inv_g
-                            psi = sqrt(c1 * s * (s - pr))
-                            dpsi = c1 * s * (two_ig * s / pr - gp1) / (2.0 * psi)
+                            cs = c1 * s
+                            psi = sqrt(cs * (s - pr))
+                            dpsi = cs * (two_ig * s / pr - gp1) / (2.0 * psi)
                         else:
                             psi, dpsi = psl * (1.0 - pr), -psl
                         k = ce * kem
@@ -300,14 +316,15 @@ class GasExchangeModel:
                             psi, dpsi = psc, 0.0
                         elif pr < prl:
                             s = pr**inv_g
-                            psi = sqrt(c1 * s * (s - pr))
-                            dpsi = c1 * s * (two_ig * s / pr - gp1) / (2.0 * psi)
+                            cs = c1 * s
+                            psi = sqrt(cs * (s - pr))
+                            dpsi = cs * (two_ig * s / pr - gp1) / (2.0 * psi)
                         else:
                             psi, dpsi = psl * (1.0 - pr), -psl
-                        k = ce / sqrt(R * T)
-                        Fe, De = -k * p * psi, -k * (psi - pr * dpsi)
+                        k = -ce / sT  # ce: C_D A / sqrt(R)
+                        Fe, De = k * p * psi, k * (psi - pr * dpsi)
                         w_ = gdt * T
-                    dp = c * (E + q * inv_cv + w_ * (Fe - De * p)) / (1.0 - c * w_ * De) - p
+                    dp = c * (E + qc + w_ * (Fe - De * p)) / (1.0 - c * w_ * De) - p
                     dme = dt * (Fe + De * dp)
                     if dme < -0.5 * m:
                         dme = -0.5 * m
@@ -317,33 +334,37 @@ class GasExchangeModel:
                         mo += dme * x_o2_em
                     else:
                         he = g * T * dme
-                        mb += dme * (mb / m)
-                        mo += dme * (mo / m)
-                    E += q * inv_cv + he
+                        f = 1.0 + dme / m
+                        mb *= f
+                        mo *= f
+                    E += qc + he
                     m += dme
                     q_wall -= q
                     m_ex += dme
-                    h_ex += cv * he
+                    h_ex += he
             elif kind == 2:  # intake valve only (intake stroke to IVC)
                 for c, rv, w1, ci, hAw, dt, gdt in rows:
-                    work += cv * E * w1
+                    work += E * w1
                     E *= rv
                     T = E / m
                     p = c * E
-                    q = hAw * (c * m) ** 0.8 * sqrt(sqrt(T)) * (t_wall - T)
+                    sT = sqrt(T)
+                    q = hAw * (c * m) ** 0.8 * sqrt(sT) * (t_wall - T)
+                    qc = q * inv_cv
                     if p_im >= p:
                         pr = p / p_im
                         if pr <= prc:
                             psi, dpsi = psc, 0.0
                         elif pr < prl:
                             s = pr**inv_g
-                            psi = sqrt(c1 * s * (s - pr))
-                            dpsi = c1 * s * (two_ig * s / pr - gp1) / (2.0 * psi)
+                            cs = c1 * s
+                            psi = sqrt(cs * (s - pr))
+                            dpsi = cs * (two_ig * s / pr - gp1) / (2.0 * psi)
                         else:
                             psi, dpsi = psl * (1.0 - pr), -psl
                         if bm > 0.0:
                             Ti = bE / bm
-                            k = ci * (1.0 / sqrt(R * Ti))
+                            k = ci / sqrt(Ti)
                         else:
                             Ti = t_im
                             k = ci * kin
@@ -354,15 +375,16 @@ class GasExchangeModel:
                             psi, dpsi = psc, 0.0
                         elif pr < prl:
                             s = pr**inv_g
-                            psi = sqrt(c1 * s * (s - pr))
-                            dpsi = c1 * s * (two_ig * s / pr - gp1) / (2.0 * psi)
+                            cs = c1 * s
+                            psi = sqrt(cs * (s - pr))
+                            dpsi = cs * (two_ig * s / pr - gp1) / (2.0 * psi)
                         else:
                             psi, dpsi = psl * (1.0 - pr), -psl
                         Ti = T
-                        k = ci / sqrt(R * T)
-                        Fi, Di = -k * p * psi, -k * (psi - pr * dpsi)
+                        k = -ci / sT  # ci: C_D A / sqrt(R)
+                        Fi, Di = k * p * psi, k * (psi - pr * dpsi)
                     w_ = gdt * Ti
-                    dp = c * (E + q * inv_cv + w_ * (Fi - Di * p)) / (1.0 - c * w_ * Di) - p
+                    dp = c * (E + qc + w_ * (Fi - Di * p)) / (1.0 - c * w_ * Di) - p
                     dmi = dt * (Fi + Di * dp)
                     if dmi < -0.5 * m:
                         dmi = -0.5 * m
@@ -391,18 +413,20 @@ class GasExchangeModel:
                         bo -= dmi * xo
                         mb += dmi * xb
                         mo += dmi * xo
-                    E += q * inv_cv + hi
+                    E += qc + hi
                     m += dmi
                     q_wall -= q
                     m_in += dmi
-                    h_in += cv * hi
+                    h_in += hi
             elif kind == 3:  # valve overlap: both valves open
                 for (c, rv, w1, ce, ci, hAw, dt, gdt), pm in zip(rows, p_b[a:b], strict=True):
-                    work += cv * E * w1
+                    work += E * w1
                     E *= rv
                     T = E / m
                     p = c * E
-                    q = hAw * (c * m) ** 0.8 * sqrt(sqrt(T)) * (t_wall - T)
+                    sT = sqrt(T)
+                    q = hAw * (c * m) ** 0.8 * sqrt(sT) * (t_wall - T)
+                    qc = q * inv_cv
                     # exhaust valve
                     if pm >= p:  # inflow from the branch
                         pr = p / pm
@@ -410,8 +434,9 @@ class GasExchangeModel:
                             psi, dpsi = psc, 0.0
                         elif pr < prl:
                             s = pr**inv_g
-                            psi = sqrt(c1 * s * (s - pr))
-                            dpsi = c1 * s * (two_ig * s / pr - gp1) / (2.0 * psi)
+                            cs = c1 * s
+                            psi = sqrt(cs * (s - pr))
+                            dpsi = cs * (two_ig * s / pr - gp1) / (2.0 * psi)
                         else:
                             psi, dpsi = psl * (1.0 - pr), -psl
                         k = ce * kem
@@ -423,14 +448,15 @@ class GasExchangeModel:
                             psi, dpsi = psc, 0.0
                         elif pr < prl:
                             s = pr**inv_g
-                            psi = sqrt(c1 * s * (s - pr))
-                            dpsi = c1 * s * (two_ig * s / pr - gp1) / (2.0 * psi)
+                            cs = c1 * s
+                            psi = sqrt(cs * (s - pr))
+                            dpsi = cs * (two_ig * s / pr - gp1) / (2.0 * psi)
                         else:
                             psi, dpsi = psl * (1.0 - pr), -psl
-                        k = ce / sqrt(R * T)
-                        Fe, De = -k * p * psi, -k * (psi - pr * dpsi)
+                        k = -ce / sT  # ce: C_D A / sqrt(R)
+                        Fe, De = k * p * psi, k * (psi - pr * dpsi)
                         w_ = gdt * T
-                    a_num = E + q * inv_cv + w_ * (Fe - De * p)
+                    a_num = E + qc + w_ * (Fe - De * p)
                     a_den = 1.0 - c * w_ * De
                     # intake valve
                     if p_im >= p:
@@ -439,13 +465,14 @@ class GasExchangeModel:
                             psi, dpsi = psc, 0.0
                         elif pr < prl:
                             s = pr**inv_g
-                            psi = sqrt(c1 * s * (s - pr))
-                            dpsi = c1 * s * (two_ig * s / pr - gp1) / (2.0 * psi)
+                            cs = c1 * s
+                            psi = sqrt(cs * (s - pr))
+                            dpsi = cs * (two_ig * s / pr - gp1) / (2.0 * psi)
                         else:
                             psi, dpsi = psl * (1.0 - pr), -psl
                         if bm > 0.0:
                             Ti = bE / bm
-                            k = ci * (1.0 / sqrt(R * Ti))
+                            k = ci / sqrt(Ti)
                         else:
                             Ti = t_im
                             k = ci * kin
@@ -456,13 +483,14 @@ class GasExchangeModel:
                             psi, dpsi = psc, 0.0
                         elif pr < prl:
                             s = pr**inv_g
-                            psi = sqrt(c1 * s * (s - pr))
-                            dpsi = c1 * s * (two_ig * s / pr - gp1) / (2.0 * psi)
+                            cs = c1 * s
+                            psi = sqrt(cs * (s - pr))
+                            dpsi = cs * (two_ig * s / pr - gp1) / (2.0 * psi)
                         else:
                             psi, dpsi = psl * (1.0 - pr), -psl
                         Ti = T
-                        k = ci / sqrt(R * T)
-                        Fi, Di = -k * p * psi, -k * (psi - pr * dpsi)
+                        k = -ci / sT  # ci: C_D A / sqrt(R)
+                        Fi, Di = k * p * psi, k * (psi - pr * dpsi)
                     w_ = gdt * Ti
                     a_num += w_ * (Fi - Di * p)
                     a_den -= c * w_ * Di
@@ -509,16 +537,16 @@ class GasExchangeModel:
                         bo -= dmi * xo
                         mb += dmi * xb
                         mo += dmi * xo
-                    E += q * inv_cv + he + hi
+                    E += qc + he + hi
                     m += dme + dmi
                     q_wall -= q
                     m_in += dmi
                     m_ex += dme
-                    h_in += cv * hi
-                    h_ex += cv * he
+                    h_in += hi
+                    h_ex += he
             else:  # both valves closed: compression/expansion with wall heat only
                 for c, rv, w1, hAw in rows:
-                    work += cv * E * w1
+                    work += E * w1
                     E *= rv
                     T = E / m
                     q = hAw * (c * m) ** 0.8 * sqrt(sqrt(T)) * (t_wall - T)
@@ -526,6 +554,6 @@ class GasExchangeModel:
                     q_wall -= q
         t_ivc = E / m
         return GasExchangeOut(
-            R * E / self.v_ivc, t_ivc, m, mb / m, mo / m, q_wall, m0, u0, cv * E, m_in, m_ex, h_in, h_ex,
-            work, bm,
+            R * E / self.v_ivc, t_ivc, m, mb / m, mo / m, q_wall, m0, u0, cv * E, m_in, m_ex, cv * h_in,
+            cv * h_ex, cv * work, bm,
         )
