@@ -284,11 +284,17 @@ class CylinderModel:
         ak = a.item(ks) + a.item(ks + 1)  # rate x step of the SOC cell
         fk = fm.item(ks)
         # premixed pool P: fuel prepared during the delay, dM/dt = b a (F - M) from SOI (b <= 1), at SOC
-        bA = A[: ks + 1] * c.premix_prep_frac
-        ebA = np.exp(bA)
-        Jb = float(np.dot(ebA[1:] - ebA[:-1], fm[:ks])) if ks > 0 else 0.0
-        m_k = Jb / ebA.item(ks)  # M at the start of the SOC cell
-        premix = fk + (m_k - fk) * math.exp(-c.premix_prep_frac * ak * fr)
+        # M_ks = sum_j (e^(b A_j+1) - e^(b A_j)) Fm_j / e^(b A_ks) over the few steps SOI..SOC (scalar loop)
+        bp = c.premix_prep_frac
+        jb_sum, e_prev = 0.0, 1.0
+        if ks > 0:
+            exp = math.exp
+            for a_j, f_j in zip(A[1 : ks + 1].tolist(), fm[:ks].tolist(), strict=True):
+                e_j = exp(bp * a_j)
+                jb_sum += (e_j - e_prev) * f_j
+                e_prev = e_j
+        m_k = jb_sum / e_prev  # M at the start of the SOC cell
+        premix = fk + (m_k - fk) * math.exp(-bp * ak * fr)
         # diffusion burn from SOC on the fuel not in the pool: dQd/dt = a (F - P - Qd), Qd(SOC) = 0:
         # Qd_j = (J_j - J_soc - P (e^A_j - e^A_soc)) / e^A_j; with the premixed burn P W(tau - tau_SOC),
         # W = 1 - exp(-a_w (x/dur)^(m+1)) (Wiebe):
