@@ -2,9 +2,11 @@
 
 Reports the simulated seconds per wall second, engine cycles per wall second, the per-call median/p99 of
 ``Engine.combust()`` in microseconds, the air path cost per simulated second (ms wall per simulated s),
-and a micro-benchmark of ``combust()`` / ``CylinderModel.cycle()`` at a frozen operating point.
+a second pass with the split of each event (air path, gas exchange, closed cycle, bookkeeping: per-event
+medians and ms per simulated second), and a micro-benchmark of ``combust()`` / ``CylinderModel.cycle()`` at
+a frozen operating point.
 
-Usage: python benchmarks/bench_plant.py --seconds 20 [--micro 5000]
+Usage: python benchmarks/bench_plant.py --seconds 20 [--micro 5000] [--no-split] [--json]
 """
 
 from __future__ import annotations
@@ -90,6 +92,65 @@ def run_sim(seconds: float, rpm: float, quiet: bool = False) -> dict:
     return figures
 
 
+def run_split(seconds: float, rpm: float, quiet: bool = False) -> dict:
+    """The closed simulation of :func:`run_sim` with the parts of ``combust()`` timed separately.
+
+    ``GasExchangeModel.run`` / ``branch_pressure`` and ``CylinderModel.cycle`` are wrapped (per instance, a
+    few 0.1 us of wrapper overhead each) so the split is reported in its own pass; per-event medians (fired
+    events) and the cost per simulated second they imply (median x events per second).
+    """
+    cfg = load_engine_config()
+    eng = Engine(cfg, seed=0)
+    eng.set_targets(Targets(speed_rpm=rpm, charge_temp_K=300, boost_bar=2.0, phi=0.7, egr=0.25))
+    n_cyl = cfg.geometry.n_cyl
+    dt = 720.0 / n_cyl / (6.0 * rpm)
+    n_events = int(round(seconds / dt))
+    order = cfg.geometry.firing_order
+    pc = time.perf_counter
+    acc = {"gx_run": 0.0, "branch": 0.0, "cycle": 0.0}
+
+    def timed(key, f):
+        def w(*a):
+            t = pc()
+            r = f(*a)
+            acc[key] += pc() - t
+            return r
+        return w
+
+    eng.gx.run = timed("gx_run", eng.gx.run)
+    eng.gx.branch_pressure = timed("branch", eng.gx.branch_pressure)
+    eng.cyl.cycle = timed("cycle", eng.cyl.cycle)
+    rows = np.empty((n_events, 5))
+    for k in range(n_events):
+        for key in acc:
+            acc[key] = 0.0
+        a = pc()
+        eng.advance(dt)
+        b = pc()
+        eng.combust(order[k % n_cyl], -5.0, fueled=k >= n_cyl)
+        e = pc()
+        rows[k] = (b - a, e - b, acc["gx_run"], acc["branch"], acc["cycle"])
+    ev_per_s = n_events / eng.time_s
+    med = np.median(rows[n_cyl:], axis=0) * 1e6
+    parts = {
+        "airpath": med[0],
+        "gas_exchange": med[2] + med[3],
+        "closed_cycle": med[4],
+        "bookkeeping": med[1] - med[2] - med[3] - med[4],
+        "combust": med[1],
+    }
+    figures = {f"{k}_us_per_event": round(float(v), 1) for k, v in parts.items()}
+    figures.update({f"{k}_ms_per_sim_s": round(float(v) * ev_per_s * 1e-3, 2) for k, v in parts.items()})
+    figures["branch_pressure_us_per_event"] = round(float(med[3]), 1)
+    if not quiet:
+        print(f"split per event (medians, fired events, {ev_per_s:.0f} events/s):")
+        for k, v in parts.items():
+            print(f"  {k:13s} {v:7.1f} us/event  {v * ev_per_s * 1e-3:6.2f} ms per simulated s")
+        print(f"  (gas exchange = run {med[2]:.1f} us + branch pressure {med[3]:.1f} us; "
+              f"airpath + combust {(med[0] + med[1]) * ev_per_s * 1e-3:.2f} ms per simulated s)")
+    return figures
+
+
 def run_micro(n_calls: int, rpm: float) -> None:
     """Repeated combust() / cycle() at one frozen, settled operating point (no air-path advance).
 
@@ -137,8 +198,11 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--rpm", type=float, default=1200.0, help="engine speed, rpm (default 1200)")
     ap.add_argument("--micro", type=int, default=5000, help="micro-benchmark calls (0 = skip)")
     ap.add_argument("--json", action="store_true", help="print only one JSON line of figures")
+    ap.add_argument("--no-split", action="store_true", help="skip the timed split pass (run_split)")
     a = ap.parse_args(argv)
     figures = run_sim(a.seconds, a.rpm, quiet=a.json)
+    if not a.no_split:
+        figures.update(run_split(a.seconds, a.rpm, quiet=a.json))
     if a.json:
         print(json.dumps(figures))
         return
