@@ -146,6 +146,7 @@ class CylinderModel:
         # premixed Wiebe in burn steps: a_w (x / d)^(m+1) = (x w_scale)^(m+1)
         self._w_scale = 6.908 ** (1.0 / self._w_m1) * self._hb / comb.premix_dur_cad
         self._turb_cache: dict[float, tuple[np.ndarray, np.ndarray]] = {}
+        self._rpm_cache: dict[float, tuple] = {}
         self._tau_l = self._tau_b.tolist()
         self._jbs = self._jb * self._w_scale
         self._evo = float(geo.evo_cad)
@@ -208,27 +209,23 @@ class CylinderModel:
         """
         c = self.c
         n, dth = self.n, self.dth
+        rc = self._rpm_cache.get(n_rpm)
+        if rc is None:
+            rc = self._rpm_consts(n_rpm)
+        w, wa, ms_cad, k_rpm, cd, h1s, e1s, g, loss_k, ln_mix = rc
         s_mr = t_ivc_k / (p_ivc_pa * self._V0)  # 1 / (m R), K/(Pa m^3); p s_mr = T / V
-        w = c.woschni_c1 * self.sp_coef * n_rpm  # Woschni gas velocity (motored part), m/s
-        a_s = self._woschni_k * (w * p_ivc_pa * 1e-3) ** 0.8 * t_ivc_k**-0.55 * (dth / (6.0 * n_rpm))
+        a_s = wa * p_ivc_pa**0.8 * t_ivc_k**-0.55
         c0, c1, c2 = p_ivc_pa, a_s * t_ivc_k, a_s * t_wall_k  # motored trace = c0 M0 + c1 M1 + c2 M2
         if m_fuel_kg <= 0.0:
             return self._motored(c0, c1, c2, s_mr)
         # ignition delay: knock integral of 1/tau over the dynamic motored-with-loss trace from SOI
-        k_scale = (
-            (1000.0 / (6.0 * n_rpm))
-            / c.tau_A_ms
-            * phi**c.tau_phi_exp
-            * (x_o2 / 0.232) ** c.tau_o2_exp
-            * 1e-5**c.tau_p_exp
-        )  # 1/tau = k_scale p[Pa]^tau_p exp(-Ea/T), 1/CAD
+        k_scale = k_rpm * phi**c.tau_phi_exp * (x_o2 / 0.232) ** c.tau_o2_exp  # 1/tau = k p^tau_p exp(-Ea/T)
         i0 = min(max(int((soi_cad - self.th0) / dth), 0), n - 2)
         hit = self._knock(i0, soi_cad, c0, c1, c2, k_scale * 0.5 * dth, c.tau_Ea_K / s_mr)
         if hit is None or hit > self._evo - 2.0 * self._hb:  # no ignition before EVO: misfire
             return self._motored(c0, c1, c2, s_mr)
         soc = max(hit, soi_cad)
         # injection: top-hat rate from the nozzle flow at rail minus cylinder pressure at SOI
-        ms_cad = 1000.0 / (6.0 * n_rpm)  # ms per CAD
         fs = (soi_cad - self._th_l[i0]) / dth
         p_soi = (1.0 - fs) * (c0 * self._m0_l[i0] + c1 * self._m1_l[i0] + c2 * self._m2_l[i0]) + fs * (
             c0 * self._m0_l[i0 + 1] + c1 * self._m1_l[i0 + 1] + c2 * self._m2_l[i0 + 1])
@@ -249,8 +246,6 @@ class CylinderModel:
         # k/k0 = g = (exp(-c max(tau - D, 0)) - exp(-c tau)) / (c min(tau, D)), g(0) = 1 (closed form), i.e.
         # sqrt(g) = sqrt((1 - e^-c tau) / (c tau)) while injecting (tau <= D),
         # e^(-c tau / 2) sqrt((e^cD - 1) / cD) after; both tables cached per decay rate c
-        cd = c.c_diss_per_ms * ms_cad  # 1/CAD
-        h1s, e1s = self._turb_tables(cd)
         jd = bisect_right(self._tau_l, dur)  # burn nodes with tau <= D
         if jd > nb:
             jd = nb
@@ -263,8 +258,8 @@ class CylinderModel:
         cdd = cd * dur
         np.multiply(e1s[jd:nb], kr * math.sqrt(math.expm1(cdd) / cdd), out=a[jd:])
         a *= self._v13(soi_cad, nb)
-        a += math.log(0.5 * hb * c.c_mod_per_ms * ms_cad * (x_o2 / c.o2_ref) ** c.o2_rate_exp
-                      * (p_ivc_pa / c.p_ref_pa) ** c.p_exp)  # half rate: a[1:] + a[:-1] is the step mean
+        # half rate: a[1:] + a[:-1] is the step mean
+        a += ln_mix + math.log((x_o2 / c.o2_ref) ** c.o2_rate_exp * (p_ivc_pa / c.p_ref_pa) ** c.p_exp)
         np.exp(a, out=a)
         # Chmela-Orthaber integrating factor, rate a piecewise constant per step: A_j = int_0^tau_j a,
         # J_j = int_0^tau_j a e^A F (exact for the step means of F)
@@ -330,7 +325,6 @@ class CylinderModel:
         cp *= self._Cf[k:]  # pressure rise from the heat release, points k .. n-1
         # pass 3: fired gamma, motored loss (precomputed basis) + heat release from SOC
         # one matrix product gives P3 (rows 0..n-1) and 1 - g P_mot (rows n..2n-1), g = C2 vd / w
-        g = c.woschni_c2 * self.vd / w
         gs = g * s_mr
         coef = np.array((c0 * s_mr, c1 * s_mr, c2 * s_mr, -gs * c0, -gs * c1, -gs * c2, 1.0))
         both = np.dot(coef, self._M7)
@@ -349,7 +343,7 @@ class CylinderModel:
         np.minimum(z, c.woschni_z_max, out=z)
         np.power(z, 0.8, out=z)
         u[wl:] *= z
-        loss = -(self._woschni_k * (1e-3 * w) ** 0.8 * s_mr**0.2 * 0.5 * dth / (6.0 * n_rpm))
+        loss = loss_k * s_mr**0.2
         step = u[1:] + u[:-1]
         q_wall = -loss * float(np.add.reduce(step)) / s_mr  # J
         step *= self._Bf1
@@ -403,6 +397,26 @@ class CylinderModel:
             cas[m_] = soi_cad + (j - 1 + t) * hb
         return CycleOut(soc, cas[0], cas[1], cas[2], imep, p_max * 1e-5, p_end / s_mr,
                         p_end * self._V_end, q_wall, c.comb_eff * x_end, premix)
+
+    def _rpm_consts(self, n_rpm: float) -> tuple:
+        """Speed-only factors of :meth:`cycle` (cached per speed): Woschni velocity w, the motored loss
+        factor (a_s = . p_ivc^0.8 T_ivc^-0.55), ms per CAD, the knock-integral factor, the turbulence decay
+        rate per CAD and its tables, the combustion-term factor g = C2 V_d / w, the fired loss factor
+        (x s_mr^0.2) and ln of the mixing-rate factor's speed part."""
+        if len(self._rpm_cache) > 64:
+            self._rpm_cache.clear()
+        c = self.c
+        w = c.woschni_c1 * self.sp_coef * n_rpm  # Woschni gas velocity (motored part), m/s
+        dts = self.dth / (6.0 * n_rpm)  # s per pressure-grid step
+        ms_cad = 1000.0 / (6.0 * n_rpm)  # ms per CAD
+        cd = c.c_diss_per_ms * ms_cad  # 1/CAD
+        h1s, e1s = self._turb_tables(cd)
+        wk = self._woschni_k * (1e-3 * w) ** 0.8
+        ln_mix = math.log(0.5 * self._hb * c.c_mod_per_ms * ms_cad)
+        rc = (w, wk * dts, ms_cad, ms_cad / c.tau_A_ms * 1e-5**c.tau_p_exp, cd, h1s, e1s,
+              c.woschni_c2 * self.vd / w, -(wk * 0.5 * dts), ln_mix)
+        self._rpm_cache[n_rpm] = rc
+        return rc
 
     def _turb_tables(self, cd: float) -> tuple[np.ndarray, np.ndarray]:
         """sqrt((1 - e^-cd tau) / (cd tau)) (1 at tau = 0) and e^(-cd tau / 2) on the burn grid, per cd."""
