@@ -229,15 +229,16 @@ class GasExchangeModel:
         ir = 1.0 / math.sqrt(self.R)
         t = []
         for kind, a, b in self._runs[cylinder - 1]:
-            rows = []
-            for j in range(a, b):
-                dt = self._dd[j] * dts
-                head = (self._c[j], self._rv[j], self._w1[j])
-                ce, ci = self._ex[j] * ir, ins[j] * ir
-                valves = ((), (ce,), (ci,), (ce, ci))[kind]
-                rest = (self._hA[j] * wq,) if kind == 0 else (self._hA[j] * wq, dt, g * dt)
-                rows.append(head + valves + rest)
-            t.append((kind, a, b, rows))
+            cols = [self._c[a:b], self._rv[a:b], self._w1[a:b]]
+            if kind & 1:
+                cols.append([x * ir for x in self._ex[a:b]])
+            if kind & 2:
+                cols.append([x * ir for x in ins[a:b]])
+            cols.append([x * wq for x in self._hA[a:b]])
+            if kind:
+                dt = [x * dts for x in self._dd[a:b]]
+                cols += [dt, [g * x for x in dt]]
+            t.append((kind, a, b, list(zip(*cols, strict=True))))
         self._tab_cache[key] = t
         return t
 
