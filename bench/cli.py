@@ -1,4 +1,4 @@
-"""``hil``: the bench command line (run, score, paper, studies, bench, sweep, calibrate, hub).
+"""``hil``: the bench command line (run, score, paper, studies, compare, bench, sweep, calibrate, hub).
 
 ``hil run`` starts the two nodes as processes on a bus unless ``--in-process``; ``hil paper`` and
 ``hil studies`` run lockstep in process unless ``--processes`` (runs only for their numbers).
@@ -191,6 +191,18 @@ def _do_sweep(args: argparse.Namespace) -> int:
     return sweep.main(args.sweep_argv)
 
 
+def _do_compare(args: argparse.Namespace) -> int:
+    from .compare import CompareError, compare
+
+    labels = args.labels.split(",") if args.labels else None
+    try:
+        text = compare(args.runs, labels)
+    except CompareError as exc:
+        raise UsageError(str(exc)) from None
+    sys.stdout.write(text)
+    return 0
+
+
 def _do_bench(args: argparse.Namespace) -> int:
     from .perf import run_bench
 
@@ -279,6 +291,11 @@ def build_parser() -> argparse.ArgumentParser:
     cal.add_argument("--seed", type=int, default=0)
     cal.add_argument("--holdout", type=float, default=0.2)
     cal.set_defaults(func=_do_calibrate)
+
+    cmp = sub.add_parser("compare", help="the paper's cases side by side over several `hil paper` runs")
+    cmp.add_argument("runs", nargs="+", metavar="DIR", help="directories of `hil paper --out DIR` runs")
+    cmp.add_argument("--labels", metavar="A,B,...", help="column headings (default: the directory names)")
+    cmp.set_defaults(func=_do_compare)
 
     bench = sub.add_parser("bench", help="latency, lateness, throughput and bus load figures as JSON")
     bench.add_argument("--transport", choices=("hub", "vcan", "all"), default="all")

@@ -1,0 +1,99 @@
+"""``hil compare DIR...``: the paper's cases side by side across several ``hil paper`` runs.
+
+Each DIR holds a ``paper.json`` (from ``hil paper --out DIR``, e.g. one per engine or per controller
+model). One row per case, law and phase: per run, the max settle cycles over the cylinders (— = some
+cylinder never settles), the steady-state error band (min..max over cylinders, CAD) and the largest
+overshoot (CAD), then whether the law's paper targets are met in that run (settle <= 10 cycles, steady
+state within +-0.1 CAD adaptive / +-1.3 CAD feedforward).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from .report import targets_met
+
+_DASH = "—"
+
+
+class CompareError(ValueError):
+    """A run directory has no readable ``paper.json``; one line naming it."""
+
+
+def load_paper(run_dir: str | Path) -> list[dict[str, Any]]:
+    """The metrics documents of one ``hil paper`` run.
+
+    :raises CompareError: missing or unreadable ``paper.json``, or not a list of metrics documents.
+    """
+    path = Path(run_dir) / "paper.json"
+    try:
+        docs = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise CompareError(f"{path}: missing (run `hil paper --out {run_dir}` first)") from None
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise CompareError(f"{path}: unreadable ({exc})") from None
+    if not isinstance(docs, list) or not all(isinstance(d, dict) and "summary" in d for d in docs):
+        raise CompareError(f"{path}: expected a list of metrics documents (from `hil paper`)")
+    return docs
+
+
+def _cell(phase: dict[str, Any] | None) -> str:
+    if phase is None:
+        return _DASH
+    settle = phase.get("settle_cycles_max")
+    lo, hi = phase.get("ss_err_min"), phase.get("ss_err_max")
+    band = _DASH if lo is None or hi is None else f"{lo:.2f}..{hi:.2f}"
+    over = phase.get("overshoot_max")
+    return f"{_DASH if settle is None else settle} / {band} / {_DASH if over is None else f'{over:.2f}'}"
+
+
+def _verdict(doc: dict[str, Any] | None) -> str:
+    if doc is None:
+        return _DASH
+    met = targets_met(doc)
+    if not met:
+        return "(no target)"
+    return "met" if all(met.values()) else "NOT met (" + ", ".join(k for k, v in met.items() if not v) + ")"
+
+
+def compare_markdown(labels: Sequence[str], runs: Sequence[list[dict[str, Any]]]) -> str:
+    """A markdown table of ``runs`` (each a list of metrics documents), columns headed by ``labels``."""
+    index = [{(d["scenario"], d["law"]): d for d in docs} for docs in runs]
+    keys: list[tuple[str, str]] = []
+    for docs in runs:
+        keys += [(d["scenario"], d["law"]) for d in docs if (d["scenario"], d["law"]) not in keys]
+    head = "| case | law | phase | " + " | ".join(labels) + " |"
+    lines = [
+        "Per run: settle cycles (max over cylinders) / steady-state error min..max (CAD) / max overshoot"
+        " (CAD); last row per case and law: the paper's targets.",
+        "",
+        head,
+        "|---|---|---|" + "---|" * len(labels),
+    ]
+    for scenario, law in keys:
+        docs = [ix.get((scenario, law)) for ix in index]
+        n_phases = max(len(d["summary"].get("phases", [])) for d in docs if d is not None)
+        for p in range(n_phases):
+            cells = []
+            for d in docs:
+                phases = d["summary"].get("phases", []) if d is not None else []
+                cells.append(_cell(phases[p] if p < len(phases) else None))
+            lines.append(f"| {scenario} | {law} | {p} | " + " | ".join(cells) + " |")
+        lines.append(f"| {scenario} | {law} | targets | " + " | ".join(_verdict(d) for d in docs) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def compare(run_dirs: Sequence[str | Path], labels: Sequence[str] | None = None) -> str:
+    """Load every run and return the markdown table (labels default to the directory names).
+
+    :raises CompareError: a run without a readable ``paper.json``, or labels that do not match.
+    """
+    if not run_dirs:
+        raise CompareError("expected at least one run directory")
+    if labels is not None and len(labels) != len(run_dirs):
+        raise CompareError(f"--labels: expected {len(run_dirs)} labels, got {len(labels)}")
+    runs = [load_paper(d) for d in run_dirs]
+    return compare_markdown(list(labels) if labels else [Path(d).name for d in run_dirs], runs)
