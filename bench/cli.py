@@ -97,7 +97,6 @@ def _do_score(args: argparse.Namespace) -> int:
     scenario = args.scenario or meta.get("scenario", log.stem)
     law = args.law or meta.get("law", "unknown")
     out = Path(args.out) if args.out else log.parent
-    out.mkdir(parents=True, exist_ok=True)
     try:
         doc, plots = score_log(log, out, scenario=scenario, law=law)
     except LogFileError as exc:

@@ -26,11 +26,19 @@ from typing import Any, TextIO
 from transport import describe, hub_config, vcan_available
 from transport.hub import Hub
 
+from .buslog import LogFileError
 from .nodes import LOG_NAME, NodeProcess, RunError, RunSpec, prepare_nodes, show_progress
 from .plots import plot_run
-from .score import load_run, score, write_metrics
+from .score import RunData, load_run, score, write_metrics
 
-__all__ = ["LOG_NAME", "RunError", "RunResult", "bus_args", "format_table", "run_scenario", "score_log"]
+__all__ = [
+    "LOG_NAME", "NothingToScoreError", "RunError", "RunResult", "bus_args", "format_table", "run_scenario",
+    "score_log",
+]  # fmt: skip
+
+
+class NothingToScoreError(LogFileError):
+    """A readable log without the COMBUSTION frames a score is made of; one line naming the log."""
 
 
 @dataclass(frozen=True)
@@ -165,11 +173,33 @@ def _run_processes(
 def score_log(
     log: str | Path, out_dir: str | Path, *, scenario: str, law: str
 ) -> tuple[dict[str, Any], list[Path]]:
-    """Score a log and draw its plots into ``out_dir``; returns (metrics document, plot paths)."""
+    """Score a log and draw its plots into ``out_dir`` (created); returns (metrics document, plot paths).
+
+    :raises LogFileError: the log cannot be read; :class:`NothingToScoreError`: it holds no COMBUSTION
+        frame (nothing is written then).
+    """
     run = load_run(log)
+    _check_scorable(run, log)
+    Path(out_dir).mkdir(parents=True, exist_ok=True)
     doc = score(run, scenario, law)
     write_metrics(doc, out_dir)
     return doc, plot_run(run, out_dir)
+
+
+def _check_scorable(run: RunData, log: str | Path) -> None:
+    """A score needs at least one accepted COMBUSTION frame."""
+    if run.cylinders:
+        return
+    counts = run.counts
+    if counts.total == 0:
+        raise NothingToScoreError(f"{log}: no frames; a score needs the COMBUSTION frames of a run")
+    seen = ", ".join(f"{name} {n}" for name, n in sorted(counts.per_message.items())) or "none decoded"
+    rejected = sum(counts.e2e_rejected.values())
+    dropped = f", {rejected} rejected by E2E" if rejected else ""
+    raise NothingToScoreError(
+        f"{log}: no COMBUSTION frames in its {counts.total} frames ({seen}{dropped}); "
+        "a score needs the COMBUSTION frames of a run"
+    )
 
 
 def format_table(doc: dict[str, Any]) -> str:

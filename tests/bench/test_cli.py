@@ -94,6 +94,38 @@ def test_score_next_to_a_run_json_that_is_not_an_object_is_a_one_line_usage_erro
     assert capsys.readouterr().err.startswith(f"error: {tmp_path / 'run.json'}: not a run description: ")
 
 
+def test_score_of_a_log_without_frames_is_a_one_line_usage_error_and_writes_nothing(
+    tmp_path: Path, capsys
+) -> None:
+    log = tmp_path / "bus.asc"
+    log.write_text("", encoding="utf-8")
+    out = tmp_path / "scored"
+    assert main(["score", str(log), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"error: {log}: no frames; a score needs the COMBUSTION frames of a run"]
+    assert not out.exists() and not (tmp_path / "metrics.json").exists()
+
+
+def test_score_of_a_log_without_combustion_frames_is_a_one_line_usage_error(tmp_path: Path, capsys) -> None:
+    import can
+
+    from dbc import Codec
+
+    codec = Codec()
+    airpath = {"IntakeManifoldPressure": 200.0, "IntakeManifoldTemp": 300.0, "IntakeO2Fraction": 0.2,
+               "ExhaustO2Fraction": 0.1, "EquivalenceRatio": 0.7}  # fmt: skip
+    log = tmp_path / "bus.asc"
+    with can.Logger(str(log)) as logger:
+        for i in range(3):
+            logger.on_message_received(codec.encode("AIRPATH", airpath, timestamp=0.1 * i))
+    assert main(["score", str(log)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1
+    assert err[0].startswith(f"error: {log}: no COMBUSTION frames in its 3 frames (AIRPATH 3)")
+    assert not (tmp_path / "metrics.json").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bus.asc"]
+
+
 def test_run_with_an_out_that_cannot_be_created_is_a_one_line_usage_error(tmp_path: Path, capsys) -> None:
     blocker = tmp_path / "file"
     blocker.write_text("x", encoding="utf-8")
