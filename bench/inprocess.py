@@ -43,6 +43,7 @@ import can
 
 import controller.__main__ as controller_cli
 import emulator.__main__ as emulator_cli
+from common.failure import EXIT_FAILURE, one_line
 
 from .nodes import RunError, RunSpec, prepare_nodes, show_progress
 
@@ -117,6 +118,14 @@ def _stop_on_signals(stop: threading.Event) -> Iterator[None]:
             signal.signal(sig, handler)
 
 
+class _ControllerFailed(Exception):
+    """An exception of the controller node while the engine node pumps it (``cause``)."""
+
+    def __init__(self, cause: Exception) -> None:
+        super().__init__(str(cause))
+        self.cause = cause
+
+
 def _setups(spec: RunSpec) -> tuple[emulator_cli.EmulatorSetup, controller_cli.ControllerSetup]:
     """Both nodes' inputs as the nodes check them, on the memory bus (lockstep only)."""
     emu, ctrl = prepare_nodes(spec)
@@ -130,7 +139,8 @@ def run_in_process(spec: RunSpec, *, progress: TextIO | None = None) -> tuple[di
     ``controller.log``) into ``spec.out`` as a process run does. Returns (emulator summary,
     controller summary).
 
-    :raises RunError: bad input (exit code 2).
+    :raises RunError: bad input (exit code 2); a node failed during the run (exit code 1, one line
+        naming the node and what failed, the log flushed and closed).
     :raises KeyboardInterrupt: SIGINT or SIGTERM stopped the run; log and summaries are written.
     """
     emu_setup, ctrl_setup = _setups(spec)
@@ -140,8 +150,11 @@ def run_in_process(spec: RunSpec, *, progress: TextIO | None = None) -> tuple[di
     controller = ctrl_setup.node(ctrl_bus, stop=stop)
 
     def pump() -> None:
-        while controller.poll(0.0):
-            pass
+        try:
+            while controller.poll(0.0):
+                pass
+        except Exception as exc:  # told apart from the engine's own failures below
+            raise _ControllerFailed(exc) from exc
 
     engine_bus.before_recv = pump
     listener = can.Logger(str(spec.log))
@@ -157,6 +170,12 @@ def run_in_process(spec: RunSpec, *, progress: TextIO | None = None) -> tuple[di
         try:
             emu_summary = engine.run()
             pump()  # the controller sees the run's last frames, as a process would
+        except _ControllerFailed as exc:
+            cause = exc.cause
+            text = f"controller: controller node failed: {type(cause).__name__}: {one_line(cause)}"
+            raise RunError(text, EXIT_FAILURE) from cause
+        except Exception as exc:  # the plant or the engine node (the log is closed below)
+            raise RunError(f"emulator: {emulator_cli.failure_text(exc, engine)}", EXIT_FAILURE) from exc
         finally:
             listener.stop()
     if progress is not None and progress.isatty():

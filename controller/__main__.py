@@ -1,7 +1,10 @@
 """``python -m controller`` / ``maxxforce-controller``: the combustion-phasing controller on a CAN bus.
 
 Nothing here knows about the emulator: the same command runs on ``socketcan can0`` or a USB adapter.
-Exit codes: 0 stopped cleanly, 1 runtime failure (bus), 2 usage or input error.
+Exit codes: 0 stopped cleanly, 1 runtime failure (the bus cannot be opened, the node fails during
+the run), 2 usage or input error. A runtime failure is one line ``error: ...`` on stderr (the
+traceback with ``--debug``); the log is flushed and closed, the ``--summary`` file carries an
+``error`` field (see :mod:`common.failure`).
 With ``--status-fd N`` the node also reports ``ready``, ``done`` and ``error`` as JSON lines on that
 descriptor (format: :mod:`common.status`).
 
@@ -15,6 +18,7 @@ import argparse
 import json
 import sys
 import threading
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,6 +26,7 @@ from typing import Any
 
 import can
 
+from common.failure import close_log, one_line, report_failure
 from common.status import StatusFdError, StatusWriter, check_status_fd, report_error
 from dbc import Codec
 from transport import (
@@ -65,6 +70,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--status-fd", type=int, metavar="N", help="write status events as JSON lines to descriptor N"
     )
+    parser.add_argument("--debug", action="store_true", help="show the traceback of a runtime failure")
     add_bus_arguments(parser)
     return parser
 
@@ -175,16 +181,28 @@ def main(argv: Sequence[str] | None = None) -> int:
         timer = threading.Timer(args.duration, stop.set)
         timer.daemon = True
         timer.start()
-    listener = can.Logger(args.log) if args.log else None
-    node = setup.node(bus, listener=listener, stop=stop)
-    _stderr(setup.banner())
-    status.emit("ready", **setup.ready_fields())
+    listener: can.Listener | None = None
+    node: ControllerNode | None = None
+    failure: Exception | None = None
+    summary: dict[str, Any] | None = None
+    start = time.monotonic()
     try:
+        listener = can.Logger(args.log) if args.log else None
+        node = setup.node(bus, listener=listener, stop=stop)
+        _stderr(setup.banner())
+        status.emit("ready", **setup.ready_fields())
         summary = node.run()
+    except Exception as exc:  # the node (a law, the supervisor) failed: the log is kept, the failure reported
+        failure = exc
     finally:
-        if listener is not None:
-            listener.stop()
+        failure = close_log(listener, failure)
         bus.shutdown()
+    if failure is not None:
+        known = finish(_partial_summary(node, time.monotonic() - start), bus)
+        message = f"controller node failed: {type(failure).__name__}: {one_line(failure)}"
+        return report_failure(message, failure, status=status, debug=args.debug, summary_file=args.summary,
+                              summary=known)  # fmt: skip
+    assert summary is not None
     summary = finish(summary, bus)
     _stderr(format_summary(summary))
     if args.summary:
@@ -192,6 +210,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     status.emit("done", summary=summary)
     status.close()
     return 0
+
+
+def _partial_summary(node: ControllerNode | None, wall_s: float) -> dict[str, Any]:
+    """The summary of a node whose run failed (empty when even that fails)."""
+    if node is None:
+        return {}
+    try:
+        return node.summary(wall_s)
+    except Exception:
+        return {}
 
 
 if __name__ == "__main__":

@@ -1,6 +1,9 @@
 """``python -m emulator`` / ``maxxforce-emulator``: the engine process on a CAN bus.
 
-Exit codes: 0 done, 1 runtime failure (e.g. the bus cannot be opened), 2 usage or input error.
+Exit codes: 0 done, 1 runtime failure (the bus cannot be opened, the plant or the node fails during
+the run), 2 usage or input error. A runtime failure is one line ``error: ...`` on stderr (the
+traceback with ``--debug``); the log is flushed and closed, the ``--summary`` file carries an
+``error`` field (see :mod:`common.failure`).
 With ``--status-fd N`` the node also reports ``ready``, ``progress``, ``done`` and ``error`` as JSON
 lines on that descriptor (format: :mod:`common.status`).
 
@@ -21,6 +24,7 @@ from typing import Any
 
 import can
 
+from common.failure import close_log, one_line, report_failure
 from common.status import StatusFdError, StatusWriter, check_status_fd, report_error
 from dbc import Codec
 from transport import (
@@ -40,7 +44,7 @@ from .ecu import EcuConfig
 from .faults import FaultError, FaultInjector, parse_cli_fault
 from .node import EngineNode, SimMode
 from .plant import Engine, NoiseConfig, SensorBias
-from .plant.errors import PlantInputError
+from .plant.errors import PlantError, PlantInputError
 from .scenario import Scenario, ScenarioError, load_scenario
 
 
@@ -77,6 +81,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="SPEC",
         help="inject a fault, KIND:MESSAGE[:SIGNAL][:key=value...] (repeatable; see emulator/faults.py)",
     )
+    parser.add_argument("--debug", action="store_true", help="show the traceback of a runtime failure")
     add_bus_arguments(parser)
     return parser
 
@@ -225,22 +230,32 @@ def main(argv: Sequence[str] | None = None) -> int:
         status.close()
         return 1
     stop = stop_on_signals()
-    listener = can.Logger(args.log) if args.log else None
+    listener: can.Listener | None = None
+    node: EngineNode | None = None
 
     def progress(t_s: float, duration_s: float) -> None:
         if args.progress:
             _stderr(f"emulator: t = {t_s:6.1f} / {duration_s:.1f} s")
         status.emit("progress", t_s=round(t_s, 6), duration_s=duration_s)
 
-    node = setup.node(bus, listener=listener, stop=stop, progress=progress)
-    _stderr(setup.banner())
-    status.emit("ready", **setup.ready_fields())
+    failure: Exception | None = None
+    summary: dict[str, Any] | None = None
     try:
+        listener = can.Logger(args.log) if args.log else None
+        node = setup.node(bus, listener=listener, stop=stop, progress=progress)
+        _stderr(setup.banner())
+        status.emit("ready", **setup.ready_fields())
         summary = node.run()
+    except Exception as exc:  # the plant or the node failed: the log is kept, the failure reported
+        failure = exc
     finally:
-        if listener is not None:
-            listener.stop()
+        failure = close_log(listener, failure)
         bus.shutdown()
+    if failure is not None:
+        known = setup.finish(_partial_summary(node), stop.is_set())
+        return report_failure(failure_text(failure, node), failure, status=status, debug=args.debug,
+                              summary_file=args.summary, summary=known)  # fmt: skip
+    assert summary is not None
     summary = setup.finish(summary, stop.is_set())
     _stderr(format_summary(summary))
     if args.summary:
@@ -248,6 +263,25 @@ def main(argv: Sequence[str] | None = None) -> int:
     status.emit("done", summary=summary)
     status.close()
     return 0
+
+
+def failure_text(exc: BaseException, node: EngineNode | None) -> str:
+    """One line naming what failed: the plant (its message names the input and its range) or the
+    engine node (with the exception's type), and the simulated time it got to."""
+    where = f" at t = {node.t:.3f} s" if node is not None else ""
+    if isinstance(exc, PlantError):
+        return f"plant failed{where}: {one_line(exc)}"
+    return f"engine node failed{where}: {type(exc).__name__}: {one_line(exc)}"
+
+
+def _partial_summary(node: EngineNode | None) -> dict[str, Any]:
+    """The summary of a node whose run failed (empty when even that fails)."""
+    if node is None:
+        return {}
+    try:
+        return node.summary()
+    except Exception:
+        return {}
 
 
 if __name__ == "__main__":

@@ -160,3 +160,42 @@ def test_sigint_during_an_in_process_run_keeps_the_log_and_the_summaries(tmp_pat
     assert summary["stopped_early"] is True and summary["sim_time_s"] > 1.0
     rows = combustion_rows(out / "bus.blf")
     assert len(rows) == summary["frames_sent"]["COMBUSTION"]  # every frame sent is in the log
+
+
+def test_a_plant_failure_in_process_is_a_one_line_run_error_with_exit_code_1_and_keeps_the_log(
+    tmp_path: Path, monkeypatch
+) -> None:
+    from emulator.plant import Engine
+    from emulator.plant.errors import PlantInputError
+
+    real_advance, calls = Engine.advance, [0]
+
+    def advance(self: Engine, dt: float) -> None:
+        calls[0] += 1
+        if calls[0] > 400:
+            raise PlantInputError("speed_rpm: expected 600..2200 rpm, got 9999.0")
+        real_advance(self, dt)
+
+    monkeypatch.setattr(Engine, "advance", advance)
+    out = tmp_path / "run"
+    with pytest.raises(RunError) as info:
+        run_scenario(CASE2, "adaptive", out, in_process=True, duration_s=5)
+    message = str(info.value)
+    assert info.value.exit_code == 1 and "\n" not in message
+    assert message.startswith("emulator: plant failed at t = ") and message.endswith("got 9999.0")
+    assert len(combustion_rows(out / "bus.blf")) > 6  # flushed and closed
+
+
+def test_a_controller_failure_in_process_is_a_one_line_run_error_naming_the_controller(
+    tmp_path: Path, monkeypatch
+) -> None:
+    from controller.node import ControllerNode
+
+    def on_frame(self, msg: can.Message) -> None:
+        raise KeyError("x1")
+
+    monkeypatch.setattr(ControllerNode, "on_frame", on_frame)
+    with pytest.raises(RunError) as info:
+        run_scenario(CASE2, "adaptive", tmp_path / "run", in_process=True, duration_s=2)
+    assert info.value.exit_code == 1
+    assert str(info.value) == "controller: controller node failed: KeyError: 'x1'"

@@ -4,6 +4,8 @@ a run from the status channel, as the bench reads them)."""
 
 from __future__ import annotations
 
+import json
+import os
 import time
 from pathlib import Path
 
@@ -13,7 +15,11 @@ import pytest
 import emulator.__main__ as emulator_cli
 from bench.nodes import NodeProcess
 from bench.run import bus_args
+from common.status import parse_status_line
 from dbc import Codec
+from emulator.plant import Engine
+from emulator.plant.errors import PlantInputError
+from tests.emulator.conftest import Commander, FakeBus
 from tests.helpers import combustion_rows
 
 REPO = Path(__file__).resolve().parents[2]
@@ -91,3 +97,59 @@ def test_two_lockstep_runs_with_the_same_seed_give_identical_combustion_values(
     commanded_soi = {soi for cyl, cycle, _, soi in first if cycle >= 3}
     assert len(commanded_soi) > 1, "the controller did not act (constant SOI)"
     assert first == second
+
+
+class _Bus(FakeBus):
+    """The fake bus behind ``python -m emulator`` in this process (answers COMBUSTION with SOI_CMD)."""
+
+    def __init__(self) -> None:
+        super().__init__(responder=Commander(Codec.default()))
+        self.closed = False
+
+    def shutdown(self) -> None:
+        self.closed = True
+
+
+def _status_events(read_fd: int) -> list[dict]:
+    with os.fdopen(read_fd, "r", encoding="utf-8") as stream:
+        return [parse_status_line(line) for line in stream]
+
+
+@pytest.mark.parametrize("debug", [False, True])
+def test_a_plant_failure_mid_run_keeps_the_log_writes_the_summary_and_reports_one_error_line(
+    tmp_path: Path, capsys, monkeypatch, debug: bool
+) -> None:
+    buses: list[_Bus] = []
+    monkeypatch.setattr(emulator_cli, "ResilientBus", lambda config: buses.append(_Bus()) or buses[-1])
+    real_advance, calls = Engine.advance, [0]
+
+    def advance(self: Engine, dt: float) -> None:
+        calls[0] += 1
+        if calls[0] > 400:  # about a second into the run
+            raise PlantInputError("speed_rpm: expected 600..2200 rpm, got 9999.0")
+        real_advance(self, dt)
+
+    monkeypatch.setattr(Engine, "advance", advance)
+    log, summary_file = tmp_path / "run.blf", tmp_path / "emulator.json"
+    read_fd, write_fd = os.pipe()
+    argv = ["--scenario", SCENARIO, "--mode", "lockstep", "--duration", "5", "--log", str(log),
+            "--summary", str(summary_file), "--status-fd", str(write_fd)]  # fmt: skip
+    argv += ["--debug"] if debug else []
+    assert emulator_cli.main(argv) == 1
+    events = _status_events(read_fd)
+    err = capsys.readouterr().err
+    errors = [line for line in err.splitlines() if line.startswith("error:")]
+    assert len(errors) == 1 and errors[0].startswith("error: plant failed at t = ")
+    assert errors[0].endswith(": speed_rpm: expected 600..2200 rpm, got 9999.0")
+    assert ("Traceback" in err) is debug
+    assert [e["event"] for e in events if e["event"] != "progress"] == ["ready", "error"]
+    assert events[-1]["message"] == errors[0].removeprefix("error: ") and events[-1]["exit_code"] == 1
+    summary = json.loads(summary_file.read_text(encoding="utf-8"))
+    assert summary["error"] == events[-1]["message"] and summary["scenario"] == "case1-boost-step"
+    assert 0.5 < summary["sim_time_s"] < 5
+    codec = Codec.default()
+    with can.LogReader(str(log)) as reader:  # flushed and closed: every frame the node sent is in it
+        logged = [codec.name_of(m.arbitration_id) for m in reader if not m.is_rx]
+    sent = [codec.name_of(m.arbitration_id) for m in buses[0].sent]
+    assert len(sent) > 100 and logged == sent
+    assert buses[0].closed
