@@ -181,13 +181,13 @@ def _do_calibrate(args: argparse.Namespace) -> int:
     from .calibration import fit
 
     return fit.main([args.sweep_dir, "--out", args.out_model, "--seed", str(args.seed),
-                     "--holdout", str(args.holdout)])  # fmt: skip
+                     "--holdout", str(args.holdout)], prog="hil calibrate", debug=args.debug)  # fmt: skip
 
 
 def _do_sweep(args: argparse.Namespace) -> int:
     from .calibration import sweep
 
-    return sweep.main(args.sweep_argv)
+    return sweep.main(args.sweep_argv, prog="hil sweep", debug=args.debug)
 
 
 def _do_bench(args: argparse.Namespace) -> int:
@@ -295,14 +295,17 @@ def _terminate(*_: object) -> None:
     raise KeyboardInterrupt  # SIGTERM stops a run like Ctrl-C: children stopped, logs flushed
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
-    if argv[:1] == ["sweep"]:  # its own parser (options and --help) lives in bench.calibration.sweep
-        from .calibration import sweep
+def _parse(argv: list[str]) -> argparse.Namespace:
+    """The command line; ``hil [--debug] sweep ...`` keeps every argument after ``sweep`` for the
+    sweep's own parser (its options and ``--help`` live in :mod:`bench.calibration.cli`)."""
+    debug = argv[:1] == ["--debug"]
+    if argv[int(debug) : int(debug) + 1] == ["sweep"]:
+        return argparse.Namespace(debug=debug, func=_do_sweep, sweep_argv=argv[int(debug) + 1 :])
+    return build_parser().parse_args(argv)
 
-        return sweep.main(argv[1:])
-    parser = build_parser()
-    args = parser.parse_args(argv)
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = _parse(list(sys.argv[1:] if argv is None else argv))
     func: Callable[[argparse.Namespace], int] = args.func
     previous = signal.signal(signal.SIGTERM, _terminate)
     try:

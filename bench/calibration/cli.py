@@ -2,7 +2,10 @@
 
 ``python -m bench.calibration.sweep [--points 288] [--seed 0] [--out DIR] ...`` runs :func:`sweep_main`,
 ``python -m bench.calibration.fit DIR --out MODEL.yaml [--holdout 0.2] [--seed 0] [--soc-weight W]`` runs
-:func:`fit_main`. Bad input gives one line on stderr and exit code 2.
+:func:`fit_main`; ``hil sweep`` and ``hil calibrate`` run the same functions under their own names. Bad
+input gives one line ``error: ...`` on stderr (as everywhere in ``hil``) and exit code 2; argument
+syntax errors are argparse's ``<prog>: error: ...``. ``debug`` (``hil --debug``) adds the traceback
+after the line.
 """
 
 from __future__ import annotations
@@ -10,12 +13,13 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+import traceback
 from collections.abc import Sequence
 
 from controller.model import ModelFileError
 
-from .fit import DRIFT_LIMITS, SOC_WEIGHT, CalibrationError, calibrate, fit_command
-from .sweep import DURATION_S, WINDOW_S, SweepError, SweepRunError, run_sweep
+from .fit import DRIFT_LIMITS, FIT_PROG, SOC_WEIGHT, CalibrationError, calibrate, fit_command
+from .sweep import DURATION_S, SWEEP_PROG, WINDOW_S, SweepError, SweepRunError, run_sweep
 from .table import SweepTableError
 
 __all__ = ["build_sweep_parser", "fit_main", "sweep_main"]
@@ -29,8 +33,8 @@ class _Parser(argparse.ArgumentParser):
 # --------------------------------------------------------------------------------------------- hil sweep
 
 
-def build_sweep_parser(prog: str = "hil sweep") -> argparse.ArgumentParser:
-    """Argument parser of the ``hil sweep`` subcommand."""
+def build_sweep_parser(prog: str = SWEEP_PROG) -> argparse.ArgumentParser:
+    """Argument parser of the sweep (``hil sweep`` passes its own ``prog``)."""
     p = _Parser(prog=prog, description="Steady-state calibration sweep over the paper's Table 2 ranges.")
     p.add_argument("--points", type=int, default=288, help="operating points (default 288)")
     p.add_argument("--out", default="sweep", help="output directory (default ./sweep)")
@@ -48,15 +52,25 @@ def build_sweep_parser(prog: str = "hil sweep") -> argparse.ArgumentParser:
     return p
 
 
-def sweep_main(argv: Sequence[str] | None = None) -> int:
+def _error(text: str, debug: bool) -> None:
+    """The one error line; with ``debug`` also the traceback of the exception being handled."""
+    sys.stderr.write(f"error: {text}\n")
+    if debug:
+        traceback.print_exc(file=sys.stderr)
+
+
+def sweep_main(argv: Sequence[str] | None = None, *, prog: str = SWEEP_PROG, debug: bool = False) -> int:
     """``hil sweep``: run the sweep, progress and ETA on stderr, the CSV path on stdout.
+
+    :param prog: the program's name in its usage and argument errors (``hil sweep`` from ``hil``).
+    :param debug: the traceback after an error's line (``hil --debug``).
 
     Returns
     -------
     int
         0 on success, 2 on bad arguments, 1 when a point fails to run.
     """
-    args = build_sweep_parser().parse_args(argv)
+    args = build_sweep_parser(prog).parse_args(argv)
     t0 = time.perf_counter()
     first: list[int] = []
 
@@ -83,10 +97,11 @@ def sweep_main(argv: Sequence[str] | None = None) -> int:
             resume=args.resume, duration_s=args.duration, window_s=args.window, engine=args.engine,
         )  # fmt: skip
     except SweepError as exc:
-        sys.stderr.write(f"hil sweep: error: {exc}\n")
+        _error(str(exc), debug)
         return 2
     except SweepRunError as exc:
-        sys.stderr.write(f"\nhil sweep: error: {exc} (finished points are kept; rerun with --resume)\n")
+        sys.stderr.write("\n" if tty else "")  # end the progress line
+        _error(f"{exc} (finished points are kept; rerun with --resume)", debug)
         return 1
     sys.stdout.write(f"{path}\n")
     return 0
@@ -95,15 +110,18 @@ def sweep_main(argv: Sequence[str] | None = None) -> int:
 # --------------------------------------------------------------------------------------------- hil calibrate
 
 
-def fit_main(argv: Sequence[str] | None = None) -> int:
-    """``python -m bench.calibration.fit DIR --out MODEL.yaml [--holdout 0.2] [--seed 0]``.
+def fit_main(argv: Sequence[str] | None = None, *, prog: str = FIT_PROG, debug: bool = False) -> int:
+    """``python -m bench.calibration.fit DIR --out MODEL.yaml [--holdout 0.2] [--seed 0]``; ``hil calibrate``.
+
+    :param prog: the program's name in its usage and argument errors (``hil calibrate`` from ``hil``).
+    :param debug: the traceback after an error's line (``hil --debug``).
 
     Returns
     -------
     int
         0 on success, 2 on a bad directory, table or argument (one-line message on stderr).
     """
-    p = _Parser(prog="python -m bench.calibration.fit", description="Calibrate the CA50 model from a sweep.")
+    p = _Parser(prog=prog, description="Calibrate the CA50 model from a sweep.")
     p.add_argument("sweep_dir", help="directory with sweep.csv (from `hil sweep`)")
     p.add_argument("--out", required=True, help="model YAML to write")
     p.add_argument("--holdout", type=float, default=0.2, help="fraction of points held out (default 0.2)")
@@ -126,7 +144,7 @@ def fit_main(argv: Sequence[str] | None = None) -> int:
             command=command,
         )
     except (CalibrationError, SweepTableError, ModelFileError) as exc:
-        sys.stderr.write(f"calibrate: error: {exc}\n")
+        _error(str(exc), debug)
         return 2
     lines = [f"wrote {result['model']} ({result['points']['train']} training, "
              f"{result['points']['holdout']} held-out points)"]  # fmt: skip

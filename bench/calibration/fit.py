@@ -287,6 +287,10 @@ def _sweep_meta(sweep_dir: Path, table: SweepTable) -> str:
         return f"sweep: {np.unique(table.point).size} operating points (no sweep.json: seed unknown)"
 
 
+#: The program's name when run as a module (``hil`` passes ``hil calibrate``).
+FIT_PROG = "python -m bench.calibration.fit"
+
+
 def fit_command(
     sweep_dir: str | Path, out_model: str | Path, holdout: float, seed: int, soc_weight: float = SOC_WEIGHT
 ) -> str:
@@ -473,11 +477,11 @@ def calibrate(
     }
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+def main(argv: Sequence[str] | None = None, *, prog: str = FIT_PROG, debug: bool = False) -> int:
     """``python -m bench.calibration.fit``: :func:`bench.calibration.cli.fit_main` (0, or 2 on bad input)."""
     from .cli import fit_main
 
-    return fit_main(argv)
+    return fit_main(argv, prog=prog, debug=debug)
 
 
 if __name__ == "__main__":

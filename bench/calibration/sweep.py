@@ -316,6 +316,10 @@ def _job(args: tuple[int, dict[str, float], int, float, float, str, str | None, 
     return index
 
 
+#: The program's name when run as a module (``hil`` passes ``hil sweep``).
+SWEEP_PROG = "python -m bench.calibration.sweep"
+
+
 def _check_int(name: str, value: object, lo: int, hi: int) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
         raise SweepError(f"{name}: expected an integer in {lo}..{hi}, but got {value!r}")
@@ -445,16 +449,20 @@ def run_sweep(
     else:
         with cf.ProcessPoolExecutor(max_workers=n_workers) as pool:
             futures = {pool.submit(_job, job): job[0] for job in todo}
-            for fut in cf.as_completed(futures):
-                try:
-                    fut.result()
-                except Exception as exc:
-                    for other in futures:
-                        other.cancel()
-                    raise SweepRunError(f"point {futures[fut]}: {type(exc).__name__}: {exc}") from exc
-                done += 1
-                if progress is not None:
-                    progress(done, points)
+            try:
+                for fut in cf.as_completed(futures):
+                    try:
+                        fut.result()
+                    except Exception as exc:
+                        for other in futures:
+                            other.cancel()
+                        raise SweepRunError(f"point {futures[fut]}: {type(exc).__name__}: {exc}") from exc
+                    done += 1
+                    if progress is not None:
+                        progress(done, points)
+            except KeyboardInterrupt:  # Ctrl-C, or SIGTERM under hil: no new point; running ones finish
+                pool.shutdown(wait=False, cancel_futures=True)
+                raise
     all_rows: list[SweepRow] = []
     for index, point in enumerate(plan):
         rows = results.get(index) or _load_point(_point_file(out, index), index, point)
@@ -465,11 +473,11 @@ def run_sweep(
     return write_table(csv_path, all_rows)
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+def main(argv: Sequence[str] | None = None, *, prog: str = SWEEP_PROG, debug: bool = False) -> int:
     """``hil sweep``: :func:`bench.calibration.cli.sweep_main` (0; 2 bad arguments; 1 a point failed)."""
     from .cli import sweep_main
 
-    return sweep_main(argv)
+    return sweep_main(argv, prog=prog, debug=debug)
 
 
 if __name__ == "__main__":

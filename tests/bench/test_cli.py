@@ -202,3 +202,40 @@ def test_studies_run_in_process_unless_processes_is_asked(tmp_path: Path, monkey
     assert main(["studies", "--out", str(tmp_path / "a")]) == 0
     assert main(["studies", "--processes", "--out", str(tmp_path / "b")]) == 0
     assert seen == [True, False]
+
+
+def test_hil_sweep_and_calibrate_errors_are_error_lines_like_the_rest_of_hil(tmp_path: Path, capsys) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("x", encoding="utf-8")
+    assert main(["sweep", "--points", "1", "--out", str(blocker / "sweep")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"error: {blocker / 'sweep'}: cannot create the output directory: Not a directory"]
+    assert main(["calibrate", str(tmp_path / "none"), "--out", str(tmp_path / "m.yaml")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: ") and "none" in err[0]
+
+
+def test_hil_debug_shows_the_traceback_of_sweep_and_calibrate_errors(tmp_path: Path, capsys) -> None:
+    for argv in (["sweep", "--points", "0", "--out", str(tmp_path / "o")],
+                 ["calibrate", str(tmp_path / "none"), "--out", str(tmp_path / "m.yaml")]):  # fmt: skip
+        assert main(argv) == 2
+        plain = capsys.readouterr().err
+        assert main(["--debug", *argv]) == 2
+        debug = capsys.readouterr().err
+        assert plain.startswith("error: ") and plain.count("\n") == 1 and "Traceback" not in plain
+        assert debug.startswith(plain + "Traceback (most recent call last):")
+
+
+def test_the_calibration_modules_keep_their_own_program_names(tmp_path: Path, capsys) -> None:
+    from bench.calibration import fit, sweep
+
+    names = ((sweep, "python -m bench.calibration.sweep"), (fit, "python -m bench.calibration.fit"))
+    for module, name in names:
+        with pytest.raises(SystemExit):
+            module.main(["--help"])
+        assert capsys.readouterr().out.startswith(f"usage: {name} ")
+    with pytest.raises(SystemExit):
+        main(["calibrate", "--help"])
+    assert capsys.readouterr().out.startswith("usage: hil calibrate ")
+    assert sweep.main(["--points", "0", "--out", str(tmp_path / "o")]) == 2
+    assert capsys.readouterr().err.startswith("error: points: ")

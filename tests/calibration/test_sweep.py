@@ -140,4 +140,4 @@ def test_out_that_cannot_be_created_is_a_one_line_error(
     out = f / "sweep"  # below a regular file: mkdir fails with NotADirectoryError
     assert S.main(["--points", "1", "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip()
-    assert err == f"hil sweep: error: {out}: cannot create the output directory: Not a directory"
+    assert err == f"error: {out}: cannot create the output directory: Not a directory"
