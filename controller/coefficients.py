@@ -1,13 +1,17 @@
 """Coefficients of the control-oriented model: their units and the per-cylinder and shared sets.
 
-Data only (frozen dataclasses); the equations are in :mod:`controller.model`, reading and writing
-the coefficient file in :mod:`controller.model_file`. This module imports neither ``emulator`` nor
-any CAN library.
+Data only (frozen dataclasses, with the model file's rules next to the fields in the style of
+:mod:`common.config`); the equations are in :mod:`controller.model`, reading and writing the
+coefficient file in :mod:`controller.model_file`. This module imports neither ``emulator`` nor any
+CAN library.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
+
+from common.config import Invalid, check, param
 
 __all__ = ["CYLINDERS", "CombustionCoefficients", "ControlModel", "CylinderCoefficients", "ModelUnits"]
 
@@ -18,6 +22,15 @@ _PRESSURE_PER_BAR = {"bar": 1.0, "kPa": 100.0, "Pa": 1.0e5}
 _SPEED_PER_RPM = {"rpm": 1.0}
 _TEMPERATURE_UNITS = ("K",)
 _EGR_PER_FRACTION = {"fraction": 1.0, "percent": 100.0}
+_UNITS = {"pressure": tuple(_PRESSURE_PER_BAR), "speed": tuple(_SPEED_PER_RPM),
+          "temperature": _TEMPERATURE_UNITS, "egr": tuple(_EGR_PER_FRACTION)}  # fmt: skip
+#: What a coefficient must be in a model file (PyYAML reads ``1e-5`` without a dot as a string).
+_NUMBER = "a finite number (YAML 1.1 floats need a dot, e.g. 1.0e-5)"
+
+
+def _coefficient() -> Any:
+    """A required coefficient field: a finite number."""
+    return param(expected=_NUMBER)
 
 
 @dataclass(frozen=True)
@@ -36,21 +49,20 @@ class ModelUnits:
         Unit of EGR inside Eqs. (3) and (15).
     """
 
-    pressure: str = "bar"
-    speed: str = "rpm"
-    temperature: str = "K"
-    egr: str = "percent"
+    pressure: str
+    speed: str
+    temperature: str
+    egr: str
 
     def __post_init__(self) -> None:
-        checks = (
-            ("pressure", self.pressure, tuple(_PRESSURE_PER_BAR)),
-            ("speed", self.speed, tuple(_SPEED_PER_RPM)),
-            ("temperature", self.temperature, _TEMPERATURE_UNITS),
-            ("egr", self.egr, tuple(_EGR_PER_FRACTION)),
-        )
-        for name, value, allowed in checks:
+        check(self)
+
+    def validate(self) -> None:
+        """Each unit one of those the equations know."""
+        for name, allowed in _UNITS.items():
+            value = getattr(self, name)
             if value not in allowed:
-                raise ValueError(f"Expected units.{name} in {list(allowed)}, but got {value!r}")
+                raise Invalid(name, f"expected one of {', '.join(allowed)}, got {value!r}")
 
     def pressure_from_bar(self, p_bar: float) -> float:
         """Convert a pressure in bar to the file's pressure unit."""
@@ -73,30 +85,30 @@ class ModelUnits:
 class CylinderCoefficients:
     """Per-cylinder intake-gas coefficients: c1..c7 of Eq. (3) (Table 3), c8, c9 of Eq. (4) (Table 4)."""
 
-    c1: float
-    c2: float
-    c3: float
-    c4: float
-    c5: float
-    c6: float
-    c7: float
-    c8: float
-    c9: float
+    c1: float = _coefficient()
+    c2: float = _coefficient()
+    c3: float = _coefficient()
+    c4: float = _coefficient()
+    c5: float = _coefficient()
+    c6: float = _coefficient()
+    c7: float = _coefficient()
+    c8: float = _coefficient()
+    c9: float = _coefficient()
 
 
 @dataclass(frozen=True)
 class CombustionCoefficients:
     """Shared CA50 coefficients of Eqs. (13)-(18), (35) (Table 5) and the polytropic exponent ``kc``."""
 
-    c10: float
-    c11: float
-    c12: float
-    c13: float
-    c14: float
-    c16: float
-    c17: float
-    c18: float
-    kc: float
+    c10: float = _coefficient()
+    c11: float = _coefficient()
+    c12: float = _coefficient()
+    c13: float = _coefficient()
+    c14: float = _coefficient()
+    c16: float = _coefficient()
+    c17: float = _coefficient()
+    c18: float = _coefficient()
+    kc: float = param(1.0, 1.7, lo_open=True, expected="a polytropic exponent, a number > 1 and <= 1.7")
 
 
 @dataclass(frozen=True)

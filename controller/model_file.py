@@ -1,10 +1,12 @@
 """The model coefficient file (schema documented in ``controller/models/paper.yaml``): read and write.
 
-:func:`load_model` reads and checks a file; :func:`format_model` / :func:`write_model` write one in
-the layout of ``controller/models/default.yaml`` (comment header, then ``description``, ``units``,
-one flow mapping per cylinder, the shared coefficients), every coefficient with 10 significant
-digits in a form PyYAML reads back as a float. Writing what was loaded loses nothing beyond those
-digits, and the same coefficients and header always give the same bytes.
+:func:`load_model` reads and checks a file (:class:`ModelFile`, loaded by :mod:`common.config`;
+the rules of the numbers are on the coefficient classes of :mod:`controller.coefficients`);
+:func:`format_model` / :func:`write_model` write one in the layout of ``controller/models/default.yaml``
+(comment header, then ``description``, ``units``, one flow mapping per cylinder, the shared
+coefficients), every coefficient with 10 significant digits in a form PyYAML reads back as a float.
+Writing what was loaded loses nothing beyond those digits, and the same coefficients and header
+always give the same bytes.
 
 This module imports neither ``emulator`` nor any CAN library.
 """
@@ -13,16 +15,15 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Mapping, Sequence
-from dataclasses import astuple, fields
+from collections.abc import Sequence
+from dataclasses import astuple, dataclass, fields
 from pathlib import Path
-from typing import Any
 
-from common.yamlfile import read_yaml
+from common.config import Invalid, load_file
 
 from .coefficients import CYLINDERS, CombustionCoefficients, ControlModel, CylinderCoefficients, ModelUnits
 
-__all__ = ["MODELS_DIR", "ModelFileError", "format_model", "load_model", "write_model"]
+__all__ = ["MODELS_DIR", "ModelFile", "ModelFileError", "format_model", "load_model", "write_model"]
 
 #: Directory holding the shipped model files.
 MODELS_DIR: Path = Path(__file__).resolve().parent / "models"
@@ -32,83 +33,38 @@ class ModelFileError(ValueError):
     """A model coefficient file is missing, malformed, or has an unknown/invalid key."""
 
 
-_TOP_KEYS = ("units", "cylinders", "combustion", "description")
-_UNIT_KEYS = tuple(f.name for f in fields(ModelUnits))
 _CYL_KEYS = tuple(f.name for f in fields(CylinderCoefficients))
 _COMB_KEYS = tuple(f.name for f in fields(CombustionCoefficients))
+_CYLINDER_KEYS = tuple(str(n) for n in CYLINDERS)
 
 
-def _err(path: Path | str, key: str, msg: str) -> ModelFileError:
-    return ModelFileError(f"{path}: {key}: {msg}")
+@dataclass(frozen=True)
+class ModelFile:
+    """A model file as written (schema in ``models/paper.yaml``; rules on the coefficient classes).
 
+    ``cylinders`` maps the cylinder numbers 1..6 (YAML integer keys) to their coefficients.
+    """
 
-def _check_keys(path: Path | str, where: str, data: Any, allowed: tuple[str, ...], required: bool) -> None:
-    if not isinstance(data, Mapping):
-        raise _err(path, where, f"Expected a mapping, but got {type(data).__name__}")
-    for key in data:
-        if key not in allowed:
-            prefix = f"{where}." if where else ""
-            raise _err(path, f"{prefix}{key}", f"Unknown key; expected one of {list(allowed)}")
-    if required:
-        for key in allowed:
-            if key not in data:
-                prefix = f"{where}." if where else ""
-                raise _err(path, f"{prefix}{key}", "Missing key")
+    units: ModelUnits
+    cylinders: dict[str, CylinderCoefficients]
+    combustion: CombustionCoefficients
+    description: str = ""
 
+    def validate(self) -> None:
+        """Exactly the cylinders 1..6."""
+        allowed = ", ".join(_CYLINDER_KEYS)
+        for key in self.cylinders:
+            if key not in _CYLINDER_KEYS:
+                raise Invalid(f"cylinders.{key}", f"unknown cylinder; allowed: {allowed}")
+        for key in _CYLINDER_KEYS:
+            if key not in self.cylinders:
+                raise Invalid(f"cylinders.{key}", f"missing (required cylinders: {allowed})")
 
-def _number(path: Path | str, key: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        hint = " (YAML 1.1 floats need a dot, e.g. 1.0e-5)" if isinstance(value, str) else ""
-        raise _err(path, key, f"Expected a number, but got {value!r}{hint}")
-    x = float(value)
-    if not math.isfinite(x):
-        raise _err(path, key, f"Expected a finite number, but got {value!r}")
-    return x
-
-
-def _parse_model(path: Path | str, data: Any) -> ControlModel:
-    _check_keys(path, "", data, _TOP_KEYS, required=False)
-    for key in ("units", "cylinders", "combustion"):
-        if key not in data:
-            raise _err(path, key, "Missing key")
-    units_raw = data["units"]
-    _check_keys(path, "units", units_raw, _UNIT_KEYS, required=True)
-    try:
-        units = ModelUnits(**{k: str(units_raw[k]) for k in _UNIT_KEYS})
-    except ValueError as exc:
-        raise _err(path, "units", str(exc)) from exc
-
-    cyl_raw = data["cylinders"]
-    if not isinstance(cyl_raw, Mapping):
-        raise _err(path, "cylinders", f"Expected a mapping 1..6, but got {type(cyl_raw).__name__}")
-    for key in cyl_raw:
-        if isinstance(key, bool) or key not in CYLINDERS:
-            raise _err(path, f"cylinders.{key}", "Unknown cylinder; expected integer keys 1..6")
-    cylinders = []
-    for n in CYLINDERS:
-        if n not in cyl_raw:
-            raise _err(path, f"cylinders.{n}", "Missing cylinder")
-        where = f"cylinders.{n}"
-        _check_keys(path, where, cyl_raw[n], _CYL_KEYS, required=True)
-        cylinders.append(
-            CylinderCoefficients(**{k: _number(path, f"{where}.{k}", cyl_raw[n][k]) for k in _CYL_KEYS})
-        )
-
-    comb_raw = data["combustion"]
-    _check_keys(path, "combustion", comb_raw, _COMB_KEYS, required=True)
-    combustion = CombustionCoefficients(
-        **{k: _number(path, f"combustion.{k}", comb_raw[k]) for k in _COMB_KEYS}
-    )
-    description = data.get("description", "")
-    if not isinstance(description, str):
-        raise _err(path, "description", f"Expected a string, but got {description!r}")
-    return ControlModel(
-        units=units,
-        cylinders=tuple(cylinders),
-        combustion=combustion,
-        source=str(path),
-        description=description,
-    )
+    def model(self, source: str) -> ControlModel:
+        """The :class:`ControlModel` of this file (``source``: where it came from)."""
+        cylinders = tuple(self.cylinders[key] for key in _CYLINDER_KEYS)
+        units, combustion = self.units, self.combustion
+        return ControlModel(units, cylinders, combustion, source=source, description=self.description)
 
 
 def load_model(path: str | Path | None = None) -> ControlModel:
@@ -134,7 +90,7 @@ def load_model(path: str | Path | None = None) -> ControlModel:
         default = MODELS_DIR / "default.yaml"
         path = default if default.exists() else MODELS_DIR / "paper.yaml"
     path = Path(path)
-    return _parse_model(path, read_yaml(path, "model file", ModelFileError))
+    return load_file(ModelFile, path, what="model file", error=ModelFileError).model(str(path))
 
 
 def _num(x: float) -> str:

@@ -20,7 +20,7 @@
 #     <n>: {c1..c7: Eq. (3) T_IVC, c8, c9: Eq. (4) P_IVC}
 #   combustion:                          shared by all cylinders
 #     c10, c11, c12, c13, c14: Eq. (15)/(17) ignition delay; c16, c18: Eq. (16) burn term;
-#     c17: Eq. (18); kc: polytropic exponent IVC -> SOI (Eq. (35))
+#     c17: Eq. (18); kc: polytropic exponent IVC -> SOI (Eq. (35)), > 1 and <= 1.7
 #   All coefficients are finite numbers.
 description: "Paper Tables 3-5 verbatim (structure and starting values, not a fit to this engine)"
 units:

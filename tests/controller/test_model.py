@@ -286,3 +286,32 @@ def test_load_model_none_prefers_default_yaml(tmp_path: Path, monkeypatch: pytes
 def test_cylinder_number_out_of_range(paper: M.ControlModel) -> None:
     with pytest.raises(ValueError, match="cylinder"):
         paper.cylinder(0)
+
+
+@pytest.mark.parametrize(
+    ("mutate", "message"),
+    [
+        (_mut(["combustion", "kc"], 0.9),
+         "combustion.kc: expected a polytropic exponent, a number > 1 and <= 1.7, got 0.9"),
+        (_mut(["units", "pressure"], "psi"), "units.pressure: expected one of bar, kPa, Pa, got 'psi'"),
+        (_mut(["units", "egr"], 25), "units.egr: expected a string, got 25"),
+        (_mut(["cylinders", 7], dict(C1)), "cylinders.7: unknown cylinder; allowed: 1, 2, 3, 4, 5, 6"),
+        (_mut(["cylinders", 4], delete=True), "cylinders.4: missing (required cylinders: 1, 2, 3, 4, 5, 6)"),
+        (_mut(["combustion", "c12"], "7.56e-2x"),
+         "combustion.c12: expected a finite number (YAML 1.1 floats need a dot, e.g. 1.0e-5), "
+         "got '7.56e-2x'"),
+        (_mut(["bogus"], 1), "bogus: unknown key; allowed: combustion, cylinders, description, units"),
+    ],
+)  # fmt: skip
+def test_model_file_rules_are_common_config_rules_with_one_line_messages(
+    tmp_path: Path, mutate, message: str
+) -> None:
+    p = _write(tmp_path, mutate(_paper_dict()), "bad.yaml")
+    with pytest.raises(M.ModelFileError) as exc:
+        M.load_model(p)
+    assert str(exc.value) == f"{p}: {message}"
+
+
+def test_units_built_in_code_are_checked_as_in_a_file() -> None:
+    with pytest.raises(ValueError, match="pressure: expected one of bar, kPa, Pa, got 'psi'"):
+        M.ModelUnits(pressure="psi", speed="rpm", temperature="K", egr="percent")
