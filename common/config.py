@@ -69,15 +69,15 @@ class Bounds:
     hi_open: bool = False
 
     def describe(self) -> str:
-        """``"0..1 s"``, ``">= 0 s"``, ``"> 0 and <= 0.005 s"``."""
+        """``"0..1 s"``, ``">= 0 s"``, ``"> 0 and <= 0.005 s"``; ``int`` limits in full (``0..65535``)."""
         unit = f" {self.unit}" if self.unit else ""
         if self.lo is not None and self.hi is not None and not (self.lo_open or self.hi_open):
-            return f"{self.lo:g}..{self.hi:g}{unit}"
+            return f"{_limit(self.lo)}..{_limit(self.hi)}{unit}"
         parts = []
         if self.lo is not None:
-            parts.append(f"{'>' if self.lo_open else '>='} {self.lo:g}")
+            parts.append(f"{'>' if self.lo_open else '>='} {_limit(self.lo)}")
         if self.hi is not None:
-            parts.append(f"{'<' if self.hi_open else '<='} {self.hi:g}")
+            parts.append(f"{'<' if self.hi_open else '<='} {_limit(self.hi)}")
         return " and ".join(parts) + unit
 
     def contains(self, value: float) -> bool:
@@ -91,6 +91,10 @@ class Bounds:
         if not self.contains(value):
             raise Invalid(key, f"expected {self.describe()}, got {value!r}")
         return value
+
+
+def _limit(value: float) -> str:
+    return str(value) if isinstance(value, int) else f"{value:g}"
 
 
 @dataclass(frozen=True)

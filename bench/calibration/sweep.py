@@ -35,12 +35,14 @@ import os
 import sys
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
+from typing import TypeVar
 
 import can
 import numpy as np
 
 import engines
 from bench.buslog import decode_frames
+from common.config import Bounds, Rule, convert
 from dbc import Codec
 
 from .design import DESIGN_KEYS, RANGES, design
@@ -320,10 +322,12 @@ def _job(args: tuple[int, dict[str, float], int, float, float, str, str | None, 
 SWEEP_PROG = "python -m bench.calibration.sweep"
 
 
-def _check_int(name: str, value: object, lo: int, hi: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
-        raise SweepError(f"{name}: expected an integer in {lo}..{hi}, but got {value!r}")
-    return value
+T = TypeVar("T")
+
+
+def _checked(name: str, tp: type[T], value: object, limits: Bounds) -> T:
+    """``value`` as ``tp`` inside ``limits`` (common.config's rules), else :class:`SweepError` naming it."""
+    return convert(tp, value, source=None, error=SweepError, where=name, rule=Rule(bounds=limits))
 
 
 def run_sweep(
@@ -378,16 +382,12 @@ def run_sweep(
     SweepRunError
         A point failed (finished points stay in ``out_dir/points`` for ``resume``).
     """
-    points = _check_int("points", points, 1, 10_000)
-    seed = _check_int("seed", seed, 0, 2**31 - 1)
+    points = _checked("points", int, points, Bounds(1, 10_000))
+    seed = _checked("seed", int, seed, Bounds(0, 2**31 - 1))
     if workers is not None:
-        workers = _check_int("workers", workers, 1, 256)
-    if not (math.isfinite(duration_s) and 0.2 <= duration_s <= 600.0):
-        raise SweepError(f"duration_s: expected 0.2..600 s, but got {duration_s!r}")
-    if not (math.isfinite(window_s) and 0.0 < window_s < duration_s):
-        raise SweepError(
-            f"window_s: expected 0 < window_s < duration_s ({duration_s:g} s), but got {window_s!r}"
-        )
+        workers = _checked("workers", int, workers, Bounds(1, 256))
+    duration_s = _checked("duration_s", float, duration_s, Bounds(0.2, 600.0, "s"))
+    window_s = _checked("window_s", float, window_s, Bounds(0.0, duration_s, "s", lo_open=True, hi_open=True))
     from emulator.config import EngineFileError, load_engine_file
 
     try:

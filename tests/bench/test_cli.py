@@ -142,7 +142,7 @@ def test_hil_sweep_help_and_bad_points_go_to_the_sweeps_own_parser(capsys) -> No
         main(["sweep", "--help"])
     assert info.value.code == 0 and "usage: hil sweep" in capsys.readouterr().out
     assert main(["sweep", "--points", "0", "--out", "/tmp/unused-sweep"]) == 2
-    assert "points: expected an integer in 1..10000, but got 0" in capsys.readouterr().err
+    assert "points: expected 1..10000, got 0" in capsys.readouterr().err
 
 
 def test_in_process_with_realtime_is_a_usage_error_with_exit_code_2(tmp_path: Path, capsys) -> None:

@@ -118,6 +118,24 @@ def test_bad_arguments_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]
     assert err.count("\n") == 0 and "error" in err and argv[0].lstrip("-") in err
 
 
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"points": 0}, "points: expected 1..10000, got 0"),
+        ({"points": True}, "points: expected an integer in 1..10000, got True"),
+        ({"seed": -1}, "seed: expected 0..2147483647, got -1"),
+        ({"workers": 257}, "workers: expected 1..256, got 257"),
+        ({"duration_s": float("nan")}, "duration_s: expected a number in 0.2..600 s, got nan"),
+        ({"duration_s": 2.0, "window_s": 2.0}, "window_s: expected > 0 and < 2 s, got 2.0"),
+    ],
+)
+def test_bad_sweep_parameters_are_common_config_messages(tmp_path: Path, kwargs: dict, message: str) -> None:
+    with pytest.raises(S.SweepError) as info:
+        S.run_sweep(**{"out_dir": tmp_path / "o", **kwargs})
+    assert str(info.value) == message
+    assert not (tmp_path / "o").exists()
+
+
 def test_unparsable_argument_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(SystemExit) as exc:
         S.main(["--points", "x", "--out", str(tmp_path / "o")])

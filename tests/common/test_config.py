@@ -195,6 +195,11 @@ def test_bounds_describe_and_check() -> None:
         Bounds(0, 20, "s").check("t", 30)
 
 
+def test_integer_limits_are_written_in_full() -> None:
+    assert Bounds(0, 2**31 - 1).describe() == "0..2147483647"
+    assert Bounds(1_000_000.0, None, "Pa").describe() == ">= 1e+06 Pa"  # a float limit stays short
+
+
 def test_load_file_names_the_path(tmp_path: Path) -> None:
     path = tmp_path / "c.yaml"
     path.write_text("name: a\ninner: {gain: 5}\n", encoding="utf-8")
