@@ -35,12 +35,14 @@ import os
 import sys
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
+from typing import TypeVar
 
 import can
 import numpy as np
 
 import engines
 from bench.buslog import decode_frames
+from common.config import Bounds, Rule, convert
 from dbc import Codec
 
 from .design import DESIGN_KEYS, RANGES, design
@@ -316,10 +318,16 @@ def _job(args: tuple[int, dict[str, float], int, float, float, str, str | None, 
     return index
 
 
-def _check_int(name: str, value: object, lo: int, hi: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
-        raise SweepError(f"{name}: expected an integer in {lo}..{hi}, but got {value!r}")
-    return value
+#: The program's name when run as a module (``hil`` passes ``hil sweep``).
+SWEEP_PROG = "python -m bench.calibration.sweep"
+
+
+T = TypeVar("T")
+
+
+def _checked(name: str, tp: type[T], value: object, limits: Bounds) -> T:
+    """``value`` as ``tp`` inside ``limits`` (common.config's rules), else :class:`SweepError` naming it."""
+    return convert(tp, value, source=None, error=SweepError, where=name, rule=Rule(bounds=limits))
 
 
 def run_sweep(
@@ -374,16 +382,12 @@ def run_sweep(
     SweepRunError
         A point failed (finished points stay in ``out_dir/points`` for ``resume``).
     """
-    points = _check_int("points", points, 1, 10_000)
-    seed = _check_int("seed", seed, 0, 2**31 - 1)
+    points = _checked("points", int, points, Bounds(1, 10_000))
+    seed = _checked("seed", int, seed, Bounds(0, 2**31 - 1))
     if workers is not None:
-        workers = _check_int("workers", workers, 1, 256)
-    if not (math.isfinite(duration_s) and 0.2 <= duration_s <= 600.0):
-        raise SweepError(f"duration_s: expected 0.2..600 s, but got {duration_s!r}")
-    if not (math.isfinite(window_s) and 0.0 < window_s < duration_s):
-        raise SweepError(
-            f"window_s: expected 0 < window_s < duration_s ({duration_s:g} s), but got {window_s!r}"
-        )
+        workers = _checked("workers", int, workers, Bounds(1, 256))
+    duration_s = _checked("duration_s", float, duration_s, Bounds(0.2, 600.0, "s"))
+    window_s = _checked("window_s", float, window_s, Bounds(0.0, duration_s, "s", lo_open=True, hi_open=True))
     from emulator.config import EngineFileError, load_engine_file
 
     try:
@@ -445,16 +449,20 @@ def run_sweep(
     else:
         with cf.ProcessPoolExecutor(max_workers=n_workers) as pool:
             futures = {pool.submit(_job, job): job[0] for job in todo}
-            for fut in cf.as_completed(futures):
-                try:
-                    fut.result()
-                except Exception as exc:
-                    for other in futures:
-                        other.cancel()
-                    raise SweepRunError(f"point {futures[fut]}: {type(exc).__name__}: {exc}") from exc
-                done += 1
-                if progress is not None:
-                    progress(done, points)
+            try:
+                for fut in cf.as_completed(futures):
+                    try:
+                        fut.result()
+                    except Exception as exc:
+                        for other in futures:
+                            other.cancel()
+                        raise SweepRunError(f"point {futures[fut]}: {type(exc).__name__}: {exc}") from exc
+                    done += 1
+                    if progress is not None:
+                        progress(done, points)
+            except KeyboardInterrupt:  # Ctrl-C, or SIGTERM under hil: no new point; running ones finish
+                pool.shutdown(wait=False, cancel_futures=True)
+                raise
     all_rows: list[SweepRow] = []
     for index, point in enumerate(plan):
         rows = results.get(index) or _load_point(_point_file(out, index), index, point)
@@ -465,11 +473,11 @@ def run_sweep(
     return write_table(csv_path, all_rows)
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+def main(argv: Sequence[str] | None = None, *, prog: str = SWEEP_PROG, debug: bool = False) -> int:
     """``hil sweep``: :func:`bench.calibration.cli.sweep_main` (0; 2 bad arguments; 1 a point failed)."""
     from .cli import sweep_main
 
-    return sweep_main(argv)
+    return sweep_main(argv, prog=prog, debug=debug)
 
 
 if __name__ == "__main__":

@@ -94,6 +94,38 @@ def test_score_next_to_a_run_json_that_is_not_an_object_is_a_one_line_usage_erro
     assert capsys.readouterr().err.startswith(f"error: {tmp_path / 'run.json'}: not a run description: ")
 
 
+def test_score_of_a_log_without_frames_is_a_one_line_usage_error_and_writes_nothing(
+    tmp_path: Path, capsys
+) -> None:
+    log = tmp_path / "bus.asc"
+    log.write_text("", encoding="utf-8")
+    out = tmp_path / "scored"
+    assert main(["score", str(log), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"error: {log}: no frames; a score needs the COMBUSTION frames of a run"]
+    assert not out.exists() and not (tmp_path / "metrics.json").exists()
+
+
+def test_score_of_a_log_without_combustion_frames_is_a_one_line_usage_error(tmp_path: Path, capsys) -> None:
+    import can
+
+    from dbc import Codec
+
+    codec = Codec()
+    airpath = {"IntakeManifoldPressure": 200.0, "IntakeManifoldTemp": 300.0, "IntakeO2Fraction": 0.2,
+               "ExhaustO2Fraction": 0.1, "EquivalenceRatio": 0.7}  # fmt: skip
+    log = tmp_path / "bus.asc"
+    with can.Logger(str(log)) as logger:
+        for i in range(3):
+            logger.on_message_received(codec.encode("AIRPATH", airpath, timestamp=0.1 * i))
+    assert main(["score", str(log)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1
+    assert err[0].startswith(f"error: {log}: no COMBUSTION frames in its 3 frames (AIRPATH 3)")
+    assert not (tmp_path / "metrics.json").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bus.asc"]
+
+
 def test_run_with_an_out_that_cannot_be_created_is_a_one_line_usage_error(tmp_path: Path, capsys) -> None:
     blocker = tmp_path / "file"
     blocker.write_text("x", encoding="utf-8")
@@ -110,7 +142,7 @@ def test_hil_sweep_help_and_bad_points_go_to_the_sweeps_own_parser(capsys) -> No
         main(["sweep", "--help"])
     assert info.value.code == 0 and "usage: hil sweep" in capsys.readouterr().out
     assert main(["sweep", "--points", "0", "--out", "/tmp/unused-sweep"]) == 2
-    assert "points: expected an integer in 1..10000, but got 0" in capsys.readouterr().err
+    assert "points: expected 1..10000, got 0" in capsys.readouterr().err
 
 
 def test_in_process_with_realtime_is_a_usage_error_with_exit_code_2(tmp_path: Path, capsys) -> None:
@@ -170,3 +202,40 @@ def test_studies_run_in_process_unless_processes_is_asked(tmp_path: Path, monkey
     assert main(["studies", "--out", str(tmp_path / "a")]) == 0
     assert main(["studies", "--processes", "--out", str(tmp_path / "b")]) == 0
     assert seen == [True, False]
+
+
+def test_hil_sweep_and_calibrate_errors_are_error_lines_like_the_rest_of_hil(tmp_path: Path, capsys) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("x", encoding="utf-8")
+    assert main(["sweep", "--points", "1", "--out", str(blocker / "sweep")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"error: {blocker / 'sweep'}: cannot create the output directory: Not a directory"]
+    assert main(["calibrate", str(tmp_path / "none"), "--out", str(tmp_path / "m.yaml")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: ") and "none" in err[0]
+
+
+def test_hil_debug_shows_the_traceback_of_sweep_and_calibrate_errors(tmp_path: Path, capsys) -> None:
+    for argv in (["sweep", "--points", "0", "--out", str(tmp_path / "o")],
+                 ["calibrate", str(tmp_path / "none"), "--out", str(tmp_path / "m.yaml")]):  # fmt: skip
+        assert main(argv) == 2
+        plain = capsys.readouterr().err
+        assert main(["--debug", *argv]) == 2
+        debug = capsys.readouterr().err
+        assert plain.startswith("error: ") and plain.count("\n") == 1 and "Traceback" not in plain
+        assert debug.startswith(plain + "Traceback (most recent call last):")
+
+
+def test_the_calibration_modules_keep_their_own_program_names(tmp_path: Path, capsys) -> None:
+    from bench.calibration import fit, sweep
+
+    names = ((sweep, "python -m bench.calibration.sweep"), (fit, "python -m bench.calibration.fit"))
+    for module, name in names:
+        with pytest.raises(SystemExit):
+            module.main(["--help"])
+        assert capsys.readouterr().out.startswith(f"usage: {name} ")
+    with pytest.raises(SystemExit):
+        main(["calibrate", "--help"])
+    assert capsys.readouterr().out.startswith("usage: hil calibrate ")
+    assert sweep.main(["--points", "0", "--out", str(tmp_path / "o")]) == 2
+    assert capsys.readouterr().err.startswith("error: points: ")
