@@ -97,9 +97,16 @@ def _do_score(args: argparse.Namespace) -> int:
     scenario = args.scenario or meta.get("scenario", log.stem)
     law = args.law or meta.get("law", "unknown")
     out = Path(args.out) if args.out else log.parent
+    from controller.model import ModelFileError, load_model
+
+    model_file = args.model or meta.get("model")
+    try:
+        model = load_model(model_file)
+    except ModelFileError as exc:
+        raise UsageError(f"{'--model' if args.model else meta_path}: {exc}") from None
     out.mkdir(parents=True, exist_ok=True)
     try:
-        doc, plots = score_log(log, out, scenario=scenario, law=law)
+        doc, plots = score_log(log, out, scenario=scenario, law=law, model=model)
     except LogFileError as exc:
         raise UsageError(str(exc)) from None
     sys.stdout.write(format_table(doc) + "\n")
@@ -240,6 +247,11 @@ def build_parser() -> argparse.ArgumentParser:
     score.add_argument("--out", metavar="DIR", help="default: the log's directory")
     score.add_argument("--scenario", help="scenario name for the report (default: run.json or the file name)")
     score.add_argument("--law", help="law name for the report (default: run.json or 'unknown')")
+    score.add_argument(
+        "--model", metavar="FILE",
+        help="controller model YAML whose coordinates the true states x1, x2 are drawn in "
+        "(default: run.json's, else the controller's default)",
+    )  # fmt: skip
     score.set_defaults(func=_do_score)
 
     paper = sub.add_parser("paper", help="the paper's four cases (adaptive, feedforward; PID on case 1)")

@@ -86,20 +86,22 @@ def plot_pim(run: RunData, path: Path) -> Path | None:
 
 
 def plot_states(run: RunData, path: Path, cylinder: int = 1) -> Path | None:
-    """Observed X1Hat/X2Hat vs true X1/X2 of one cylinder (Figs. 20-21, two subplots).
+    """Observed X1Hat/X2Hat vs true x1/x2 of one cylinder (Figs. 20-21, two subplots).
 
-    ``None`` unless both CTRL_STATUS and SIM_TRUTH page 1 of that cylinder are in the log.
+    The true states are the run's (:class:`bench.score.TruthSeries`): formed from SIM_TRUTH's physical
+    truth in the controller model's coordinates. ``None`` unless both CTRL_STATUS and SIM_TRUTH page 1
+    of that cylinder are in the log.
     """
     est, true = run.states.get(cylinder), run.truth.get(cylinder)
     if est is None or true is None or est.time_s.size == 0 or true.time_s.size == 0:
         return None
     fig = Figure(figsize=(8, 6))
     ax1, ax2 = fig.subplots(2, 1, sharex=True)
-    ax1.plot(true.time_s, true.x1, lw=1.2, label="Actual $x_1$ (SIM_TRUTH)")
+    ax1.plot(true.time_s, true.x1, lw=1.2, label="Actual $x_1$ (SIM_TRUTH, model coordinates)")
     ax1.plot(est.time_s, est.x1hat, "--", lw=1.0, label="Observed $\\hat{x}_1$ (CTRL_STATUS)")
     ax1.set_title(f"Observed vs. actual $x_1$ in cylinder {cylinder}")
     ax1.set_ylabel("$x_1$ (-)")
-    ax2.plot(true.time_s, true.x2, lw=1.2, label="Actual $x_2$ (SIM_TRUTH)")
+    ax2.plot(true.time_s, true.x2, lw=1.2, label="Actual $x_2$ (SIM_TRUTH, model coordinates)")
     ax2.plot(est.time_s, est.x2hat, "--", lw=1.0, label="Observed $\\hat{x}_2$ (CTRL_STATUS)")
     ax2.set_title(f"Observed vs. actual $x_2$ in cylinder {cylinder}")
     ax2.set_ylabel("$x_2$ (-)")

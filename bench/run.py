@@ -23,6 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TextIO
 
+from controller.model import ControlModel
 from transport import describe, hub_config, vcan_available
 from transport.hub import Hub
 
@@ -94,7 +95,7 @@ def run_scenario(
         Path(scenario_path), law, out, mode, engine_file, model_file, controller_config, seed, duration_s,
         tuple(extra_emulator_args or ()),
     )  # fmt: skip
-    prepare_nodes(spec, outputs=False)  # every input checked by the nodes, before any process or bus
+    _, ctrl = prepare_nodes(spec, outputs=False)  # every input checked by the nodes, before any process/bus
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -113,10 +114,11 @@ def run_scenario(
         emulator_summary, controller_summary, bus_text = _run_processes(spec, bus, progress)
     wall = time.perf_counter() - start
     name = emulator_summary.get("scenario", spec.scenario.stem)
-    metrics, plots = score_log(spec.log, out, scenario=name, law=law)
+    metrics, plots = score_log(spec.log, out, scenario=name, law=law, model=ctrl.model)
     runner = "in-process" if in_process else "processes"
-    meta = {"scenario": name, "law": law, "engine": emulator_summary.get("engine"), "mode": mode,
-            "runner": runner, "bus": bus_text, "wall_time_s": round(wall, 3)}  # fmt: skip
+    meta = {"scenario": name, "law": law, "engine": emulator_summary.get("engine"),
+            "model": str(Path(ctrl.model.source).resolve()), "mode": mode, "runner": runner, "bus": bus_text,
+            "wall_time_s": round(wall, 3)}  # fmt: skip
     (out / "run.json").write_text(json.dumps(meta, indent=2) + "\n", encoding="utf-8")
     return RunResult(out, spec.log, metrics, plots, emulator_summary, controller_summary, wall)
 
@@ -163,10 +165,13 @@ def _run_processes(
 
 
 def score_log(
-    log: str | Path, out_dir: str | Path, *, scenario: str, law: str
+    log: str | Path, out_dir: str | Path, *, scenario: str, law: str, model: ControlModel | None = None
 ) -> tuple[dict[str, Any], list[Path]]:
-    """Score a log and draw its plots into ``out_dir``; returns (metrics document, plot paths)."""
-    run = load_run(log)
+    """Score a log and draw its plots into ``out_dir``; returns (metrics document, plot paths).
+
+    :param model: the controller's model, for the true states of the plots (``None``: its default).
+    """
+    run = load_run(log, model=model)
     doc = score(run, scenario, law)
     write_metrics(doc, out_dir)
     return doc, plot_run(run, out_dir)

@@ -5,7 +5,9 @@ Loading (:func:`load_run`)
     codec, one :class:`dbc.E2EReceiver` per log; the counting rules are in its docstring). The time
     axis is ``msg.timestamp`` minus the first frame's timestamp (seconds; simulated time for emulator
     logs, wall time for a real engine). The engine cycle counter (``Cycle``, modulo 65536) is
-    unwrapped per cylinder (:class:`bench.buslog.CycleUnwrapper`).
+    unwrapped per cylinder (:class:`bench.buslog.CycleUnwrapper`). SIM_TRUTH carries physical truth
+    only; the true states x1, x2 are formed here, in the coordinates of the controller's model
+    (:class:`TruthSeries`).
 
 Reference and phases
     The reference in force for a combustion event is the ``CA50Ref`` of the latest accepted
@@ -52,6 +54,7 @@ from typing import Any
 
 import numpy as np
 
+from controller.model import ControlModel, alpha, beta, load_model
 from dbc import Codec
 
 from .buslog import CycleUnwrapper, FrameCounts, decode_frames, read_log
@@ -121,15 +124,37 @@ class StateSeries:
 
 @dataclass
 class TruthSeries:
-    """SIM_TRUTH page 1 of one cylinder's fired events: ``time_s`` (s), ``cycle`` (of the preceding
-    COMBUSTION of the cylinder, -1 if none), true ``x1``, ``x2`` and ``ca50`` (CAD aTDC, before analyser
-    noise)."""
+    """SIM_TRUTH page 1 of one cylinder's fired events and the true states they give.
+
+    ``time_s`` (s), ``cycle`` and ``soi`` (unwrapped cycle and applied SOI, CAD aTDC, of the preceding
+    COMBUSTION of the cylinder: -1 and NaN if none), the plant's true ``soc``, ``ca50`` (CAD aTDC, before
+    the analyser's noise), ``phi`` (of the cylinder's charge) and ``speed_rpm``; and the true states in
+    the controller model's own coordinates (Eqs. 14, 17, 18 with the model's c12, c17)::
+
+        x1 = (SOC - SOI) / alpha(N, phi),   x2 = (CA50 - SOC) / beta(phi)
+
+    so that ``CA50 = SOI + alpha x1 + beta x2`` holds exactly, as the observed CTRL_STATUS states
+    X1Hat, X2Hat are defined (NaN where SOI is unknown or phi is not positive).
+    """
 
     time_s: np.ndarray
     cycle: np.ndarray
+    soi: np.ndarray
+    soc: np.ndarray
+    ca50: np.ndarray
+    phi: np.ndarray
+    speed_rpm: np.ndarray
     x1: np.ndarray
     x2: np.ndarray
-    ca50: np.ndarray
+
+
+def true_states(
+    model: ControlModel, soi: float, soc: float, ca50: float, phi: float, speed_rpm: float
+) -> tuple[float, float]:
+    """(x1, x2) of one event in ``model``'s coordinates (see :class:`TruthSeries`); NaN if undefined."""
+    if not (phi > 0.0 and speed_rpm > 0.0 and math.isfinite(soi)):
+        return math.nan, math.nan
+    return (soc - soi) / alpha(speed_rpm, phi, model), (ca50 - soc) / beta(phi, model)
 
 
 @dataclass
@@ -160,6 +185,7 @@ class RunData:
     counts: FrameCounts
     ref_default: float = REF_DEFAULT_CAD
     source: str = ""
+    truth_model: str = ""  #: the model file whose coordinates the true states are in
 
     @property
     def pim_bar(self) -> np.ndarray:
@@ -176,20 +202,32 @@ class RunData:
         return sorted(first, key=lambda p: (first[p], p))
 
 
+#: TruthSeries columns in field order (t, cycle, then the floats).
+_TRUTH_COLUMNS = ("t", "cy", "soi", "soc", "ca", "phi", "n", "x1", "x2")
+
+
 def load_run(
-    path: str | Path, *, ref_default: float = REF_DEFAULT_CAD, codec: Codec | None = None
+    path: str | Path,
+    *,
+    ref_default: float = REF_DEFAULT_CAD,
+    codec: Codec | None = None,
+    model: ControlModel | None = None,
 ) -> RunData:
     """Read a python-can log (.blf .asc .log .csv .trc ...) into tidy per-cylinder arrays.
 
     :param path: log file.
     :param ref_default: CA50 reference (CAD aTDC) used before/without any BENCH_CMD.
     :param codec: decoder (the shipped DBC's when ``None``).
+    :param model: the controller model whose coordinates the true states x1, x2 are formed in (the
+        run's own; ``None``: the controller's default, :func:`controller.model.load_model`).
     """
     codec = codec or Codec.default()
+    model = model or load_model(None)
     counts = FrameCounts()
     ref, phase = float(ref_default), 0
     comb: dict[int, dict[str, list[float]]] = {}
     last_cycle: dict[int, int] = {}
+    last_soi: dict[int, float] = {}
     cols: dict[str, list[float]] = {k: [] for k in ("pim_t", "pim", "spd_t", "spd", "b_t", "b_ph", "b_ref")}
     states: dict[int, dict[str, list[float]]] = {}
     truth: dict[int, dict[str, list[float]]] = {}
@@ -211,6 +249,7 @@ def load_run(
             cyl = int(sig["Cylinder"])
             cycle = unwrap_comb(cyl, int(sig["Cycle"]))
             last_cycle[cyl] = cycle
+            last_soi[cyl] = float(sig["SOI"])
             fired = int(sig["CA50Valid"]) == 1
             row = comb.setdefault(cyl, {k: [] for k in ("t", "cy", "ca", "f", "r", "soi", "ph", "src")})
             row["t"].append(t)
@@ -236,12 +275,13 @@ def load_run(
             row["fa"].append(int(sig["Faults"]))
         elif name == "SIM_TRUTH" and int(sig["Page"]) == 1 and float(sig["CA50"]) < no_truth_ca50:
             cyl = int(sig["Cylinder"])  # (an unfired event carries the no-value CA50: no states)
-            row = truth.setdefault(cyl, {k: [] for k in ("t", "cy", "x1", "x2", "ca")})
-            row["t"].append(t)
-            row["cy"].append(last_cycle.get(cyl, -1))
-            row["x1"].append(float(sig["X1"]))
-            row["x2"].append(float(sig["X2"]))
-            row["ca"].append(float(sig["CA50"]))
+            row = truth.setdefault(cyl, {k: [] for k in _TRUTH_COLUMNS})
+            soi, soc, ca50 = last_soi.get(cyl, math.nan), float(sig["SOC"]), float(sig["CA50"])
+            phi, speed = float(sig["EquivalenceRatio"]), float(sig["EngineSpeed"])
+            x1, x2 = true_states(model, soi, soc, ca50, phi, speed)
+            values = (t, last_cycle.get(cyl, -1), soi, soc, ca50, phi, speed, x1, x2)
+            for key, value in zip(_TRUTH_COLUMNS, values, strict=True):
+                row[key].append(value)
         elif name == "SOI_CMD":
             cyl = int(sig["Cylinder"])
             row = cmds.setdefault(cyl, {k: [] for k in ("t", "cy", "soi", "m")})
@@ -279,7 +319,7 @@ def load_run(
             for c, r in sorted(states.items())
         },
         truth={
-            c: TruthSeries(_arr(r["t"]), _arr(r["cy"], np.int64), _arr(r["x1"]), _arr(r["x2"]), _arr(r["ca"]))
+            c: TruthSeries(_arr(r["t"]), _arr(r["cy"], np.int64), *(_arr(r[k]) for k in _TRUTH_COLUMNS[2:]))
             for c, r in sorted(truth.items())
         },
         commands={
@@ -289,6 +329,7 @@ def load_run(
         counts=counts,
         ref_default=float(ref_default),
         source=str(path),
+        truth_model=model.source,
     )
 
 

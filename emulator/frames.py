@@ -48,6 +48,7 @@ class FrameBuilder:
         self._cycle_low_modulo = codec.modulo("COMBUSTION_DETAIL", "CycleLow")
         self._no_ca50 = codec.maximum("COMBUSTION", "CA50")
         self._no_truth_ca50 = codec.maximum("SIM_TRUTH", "CA50")
+        self._no_truth_soc = codec.maximum("SIM_TRUTH", "SOC")
         self._bench_address = codec.node_addresses["BENCH"]
 
     def cyclic(self, name: str, sensors: Sensors, extra: dict[str, float]) -> dict[str, float]:
@@ -96,12 +97,13 @@ class FrameBuilder:
             "PIVC": t.p_ivc_bar,
             "TIVC": t.t_ivc_K,
         }
-        page1 = {
+        page1 = {  # physical truth only: the bench forms control-model states in its model's coordinates
             "Page": 1,
             "Cylinder": result.cylinder,
-            "X1": t.x1 if t.x1 is not None else 0.0,
-            "X2": t.x2 if t.x2 is not None else 0.0,
+            "SOC": t.soc_cad if t.soc_cad is not None else self._no_truth_soc,
             "CA50": t.ca50_cad if t.ca50_cad is not None else self._no_truth_ca50,
+            "EquivalenceRatio": t.phi,
+            "EngineSpeed": t.speed_rpm,
         }
         return self._clip("SIM_TRUTH", page0), self._clip("SIM_TRUTH", page1)
 

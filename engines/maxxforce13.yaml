@@ -216,7 +216,3 @@ cylinders:                      # spread, cylinder 1..6 (estimates, sum ~0; refe
   intake_cd_rel_offset: [0.02, -0.01, -0.03, 0.015, 0.0, 0.01]  # port/runner flow differences
   pulse_rel_gain: [1.15, 0.90, 1.00, 0.95, 1.10, 0.90]          # branch pulse at the valve (runner length/junction)
   coolant_offset_K: [-3.0, -2.0, -0.5, 0.5, 2.0, 3.0]           # estimate: coolant warms front to rear along the block (5-8 K on inline sixes)
-
-truth_states:                   # paper Table 5: alpha = N phi^-c12 (Eq. 17), beta = phi^c17 (Eq. 18)
-  c12: 0.0756
-  c17: 0.628

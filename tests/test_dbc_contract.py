@@ -188,3 +188,31 @@ def test_the_engines_soi_source_constants_are_the_dbcs_value_table(codec: Codec)
     assert (frames.UNFUELLED, frames.BASE_MAP_STARTUP, frames.OVERRIDE) == (
         table["Unfuelled"], table["BaseMapStartup"], table["Override"],
     )  # fmt: skip
+
+
+def test_sim_truth_page1_carries_physical_truth_only(codec: Codec) -> None:
+    """True SOC and CA50 as burned, the charge's phi and the true speed: no control-model states (the
+    bench forms x1, x2 in its controller model's coordinates)."""
+    signals = codec.database.get_message_by_name("SIM_TRUTH").signals
+    page1 = {s.name: s for s in signals if s.multiplexer_ids == [1]}
+    assert set(page1) == {"SOC", "CA50", "EquivalenceRatio", "EngineSpeed"}
+    assert not {"X1", "X2"} & {s.name for s in signals}
+    for name in ("SOC", "CA50"):  # the analyser's resolution, the range of COMBUSTION.CA50 (no value = max)
+        sig = page1[name]
+        assert sig.scale == 0.01 and sig.minimum <= -30 and sig.maximum >= 60 and sig.unit == "deg"
+    phi, speed = page1["EquivalenceRatio"], page1["EngineSpeed"]
+    assert phi.scale <= 0.0005 and phi.minimum == 0 and phi.maximum >= 1.5  # a rich cylinder still fits
+    assert speed.scale <= 0.5 and speed.maximum >= 2000  # the plant's whole 500..2000 rpm envelope
+    bits = sorted((s.start, s.start + s.length) for s in page1.values())  # after Page and Cylinder
+    assert bits[0][0] >= 8 and bits[-1][1] <= 64
+    assert all(a[1] <= b[0] for a, b in zip(bits, bits[1:], strict=False))  # no overlaps
+
+
+def test_sim_truth_page1_round_trips_an_event(codec: Codec) -> None:
+    values = {"Page": 1, "Cylinder": 4, "SOC": -1.37, "CA50": 8.21, "EquivalenceRatio": 0.7123,
+              "EngineSpeed": 1437.5}  # fmt: skip
+    decoded = codec.decode(codec.encode("SIM_TRUTH", values)).signals
+    assert decoded["SOC"] == pytest.approx(-1.37, abs=1e-9)
+    assert decoded["CA50"] == pytest.approx(8.21, abs=1e-9)
+    assert decoded["EquivalenceRatio"] == pytest.approx(0.7123, abs=2.5e-4)
+    assert decoded["EngineSpeed"] == 1437.5

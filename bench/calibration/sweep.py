@@ -127,7 +127,7 @@ def rows_from_frames(
     p_im_t: list[tuple[float, float]] = []
     ca50_t: dict[int, list[tuple[float, float]]] = {c: [] for c in range(1, N_CYL + 1)}
     cyl: dict[int, dict[str, list[float]]] = {
-        c: {k: [] for k in ("soi", "ca50", "soc", "bd", "egr", "xr", "pivc", "tivc", "x1", "x2", "ca50t")}
+        c: {k: [] for k in ("soi", "ca50", "soc", "bd", "egr", "xr", "pivc", "tivc", "phit", "soct", "ca50t")}
         for c in range(1, N_CYL + 1)
     }
     airpath = {
@@ -173,7 +173,7 @@ def rows_from_frames(
                 ):
                     cyl[c][key].append(float(s[sig]))
             else:
-                for sig, key in (("X1", "x1"), ("X2", "x2"), ("CA50", "ca50t")):
+                for sig, key in (("EquivalenceRatio", "phit"), ("SOC", "soct"), ("CA50", "ca50t")):
                     cyl[c][key].append(float(s[sig]))
     common = {
         "speed_rpm": _mean(speed),
@@ -195,8 +195,8 @@ def rows_from_frames(
             "x_r_true": _mean(v["xr"]),
             "p_ivc_bar_true": _mean(v["pivc"]),
             "t_ivc_K_true": _mean(v["tivc"]),
-            "x1_true": _mean(v["x1"]),
-            "x2_true": _mean(v["x2"]),
+            "phi_true": _mean(v["phit"]),
+            "soc_true_cad": _mean(v["soct"]),
             "ca50_true_cad": _mean(v["ca50t"]),
         }
     return out

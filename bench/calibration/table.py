@@ -35,8 +35,8 @@ egr_true             -        truth, SIM_TRUTH page 0 EGR (fraction), mean
 x_r_true             -        truth, SIM_TRUTH page 0 ResidualFraction, mean
 p_ivc_bar_true       bar      truth, SIM_TRUTH page 0 PIVC (absolute), mean
 t_ivc_K_true         K        truth, SIM_TRUTH page 0 TIVC, mean
-x1_true              -        truth, SIM_TRUTH page 1 X1, mean
-x2_true              -        truth, SIM_TRUTH page 1 X2, mean
+phi_true             -        truth, SIM_TRUTH page 1 EquivalenceRatio (the cylinder's charge), mean
+soc_true_cad         CAD aTDC truth, SIM_TRUTH page 1 SOC, mean
 ca50_true_cad        CAD aTDC truth, SIM_TRUTH page 1 CA50 (without measurement noise), mean
 ==================== ======== ==========================================================================
 
@@ -111,8 +111,8 @@ class SweepRow:
     x_r_true: float
     p_ivc_bar_true: float
     t_ivc_K_true: float
-    x1_true: float
-    x2_true: float
+    phi_true: float
+    soc_true_cad: float
     ca50_true_cad: float
 
     @classmethod

@@ -396,14 +396,6 @@ class Cylinders:
 
 
 @dataclass(frozen=True)
-class TruthStates:
-    """Paper Table 5 constants used to define the true states x1, x2 (Eqs. 14, 17, 18)."""
-
-    c12: float
-    c17: float
-
-
-@dataclass(frozen=True)
 class EngineConfig:
     """Complete plant configuration."""
 
@@ -420,7 +412,6 @@ class EngineConfig:
     injection: Injection
     combustion: Combustion
     cylinders: Cylinders
-    truth_states: TruthStates
 
     def validate(self) -> None:
         """The rules that need the number of cylinders: orders are permutations, one value per cylinder."""

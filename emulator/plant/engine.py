@@ -104,14 +104,21 @@ class Sensors:
 
 @dataclass(frozen=True)
 class CylinderTruth:
-    """True per-cylinder conditions; x1, x2 per paper Eqs. 14, 17, 18 (None when not fired)."""
+    """True per-cylinder conditions of one event: only physical quantities (no control-model states).
+
+    ``phi`` is the oxygen-based equivalence ratio of the cylinder's own trapped charge (the fuel injected
+    into it over the O2 trapped at IVC, EGR and residual included; 0 for an unfuelled cycle); ``soc_cad``
+    and ``ca50_cad`` are the start of combustion and the CA50 as the cycle burned them (CA50 with the
+    cycle-to-cycle variation, before the analyser's noise), None when not fired.
+    """
 
     egr: float
     x_r: float
     p_ivc_bar: float
     t_ivc_K: float
-    x1: float | None
-    x2: float | None
+    phi: float
+    speed_rpm: float
+    soc_cad: float | None
     ca50_cad: float | None
 
 
@@ -419,18 +426,15 @@ class Engine:
         self._q_wall_w[i] = (g.q_wall_j + out.q_wall_j) * a.n_e / 120.0
         x_r, p_ivc, t_ivc = g.x_r, g.p_ivc_pa, g.t_ivc_k
         fired = out.ca50_cad is not None
-        x1 = x2 = ca50_t = ca50_m = None
+        ca50_t = ca50_m = None
         if fired:
             nz = self.noise
             ccv = float(self.rng.normal(0.0, nz.ca50_ccv_std)) if nz.ca50_ccv_std > 0.0 else 0.0
             ca50_t = out.ca50_cad + ccv
             meas = float(self.rng.normal(0.0, nz.ca50_meas_std)) if nz.ca50_meas_std > 0.0 else 0.0
             ca50_m = ca50_t + meas
-            ts = self.cfg.truth_states
-            phi_g = self._phi_true()
-            x1 = (out.soc_cad - soi) / (a.n_e * phi_g**-ts.c12)
-            x2 = (ca50_t - out.soc_cad) / (phi_g**ts.c17)
-        truth = CylinderTruth(egr, x_r, p_ivc * 1e-5, t_ivc, x1, x2, ca50_t)
+        soc_t = out.soc_cad if fired else None
+        truth = CylinderTruth(egr, x_r, p_ivc * 1e-5, t_ivc, phi, a.n_e, soc_t, ca50_t)
         bd = (out.ca90_cad - out.ca10_cad) if fired else None
         return CombustionResult(cylinder, bool(fueled), fired, soi, ca50_m, out.soc_cad if fired else None,
                                 bd, out.imep_bar, out.p_max_bar, truth)

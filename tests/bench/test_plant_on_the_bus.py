@@ -4,13 +4,16 @@ peak pressure stay plausible."""
 
 from __future__ import annotations
 
+import json
 from collections import defaultdict
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from bench.buslog import decode_frames, read_log
 from bench.run import run_scenario
+from bench.score import load_run
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -87,3 +90,26 @@ def test_peak_pressure_and_imep_stay_plausible_at_the_paper_points(case2_log: Pa
         assert fired
         assert max(s["PMax"] for s in fired) < 200.0
         assert all(5.0 <= s["IMEP"] <= 30.0 for s in fired)
+
+
+def test_case2_truth_gives_true_states_in_the_controllers_coordinates(case2_log: Path) -> None:
+    """SIM_TRUTH page 1 (true SOC, CA50, the charge's phi, speed) with the COMBUSTION SOI of the same event
+    gives x1, x2 in the controller model's coordinates: CA50 = SOI + alpha x1 + beta x2 to the frame
+    quantisation, phi near the air path's, and the run records the model it used."""
+    from controller.model import alpha, beta, load_model
+
+    model = load_model(json.loads((case2_log.parent / "run.json").read_text())["model"])
+    assert model.source == load_model(None).source  # case 2 ran the controller's default model
+    run = load_run(case2_log, model=model)
+    for cyl, tr in run.truth.items():
+        ok = np.isfinite(tr.x1)
+        assert ok.sum() >= 0.9 * tr.x1.size and tr.cycle[ok].min() >= 1
+        a, b = alpha(1200.0, tr.phi[ok], model), beta(tr.phi[ok], model)
+        np.testing.assert_allclose(tr.soi[ok] + a * tr.x1[ok] + b * tr.x2[ok], tr.ca50[ok], atol=1e-9)
+        assert np.all(tr.speed_rpm == 1200.0) and np.all(tr.soc[ok] > tr.soi[ok])
+        late = tr.time_s > tr.time_s[-1] - 2.0
+        # each cylinder's own charge: near phi 0.7 (measured 0.72..0.75: the gas exchange traps ~6 % less
+        # fresh charge than the air path's W_ei, and the injector drift is +-2.5 %)
+        assert np.all(np.abs(tr.phi[late] / 0.7 - 1.0) < 0.1), cyl
+    phis = [float(np.median(tr.phi)) for tr in run.truth.values()]
+    assert max(phis) - min(phis) > 0.005  # injector and breathing spread shows per cylinder

@@ -391,7 +391,8 @@ def test_plots_written(tmp_path: Path) -> None:
         log.add(
             "SIM_TRUTH", t + 0.0001, Page=0, Cylinder=1, EGR=0.25, ResidualFraction=0.06, PIVC=2.0, TIVC=350.0
         )
-        log.add("SIM_TRUTH", t + 0.0002, Page=1, Cylinder=1, X1=0.001 + 1e-5 * n, X2=2.0, CA50=8.0)
+        log.add("SIM_TRUTH", t + 0.0002, Page=1, Cylinder=1, SOC=-2.0 + 0.01 * n, CA50=8.0,
+                EquivalenceRatio=0.7, EngineSpeed=1200.0)  # fmt: skip
         log.add("SOI_CMD", t + 0.0003, Cylinder=1, Cycle=n + 1, SOI=-6.0, Mode=1)
         log.add(
             "CTRL_STATUS", t + 0.0004, Cylinder=1, Mode=1, X1Hat=0.001, X2Hat=2.1, Faults=0, Counter=n % 16
@@ -421,7 +422,49 @@ def test_truth_of_unfired_events_is_not_plotted_as_states(tmp_path: Path) -> Non
     log = build_run(n_cycles=6, change_cycle=5)
     for n in (1, 2, 3):
         t = _event_time(n, 0, 1000.0)
-        ca50 = 455.35 if n == 1 else 8.0  # cycle 1 is unfuelled: the no-value CA50, states 0
-        log.add("SIM_TRUTH", t + 0.0002, Page=1, Cylinder=1, X1=0.0 if n == 1 else 0.002, X2=0.0, CA50=ca50)
+        no_value = n == 1  # cycle 1 is unfuelled: the no-value SOC and CA50, phi 0
+        log.add("SIM_TRUTH", t + 0.0002, Page=1, Cylinder=1, SOC=455.35 if no_value else -2.0,
+                CA50=455.35 if no_value else 8.0, EquivalenceRatio=0.0 if no_value else 0.7,
+                EngineSpeed=1200.0)  # fmt: skip
     run = load_run(log.write(tmp_path / "run.blf"))
-    assert run.truth[1].x1.tolist() == [0.002, 0.002]
+    assert run.truth[1].cycle.tolist() == [2, 3] and run.truth[1].ca50.tolist() == [8.0, 8.0]
+    assert np.isfinite(run.truth[1].x1).all() and np.isfinite(run.truth[1].x2).all()
+
+
+def _truth_log(soi: float, soc: float, ca50: float, phi: float, speed: float) -> LogBuilder:
+    """One fired event of cylinder 2 (COMBUSTION then SIM_TRUTH pages 0 and 1), after one truth page
+    that comes before any COMBUSTION of the cylinder."""
+    log = LogBuilder()
+    log.add("SIM_TRUTH", 0.9, Page=1, Cylinder=2, SOC=soc, CA50=ca50, EquivalenceRatio=phi, EngineSpeed=speed)
+    log.combustion(1.0, 2, 7, ca50 + 0.3, soi=soi)  # the analyser's CA50 differs from the truth
+    log.add("SIM_TRUTH", 1.0001, Page=0, Cylinder=2, EGR=0.25, ResidualFraction=0.06, PIVC=2.0, TIVC=350.0)
+    log.add("SIM_TRUTH", 1.0002, Page=1, Cylinder=2, SOC=soc, CA50=ca50, EquivalenceRatio=phi,
+            EngineSpeed=speed)  # fmt: skip
+    return log
+
+
+def test_true_states_are_formed_in_the_controller_models_coordinates(tmp_path: Path) -> None:
+    """SIM_TRUTH is physical truth; x1 = (SOC - SOI)/alpha, x2 = (CA50 - SOC)/beta with the model's
+    c12, c17 (Eqs. 17, 18), so CA50 = SOI + alpha x1 + beta x2 (Eq. 14) holds in every model's own
+    coordinates, and the coordinates follow the model."""
+    from controller.model import MODELS_DIR, alpha, beta, load_model
+
+    soi, soc, ca50, phi, n_rpm = -4.5, -1.25, 7.75, 0.65, 1350.0
+    path = _truth_log(soi, soc, ca50, phi, n_rpm).write(tmp_path / "run.blf")
+    runs = {}
+    for name in ("paper.yaml", "default.yaml"):
+        model = load_model(MODELS_DIR / name)
+        run = load_run(path, model=model)
+        tr = run.truth[2]
+        assert run.truth_model == model.source
+        assert tr.cycle.tolist() == [-1, 7] and np.isnan(tr.soi[0]) and np.isnan(tr.x1[0])  # no SOI yet
+        assert (tr.soi[1], tr.soc[1], tr.ca50[1]) == (soi, soc, ca50)
+        assert tr.phi[1] == pytest.approx(phi, abs=2.5e-4) and tr.speed_rpm[1] == n_rpm
+        a, b = alpha(n_rpm, tr.phi[1], model), beta(tr.phi[1], model)
+        assert tr.x1[1] == pytest.approx((soc - soi) / a, rel=1e-12)
+        assert tr.x2[1] == pytest.approx((ca50 - soc) / b, rel=1e-12)
+        assert soi + a * tr.x1[1] + b * tr.x2[1] == pytest.approx(ca50, abs=1e-9)
+        runs[name] = tr
+    # the paper's c12 = 0.0756, c17 = 0.628 vs the calibrated model's: different coordinates
+    assert runs["paper.yaml"].x2[1] != pytest.approx(runs["default.yaml"].x2[1], rel=1e-2)
+    assert load_run(path).truth_model == load_model(None).source  # default: the controller's default

@@ -1,4 +1,7 @@
+import dataclasses
+
 import numpy as np
+import pytest
 from cyl_util import settled_fired as settled_engine
 
 
@@ -76,17 +79,23 @@ def test_colder_charge_lengthens_the_ignition_delay_at_fixed_soi_cad():
     assert np.all(np.diff(t_ivc) < 0.0) and np.all(np.diff(delay) > 0.0)
 
 
-def test_truth_states_reproduce_ca50_through_the_paper_output_equation():
+def test_truth_is_physical_soc_ca50_and_the_charge_phi_of_the_event():
+    """The plant reports what it burned and the charge it burned it in; no control-model states."""
     eng = settled_engine(1200, 2.0, 0.7, 0.25)
+    phi_charge = eng.cylinder_state(3)[4]  # the event's gas exchange (it first advances the wall to now)
     r = eng.combust(3, -4.0)
-    phi = eng._phi_true()  # the truth states use the true phi (the ECU's reading lags)
-    alpha = eng.sensors().speed_rpm * phi**-0.0756
-    beta = phi**0.628
-    assert abs(r.soi_cad + alpha * r.truth.x1 + beta * r.truth.x2 - r.truth.ca50_cad) < 1e-9
+    t = r.truth
+    assert t.soc_cad == r.soc_cad and t.ca50_cad == r.ca50_cad  # noise off: analyser = truth
+    assert t.phi == pytest.approx(phi_charge, rel=1e-4) and t.speed_rpm == 1200.0
+    # its own charge, not the global phi: the injector drift of cylinder 3 (+2.5 %) shows, within the
+    # few per cent of breathing and residual oxygen differences
+    assert 0.6 < t.phi < 0.8 and t.phi != pytest.approx(eng._phi_true(), rel=1e-6)
+    assert not {f.name for f in dataclasses.fields(t)} & {"x1", "x2"}
 
 
 def test_unfueled_event_is_motored_with_none_ca50():
     eng = settled_engine(1200, 2.0, 0.7, 0.25)
     r = eng.combust(2, -5.0, fueled=False)
-    assert not r.fired and r.ca50_cad is None and r.soc_cad is None and r.truth.x1 is None
+    assert not r.fired and r.ca50_cad is None and r.soc_cad is None
+    assert r.truth.soc_cad is None and r.truth.ca50_cad is None and r.truth.phi == 0.0
     assert r.p_max_bar > 30.0

@@ -201,6 +201,15 @@ def test_an_unknown_key_is_named_with_its_section_and_the_allowed_keys() -> None
         parse_engine_config(data, SOURCE)
 
 
+def test_the_engine_file_holds_no_control_model_coefficients() -> None:
+    """The true states x1, x2 are the bench's (in the controller model's coordinates), not the plant's."""
+    data = _shipped()
+    assert "truth_states" not in data
+    data["truth_states"] = {"c12": 0.0756, "c17": 0.628}
+    with pytest.raises(PlantConfigError, match=r"^x.yaml: truth_states: unknown key; allowed: "):
+        parse_engine_config(data, SOURCE)
+
+
 def test_an_unknown_section_and_a_missing_key_are_rejected() -> None:
     data = _shipped()
     data["turbo"] = {}
