@@ -188,7 +188,7 @@ combustion:
   woschni_c1: 2.28              # Woschni (1967), compression/combustion
   woschni_c2: 3.24e-3           # Woschni (1967), combustion term
   woschni_z_max: 3.0            # estimate: combustion term <= 2x the motored gas velocity (explicit pass: bounded loss at low speed)
-  tau_A_ms: 2.4                 # Assanis et al. (2003) ignition delay, tau = A phi^-0.2 p^-1.02 exp(Ea/T) (X_O2/0.232)^-k
+  tau_A_ms: 2.4                 # Assanis et al. (2003) ignition delay, tau = A phi^-0.2 p^-1.02 exp(Ea/T) (X_O2/o2_ref)^-k
   tau_Ea_K: 2100.0
   tau_p_exp: 1.02
   tau_phi_exp: 0.2
@@ -200,7 +200,7 @@ combustion:
   c_diss_per_ms: 0.5            # estimate (Chmela & Orthaber: C_diss), turbulence decay after the injection
   mix_air_ratio: 20.0           # estimate lambda_diff L_st = 1.4 x 14.5 (Chmela & Orthaber)
   lst_o2_exp: 0.5               # estimate: L_st of diluted gas ~ (0.232/x_O2)^0.5 (more gas to entrain per fuel; 1 = full stoichiometric need)
-  o2_ref: 0.232                 # fresh-air O2 mass fraction: rate x (x_O2/0.232)^k
+  o2_ref: 0.232                 # fresh-air O2 mass fraction: the reference of the delay, the mixing rate and L_st
   o2_rate_exp: 1.0              # rate x x_O2/x_O2,ref (plus L_st ~ 1/x_O2 in k: more gas to entrain per fuel)
   p_ref_pa: 2.1e+5              # reference IVC pressure (2 bar boost)
   p_exp: 1.3                    # estimate, tuned: rate x (p_IVC/p_ref)^1.3: spray entrainment grows with charge density (~ sqrt(rho_a), Naber & Siebers 1996) plus denser-charge mixing; on pressure, so the charge temperature acts only through the delay

@@ -367,7 +367,8 @@ class Combustion:
     mix_air_ratio: float = param(0.0, 100.0)  #: lambda_diff L_st: air mass entrained per fuel mass, -
     #: L_st of the diluted charge ~ (x_O2,ref / x_O2)^k (1: stoichiometric gas need), -
     lst_o2_exp: float = param(0.0, 2.0)
-    #: reference O2 mass fraction of the mixing rate (x_O2 / o2_ref)^o2_rate_exp, -
+    #: reference (fresh-air) O2 mass fraction of the ignition delay (x_O2 / o2_ref)^-tau_o2_exp, the mixing
+    #: rate (x_O2 / o2_ref)^o2_rate_exp and L_st (o2_ref / x_O2)^lst_o2_exp, -
     o2_ref: float = param(0.0, 0.3, lo_open=True)
     o2_rate_exp: float = param(0.0, 3.0)
     #: reference IVC pressure of the charge-density factor (p_IVC/p_ref)^p_exp

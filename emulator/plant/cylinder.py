@@ -36,7 +36,6 @@ import numpy as np
 
 from .config import Combustion, Geometry, Injection
 
-R_GAS = 287.0  # J/(kg K), charge gas constant
 _KNOCK_WINDOW_CAD = 24.0  # first knock-integral window after SOI, CAD (extended to EVO if needed)
 _LEVELS_L = (0.1, 0.5, 0.9)  # burned-fraction crossings reported (CA10, CA50, CA90)
 _NEWTON = 3  # (at most) Newton steps on the cubic Hermite interpolant of the heat release, per crossing
@@ -219,7 +218,8 @@ class CylinderModel:
         if m_fuel_kg <= 0.0:
             return self._motored(c0, c1, c2, s_mr)
         # ignition delay: knock integral of 1/tau over the dynamic motored-with-loss trace from SOI
-        k_scale = k_rpm * phi**c.tau_phi_exp * (x_o2 / 0.232) ** c.tau_o2_exp  # 1/tau = k p^tau_p exp(-Ea/T)
+        # 1/tau = k p^tau_p exp(-Ea/T)
+        k_scale = k_rpm * phi**c.tau_phi_exp * (x_o2 / c.o2_ref) ** c.tau_o2_exp
         i0 = min(max(int((soi_cad - self.th0) / dth), 0), n - 2)
         hit = self._knock(i0, soi_cad, c0, c1, c2, k_scale * 0.5 * dth, c.tau_Ea_K / s_mr)
         if hit is None or hit > self._evo - 2.0 * self._hb:  # no ignition before EVO: misfire

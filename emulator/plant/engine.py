@@ -304,10 +304,13 @@ class Engine:
         return tau_s * 6.0 * a.n_e
 
     def _default_evo(self) -> tuple[float, float, float]:
-        """EVO state of a motored cycle from the intake state (start of a warm-up cycle)."""
+        """EVO state of a motored cycle from the intake state (start of a warm-up cycle): the closed charge
+        taken IVC -> EVO on the cylinder model's motored polytrope (``combustion.gamma_motored``, the exponent
+        of its motored trace; the wall loss is left out of this first guess)."""
         a, gx = self.air, self.gx
         r = gx.v_ivc / gx.v_evo
-        return a.p_im * r**1.35, a.T_im * r**0.35, a.X_Oim
+        k = self.cfg.combustion.gamma_motored
+        return a.p_im * r**k, a.T_im * r ** (k - 1.0), a.X_Oim
 
     def _evo_state(self, i: int) -> tuple[float, float, float] | None:
         """Cylinder i's (0-based) last EVO state if it is recent, else None."""

@@ -73,44 +73,22 @@ class IntakeMixing:
         self._vc = [-1e30, 0.0]
         self._hist = [(0.0, 0.0, -m.jet_amp), (0.0, 0.0, -m.jet_amp)]  #: (x_mz, a_near, a_jet) per entry
         self._k = (m.near_amp, m.near_ref_flow_m3_s, m.near_flow_exp, m.near_amp_max, m.jet_amp, self._ar4,
-                   self._iJopt, self._iw, R_a)
+                   self._iJopt, self._iw)
 
     def amplitudes(self, Q: float, W_c: float, W_egr: float, T_air: float,
                    T_egr: float) -> tuple[float, float]:
         """Maldistribution amplitudes (a_near, a_jet), -, at intake volume flow ``Q`` (m3/s), fresh-air and
-        EGR flows (kg/s) and cooled air / cooled EGR temperatures (K)."""
-        m = self.m
-        a_near = m.near_amp * (m.near_ref_flow_m3_s / Q) ** m.near_flow_exp if Q > 1e-6 else m.near_amp_max
-        if a_near > m.near_amp_max:
-            a_near = m.near_amp_max
-        if W_egr <= 1e-9:
-            a_jet = -m.jet_amp
-        elif W_c <= 0.0:  # EGR into stalled fresh air (compressor off its map): the J -> inf limit
-            a_jet = m.jet_amp
-        else:
-            r = W_egr / W_c
-            J = r * r * (T_egr / T_air) * self._ar4
-            a_jet = m.jet_amp * math.tanh(math.log(J * self._iJopt) * self._iw)
-        return a_near, a_jet
+        EGR flows (kg/s) and cooled air / cooled EGR temperatures (K); what :meth:`step` stores."""
+        return _amplitudes(self._k, Q, W_c, W_egr, T_air, T_egr)
 
     def step(self, h: float, p_im: float, T_im: float, W_c: float, W_egr: float, W_ei: float, W_t: float,
              T_em: float, X_Oim: float, X_Oem: float, x_mz: float, T_cac: float, T_egr: float) -> None:
         """Air-path substep observer: advance the transport history by ``h`` seconds (SI arguments)."""
-        near_amp, Q_ref, k_near, near_max, jet_amp, ar4, iJopt, iw, R_a = self._k
-        Q = W_ei * R_a * T_im / p_im
+        Q = W_ei * self.R_a * T_im / p_im
         self.Q = Q
         V = self.V + Q * h
         self.V = V
-        a_near = near_amp * (Q_ref / Q) ** k_near if Q > 1e-6 else near_max  # as amplitudes(), inline
-        if a_near > near_max:
-            a_near = near_max
-        if W_egr <= 1e-9:
-            a_jet = -jet_amp
-        elif W_c <= 0.0:  # as amplitudes(): the compressor map gives W_c = 0 off its map
-            a_jet = jet_amp
-        else:
-            r = W_egr / W_c
-            a_jet = jet_amp * math.tanh(math.log(r * r * (T_egr / T_cac) * ar4 * iJopt) * iw)
+        a_near, a_jet = _amplitudes(self._k, Q, W_c, W_egr, T_cac, T_egr)
         vc = self._vc
         vc.append(V)
         self._hist.append((x_mz, a_near, a_jet))
@@ -143,3 +121,23 @@ class IntakeMixing:
     def delay_s(self, i: int) -> float:
         """Transport delay from the mixing zone to runner ``i`` (0-based) at the last intake flow, s."""
         return self.v_eq[i] / self.Q if self.Q > 0.0 else math.inf
+
+
+def _amplitudes(k: tuple[float, ...], Q: float, W_c: float, W_egr: float, T_air: float,
+                T_egr: float) -> tuple[float, float]:
+    """(a_near, a_jet) with the constants ``k`` of :class:`IntakeMixing` (a plain function: it runs every
+    air-path substep). a_near = near_amp (Q_ref / Q)^k <= near_amp_max; a_jet = jet_amp tanh(ln(J/J_opt)/w),
+    -jet_amp without EGR, +jet_amp (the J -> inf limit) for EGR into stalled fresh air (W_c <= 0: the
+    compressor map gives W_c = 0 off its map)."""
+    near_amp, Q_ref, k_near, near_max, jet_amp, ar4, iJopt, iw = k
+    a_near = near_amp * (Q_ref / Q) ** k_near if Q > 1e-6 else near_max
+    if a_near > near_max:
+        a_near = near_max
+    if W_egr <= 1e-9:
+        a_jet = -jet_amp
+    elif W_c <= 0.0:
+        a_jet = jet_amp
+    else:
+        r = W_egr / W_c
+        a_jet = jet_amp * math.tanh(math.log(r * r * (T_egr / T_air) * ar4 * iJopt) * iw)
+    return a_near, a_jet

@@ -143,13 +143,13 @@ def test_jet_pattern_must_have_zero_mean(cfg):
 @pytest.mark.parametrize("w_c", [0.0, 1e-12, 0.05, 0.2])
 def test_the_jet_amplitude_stored_by_step_is_the_one_amplitudes_gives_even_with_no_fresh_air_flow(cfg, w_c):
     """The compressor map returns W_c = 0 off its map; EGR still flowing must not divide by zero, and
-    the inline copy in step() must agree with amplitudes() (the J -> inf limit, +jet_amp)."""
+    the amplitudes step() stores are amplitudes()' (the J -> inf limit, +jet_amp)."""
     m = _mix(cfg)
     f = dict(_flows(cfg), W_c=w_c)
     m.step(H, x_mz=0.3, **f)
     _, a_near, a_jet = m._hist[-1]
     ref = m.amplitudes(m.Q, f["W_c"], f["W_egr"], f["T_cac"], f["T_egr"])
-    assert (a_near, a_jet) == pytest.approx(ref, rel=1e-12)
+    assert (a_near, a_jet) == ref  # one function serves both
     assert 0.0 <= m.runner_egr(0) <= 0.95
     if w_c == 0.0:
         assert a_jet == cfg.intake_mixing.jet_amp
