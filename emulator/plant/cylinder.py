@@ -55,6 +55,8 @@ class CycleOut(NamedTuple):
     q_wall_j: float  #: wall heat loss IVC..EVO, J (> 0: gas loses heat)
     x_burn: float  #: fraction of the fuel burned by EVO, -
     premix_frac: float  #: fuel prepared before SOC (premixed part) as a fraction of the fuel, 0 if not fired
+    #: internal energy change IVC..EVO, J: m int c_v dT with the cycle's piecewise-constant gamma (R/(g-1))
+    du_j: float
 
 
 class CylinderModel:
@@ -101,6 +103,7 @@ class CylinderModel:
         self._shape_T = np.exp(-(comb.gamma_motored - 1.0) * (self.lnV - self.lnV[0]))
         differ = np.nonzero(g_f != g_m)[0]
         self._i_gamma = int(differ[0]) + 1 if differ.size else n  # first point where the fired gamma acts
+        self._V_sw = float(V[self._i_gamma - 1])  # volume where the gamma switches (EVO if it never does)
 
         # motored loss of the adiabatic polytrope: qw_i = a_s (T_ivc Q1_i - T_wall Q0_i), a_s see cycle()
         shape_p = self._shape_T * V[0] / V  # p / p_ivc on the polytrope
@@ -315,6 +318,7 @@ class CylinderModel:
         mp = min(bisect_right(self._th_l, soc), n - 1)
         q_s = c.comb_eff * m_fuel_kg * c.lhv_J_per_kg * s_mr
         xq = np.interp(self.th[mp - 1 :], tau + soi_cad, Q)
+        xq[0] = 0.0  # point k-1 is at or before SOC: no heat yet (interpolated from SOC's cell, it was lost)
         x_end = xq.item(xq.size - 1)
         k = mp
         # everything below in scaled pressure P = p s_mr (= T/V), so T = P V needs no extra pass
@@ -395,8 +399,12 @@ class CylinderModel:
                 t -= (y0 + t * (d0 + t * (c2 + c3 * t)) - lev) / hd
                 t = lo if t < lo else (1.0 if t > 1.0 else t)
             cas[m_] = soi_cad + (j - 1 + t) * hb
+        j_sw = self._i_gamma - 1  # m c_v = 1 / (s_mr (g - 1)); T = P V
+        t_sw = (acc.item(j_sw - 1) if j_sw > 0 else p0) * self._V_sw
+        t_evo = p_end * self._V_end
+        du = ((t_sw - t_ivc_k) / (c.gamma_motored - 1.0) + (t_evo - t_sw) / (c.gamma_burned - 1.0)) / s_mr
         return CycleOut(soc, cas[0], cas[1], cas[2], imep, p_max * 1e-5, p_end / s_mr,
-                        p_end * self._V_end, q_wall, c.comb_eff * x_end, premix)
+                        t_evo, q_wall, c.comb_eff * x_end, premix, du)
 
     def _rpm_consts(self, n_rpm: float) -> tuple:
         """Speed-only factors of :meth:`cycle` (cached per speed): Woschni velocity w, the motored loss
@@ -493,5 +501,6 @@ class CylinderModel:
         imep = c0 * self._imep_m[0] + c1 * self._imep_m[1] + c2 * self._imep_m[2]
         p_end = p_mot.item(p_mot.size - 1)
         q_wall = c1 * self._q1sum - c2 * self._q0sum
-        return CycleOut(None, None, None, None, float(imep), p_max * 1e-5, p_end, p_end * self._V_end * s_mr,
-                        q_wall, 0.0, 0.0)
+        t_end = p_end * self._V_end * s_mr
+        du = (t_end - c0 * self._V0 * s_mr) / ((self.c.gamma_motored - 1.0) * s_mr)  # one gamma throughout
+        return CycleOut(None, None, None, None, float(imep), p_max * 1e-5, p_end, t_end, q_wall, 0.0, 0.0, du)
