@@ -170,3 +170,19 @@ def test_studies_run_in_process_unless_processes_is_asked(tmp_path: Path, monkey
     assert main(["studies", "--out", str(tmp_path / "a")]) == 0
     assert main(["studies", "--processes", "--out", str(tmp_path / "b")]) == 0
     assert seen == [True, False]
+
+
+def test_score_with_a_missing_model_file_is_a_one_line_usage_error_naming_where_it_came_from(
+    tmp_path: Path, capsys
+) -> None:
+    """The true states are drawn in the model's coordinates: --model, else run.json's, else the default."""
+    log = tmp_path / "bus.asc"
+    log.write_text("", encoding="utf-8")
+    missing = tmp_path / "none.yaml"
+    assert main(["score", str(log), "--model", str(missing)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: --model: ") and str(missing) in err[0]
+    (tmp_path / "run.json").write_text(json.dumps({"model": str(missing)}), encoding="utf-8")
+    assert main(["score", str(log)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"error: {tmp_path / 'run.json'}: ") and str(missing) in err[0]
