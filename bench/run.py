@@ -23,6 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TextIO
 
+from controller.model import ControlModel
 from transport import describe, hub_config, vcan_available
 from transport.hub import Hub
 
@@ -102,7 +103,7 @@ def run_scenario(
         Path(scenario_path), law, out, mode, engine_file, model_file, controller_config, seed, duration_s,
         tuple(extra_emulator_args or ()),
     )  # fmt: skip
-    prepare_nodes(spec, outputs=False)  # every input checked by the nodes, before any process or bus
+    _, ctrl = prepare_nodes(spec, outputs=False)  # every input checked by the nodes, before any process/bus
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -121,10 +122,11 @@ def run_scenario(
         emulator_summary, controller_summary, bus_text = _run_processes(spec, bus, progress)
     wall = time.perf_counter() - start
     name = emulator_summary.get("scenario", spec.scenario.stem)
-    metrics, plots = score_log(spec.log, out, scenario=name, law=law)
+    metrics, plots = score_log(spec.log, out, scenario=name, law=law, model=ctrl.model)
     runner = "in-process" if in_process else "processes"
-    meta = {"scenario": name, "law": law, "engine": emulator_summary.get("engine"), "mode": mode,
-            "runner": runner, "bus": bus_text, "wall_time_s": round(wall, 3)}  # fmt: skip
+    meta = {"scenario": name, "law": law, "engine": emulator_summary.get("engine"),
+            "model": str(Path(ctrl.model.source).resolve()), "mode": mode, "runner": runner, "bus": bus_text,
+            "wall_time_s": round(wall, 3)}  # fmt: skip
     (out / "run.json").write_text(json.dumps(meta, indent=2) + "\n", encoding="utf-8")
     return RunResult(out, spec.log, metrics, plots, emulator_summary, controller_summary, wall)
 
@@ -171,14 +173,15 @@ def _run_processes(
 
 
 def score_log(
-    log: str | Path, out_dir: str | Path, *, scenario: str, law: str
+    log: str | Path, out_dir: str | Path, *, scenario: str, law: str, model: ControlModel | None = None
 ) -> tuple[dict[str, Any], list[Path]]:
     """Score a log and draw its plots into ``out_dir`` (created); returns (metrics document, plot paths).
 
+    :param model: the controller's model, for the true states of the plots (``None``: its default).
     :raises LogFileError: the log cannot be read; :class:`NothingToScoreError`: it holds no COMBUSTION
         frame (nothing is written then).
     """
-    run = load_run(log)
+    run = load_run(log, model=model)
     _check_scorable(run, log)
     Path(out_dir).mkdir(parents=True, exist_ok=True)
     doc = score(run, scenario, law)

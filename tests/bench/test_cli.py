@@ -239,3 +239,19 @@ def test_the_calibration_modules_keep_their_own_program_names(tmp_path: Path, ca
     assert capsys.readouterr().out.startswith("usage: hil calibrate ")
     assert sweep.main(["--points", "0", "--out", str(tmp_path / "o")]) == 2
     assert capsys.readouterr().err.startswith("error: points: ")
+
+
+def test_score_with_a_missing_model_file_is_a_one_line_usage_error_naming_where_it_came_from(
+    tmp_path: Path, capsys
+) -> None:
+    """The true states are drawn in the model's coordinates: --model, else run.json's, else the default."""
+    log = tmp_path / "bus.asc"
+    log.write_text("", encoding="utf-8")
+    missing = tmp_path / "none.yaml"
+    assert main(["score", str(log), "--model", str(missing)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: --model: ") and str(missing) in err[0]
+    (tmp_path / "run.json").write_text(json.dumps({"model": str(missing)}), encoding="utf-8")
+    assert main(["score", str(log)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"error: {tmp_path / 'run.json'}: ") and str(missing) in err[0]
