@@ -4,7 +4,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: run test test-host test-vcan lint paper bench clean
+.PHONY: run test test-host test-vcan lint paper bench figures model clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -20,6 +20,25 @@ paper: $(STAMP)
 
 bench: $(STAMP)
 	$(VENV)/bin/hil bench --out out/bench.json
+
+# The controller's default model, regenerated from a fresh sweep of the default engine (about 3 min).
+model: $(STAMP)
+	$(PY) -m bench.calibration.sweep --points 288 --seed 0 --out out/sweep-default
+	$(PY) -m bench.calibration.fit out/sweep-default --out controller/models/default.yaml --holdout 0.2 --seed 0
+
+# Every figure of the README's Figures section (about 10 min on 2 cores; hil bench on vcan0 is separate,
+# see the README): the paper's cases and studies on the default engine, the paper's cases on each
+# variant, their comparison, the plant's speed, and the hub timing figures.
+figures: $(STAMP)
+	$(VENV)/bin/hil sweep --points 288 --seed 0 --out out/sweep
+	$(VENV)/bin/hil calibrate out/sweep --out out/model-refit.yaml
+	$(VENV)/bin/hil paper --out out/paper --studies --sweep out/sweep
+	$(VENV)/bin/hil paper --engine worn-injectors --out out/paper-worn-injectors
+	$(VENV)/bin/hil paper --engine large-spread --out out/paper-large-spread
+	$(VENV)/bin/hil compare out/paper out/paper-worn-injectors out/paper-large-spread \
+	    --labels maxxforce13,worn-injectors,large-spread > out/compare.md
+	$(PY) benchmarks/bench_plant.py --seconds 20 > out/bench-plant.txt
+	$(VENV)/bin/hil bench --transport hub --out out/bench.json
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
