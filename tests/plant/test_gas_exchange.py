@@ -111,9 +111,7 @@ def test_branch_pulse_has_zero_cycle_mean_and_follows_the_firing_order(cfg, gx):
     theta = np.arange(0.0, 720.0, 0.5)
     g = _model(cfg)
     evo = cfg.geometry.evo_cad + np.array([0.0, 240.0, 480.0])[:, None]
-    g._phase[0] = np.mod(theta[None, :] - evo, 720.0)
-    g._mask[0] = (g._phase[0] < g._w).astype(float)
-    g._maskc[0] = 1.0 - g._mask[0]
+    g._phase[0] = np.mod(theta[None, :] - evo, 720.0)  # the pulse mask (phase < width) follows from it
     p = g.branch_pressure(1, 2.4e5, 800.0, 300.0, [3e-3] * 3)
     assert np.mean(p) == pytest.approx(2.4e5, rel=1e-3)
     peaks = theta[(p > np.roll(p, 1)) & (p >= np.roll(p, -1))]
