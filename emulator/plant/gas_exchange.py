@@ -157,7 +157,7 @@ class GasExchangeModel:
             lag = np.array([720.0 / n * ((pos[j] - pos[i]) % n) for j in mates])
             self._phase.append(np.mod(mid[None, :] - (geo.evo_cad + lag[:, None]), 720.0))
         self._gain = cyl.pulse_rel_gain
-        self._w = gx.blowdown_width_cad
+        self._w = float(gx.blowdown_width_cad)
         # orifice constants
         self._c1 = 2.0 * g / (g - 1.0)
         self._pr_crit = (2.0 / (g + 1.0)) ** (g / (g - 1.0))
@@ -167,6 +167,10 @@ class GasExchangeModel:
         # scalar constants of the kernel, in its order
         self._gc = np.array([self.R, g, self.cv, self._c1, self._pr_crit, self._psi_crit, self._psi_lin,
                              self.v_evo, self.v_ivc])
+        # first call of the compiled kernels here, not in a node's real-time loop: numba loads them from its
+        # cache (~0.15 s once per process), or compiles them (~1.5 s, once after a change of _kernels.py)
+        p_b = self.branch_pressure(1, 2.0e5, 800.0, 100.0, [0.0] * len(self._phase[0]))
+        self.run(1, 5.0e5, 1000.0, 0.15, p_b, 2.0e5, 300.0, 0.2, 800.0, 0.15, 1200.0, 450.0)
 
     def blowdown_mass(self, p_evo: float, t_evo: float, p_em: float) -> float:
         """Mass (kg) above the exhaust pressure at EVO that leaves in the blowdown (isentropic estimate)."""
@@ -185,8 +189,8 @@ class GasExchangeModel:
         """
         i = cylinder - 1
         k = self.R * t_em / self.gx.branch_volume_m3 * self._gain[i]
-        return _kernels.branch_pressure(self._phase[i], self._w, max(tau_cad, 1e-3), k,
-                                        np.array(m_bd, dtype=np.float64), p_em)
+        return _kernels.branch_pressure(self._phase[i], self._w, float(max(tau_cad, 1e-3)), float(k),
+                                        np.array(m_bd, dtype=np.float64), float(p_em))
 
     def run(self, cylinder: int, p_evo: float, t_evo: float, x_o2_evo: float, p_b: Sequence[float],
             p_im: float, t_im: float, x_o2_im: float, t_em: float, x_o2_em: float, n_rpm: float,
