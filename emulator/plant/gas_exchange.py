@@ -28,6 +28,9 @@ Grid: ``event_cad`` (4 CAD) over EVO..EVO+40 (blowdown) and IVC-20..IVC, ``overl
 IVO-10..EVC+10, ``coarse_cad`` (12 CAD) elsewhere: 61 steps EVO -> IVC for the Maxxforce 13 events. Against a
 0.25 CAD solution this grid puts x_r about +0.005-0.007 high (first-order implicit steps), P_IVC -0.3 %,
 T_IVC within 1 K (tests/plant/test_gas_exchange.py bounds the difference).
+
+The per-step loop and the branch pressure are compiled with numba (:mod:`emulator.plant._kernels`, on the
+per-cylinder step tables built here); this module keeps the grid, the tables and the interface.
 """
 
 from __future__ import annotations
