@@ -332,7 +332,7 @@ class Engine:
         for j in gx.mates[i][1:]:  # branch-mates: blowdown mass stored at their last EVO (own if stale)
             e = self._evo[j]
             m_bd.append(e[4] if e is not None and e[3] >= stale else own)
-        p_b = gx.branch_pressure(cylinder, p_em, t_em, self._branch_tau_cad(), m_bd).tolist()
+        p_b = gx.branch_pressure(cylinder, p_em, t_em, self._branch_tau_cad(), m_bd)
         egr = self._runner_egr(cylinder)
         x_chg = (1.0 - egr) * p.X_Oc + egr * a.X_Oem
         out = gx.run(cylinder, evo[0], evo[1], evo[2], p_b, a.p_im, self._runner_temperature(egr), x_chg,
