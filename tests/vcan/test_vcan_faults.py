@@ -121,17 +121,27 @@ def test_cangen_flood_during_a_lockstep_run(tmp_path: Path) -> None:
     assert sum(controller["frames_ignored"].values()) > 100
     metrics = json.loads((out / "metrics.json").read_text())
     assert {r["cylinder"] for r in metrics["rows"]} == set(range(1, 7))
-    # the flood changes nothing the feedforward law does: its steady-state error per cylinder is that of
-    # the same run without a flood (both nodes in one process, no bus)
+    # what the flood lets through is the law's own command: every SOI the engine applied from a command
+    # equals, cylinder and cycle for cycle, the feedforward command of the same run without a flood (both
+    # nodes in one process, no bus); frames the flood spoiled leave the engine holding or on its base map,
+    # but most cycles stay commanded
     from bench.run import run_scenario
+    from emulator.frames import COMMANDED
 
     ref = run_scenario(REPO / "scenarios" / "case2.yaml", "feedforward", tmp_path / "ref", in_process=True,
                        duration_s=3.0)  # fmt: skip
-    ref_rows = {(r["phase"], r["cylinder"]): r for r in ref.metrics["rows"]}
-    for row in metrics["rows"]:
-        want = ref_rows[(row["phase"], row["cylinder"])]
-        assert abs(row["ss_err_min"] - want["ss_err_min"]) <= 0.05, (row, want)
-        assert abs(row["ss_err_max"] - want["ss_err_max"]) <= 0.05, (row, want)
+
+    def applied(log: Path) -> dict[tuple[int, int], tuple[int, float]]:
+        """(cylinder, cycle) -> (SoiSource, applied SOI) of the engine's own COMBUSTION frames."""
+        rows = _frames(log, codec, {"COMBUSTION"})
+        return {(int(s["Cylinder"]), int(s["Cycle"])): (int(s["SoiSource"]), s["SOI"]) for _, rx, _, s in rows
+                if not rx}  # fmt: skip
+
+    flooded, clean = applied(out / "bus.blf"), applied(ref.log)
+    commanded = {k: soi for k, (src, soi) in flooded.items() if src == COMMANDED and k in clean}
+    assert len(commanded) >= 0.5 * len(flooded), (len(commanded), len(flooded))
+    for key, soi in commanded.items():
+        assert clean[key][0] == COMMANDED and abs(soi - clean[key][1]) <= 0.05, (key, soi, clean[key])
 
 
 @needs_can_utils
