@@ -12,7 +12,7 @@ Evaluation:
   the loss is ``a_s (T_ivc Q1 - T_wall Q0)`` with grid shapes Q1, Q0 and one scalar ``a_s(p_ivc, T_ivc, N)``,
   so ``p_mot = p_ivc M0 + a_s T_ivc M1 + a_s T_wall M2`` exactly (likewise pass 3's fired-gamma base trace).
 * Ignition delay: the knock integral (trapezoidal on the grid, from the cell holding SOI) is a scalar loop
-  over the few cells SOI..SOC (vectorised only past ``_KNOCK_WINDOW_CAD``, e.g. towards a misfire).
+  over the few cells SOI..SOC (vectorised only past a window, e.g. towards a misfire; ``ignition.py``).
 * Heat release on a burn grid that starts at the actual SOI (so it is smooth in SOI): top-hat injection rate
   from the nozzle flow (rail-pressure map), injection turbulence k (Chmela-Orthaber source/decay, closed
   form), mixing rate a = C_mod (x_O2/x_ref) (p_IVC/p_ref)^e exp(C_rate sqrt(k)/V^(1/3)). Premixed pool
@@ -35,8 +35,8 @@ from typing import NamedTuple
 import numpy as np
 
 from .config import Combustion, Geometry, Injection
+from .ignition import KnockIntegral
 
-_KNOCK_WINDOW_CAD = 24.0  # first knock-integral window after SOI, CAD (extended to EVO if needed)
 _LEVELS_L = (0.1, 0.5, 0.9)  # burned-fraction crossings reported (CA10, CA50, CA90)
 _NEWTON = 3  # (at most) Newton steps on the cubic Hermite interpolant of the heat release, per crossing
 
@@ -126,12 +126,11 @@ class CylinderModel:
         self._Cf = self._rec_f[0]
         self._Cf1 = self._Cf[1:].copy()
         self._w_imep0, self._w_imep1 = float(self._w_imep[0]), self._w_imep[1:].copy()
-        self._knock_steps = max(2, int(math.ceil(_KNOCK_WINDOW_CAD / self.dth)))
         self._V0 = float(V[0])
         self._invV = 1.0 / V
         self._th_l = th.tolist()
-        self._invV_l = self._invV.tolist()
         self._m0_l, self._m1_l, self._m2_l = (row.tolist() for row in self._M_m)
+        self._ignition = KnockIntegral(th, self._invV, self._M_m, self.dth, comb.tau_p_exp)
         # burn grid (starts at SOI): V^(-1/3) table at 0.125 CAD for interpolation
         self._hb = comb.burn_grid_cad
         vstep = self._hb / 8.0  # 8 table points per burn step (0.125 CAD)
@@ -224,7 +223,7 @@ class CylinderModel:
         # 1/tau = k p^tau_p exp(-Ea/T)
         k_scale = k_rpm * phi**c.tau_phi_exp * (x_o2 / c.o2_ref) ** c.tau_o2_exp
         i0 = min(max(int((soi_cad - self.th0) / dth), 0), n - 2)
-        hit = self._knock(i0, soi_cad, c0, c1, c2, k_scale * 0.5 * dth, c.tau_Ea_K / s_mr)
+        hit = self._ignition.soc(i0, soi_cad, c0, c1, c2, k_scale * 0.5 * dth, c.tau_Ea_K / s_mr)
         if hit is None or hit > self._evo - 2.0 * self._hb:  # no ignition before EVO: misfire
             return self._motored(c0, c1, c2, s_mr)
         soc = max(hit, soi_cad)
@@ -449,49 +448,6 @@ class CylinderModel:
         v = self._dvt[j0:end:8] * f
         v += self._vt[j0:end:8]
         return v
-
-    def _knock(
-        self, i0: int, soi_cad: float, c0: float, c1: float, c2: float, h: float, ea_mr: float
-    ) -> float | None:
-        """SOC (CAD aTDC) from the knock integral of 1/tau, trapezoidal on the grid, from the SOI cell.
-
-        The motored-with-loss pressure at point i is ``c0 M0_i + c1 M1_i + c2 M2_i`` (Pa) and
-        ``1/tau = k p^tau_p exp(-ea_mr / (p V))`` with ``h = k dth / 2``. The integral at SOI is interpolated
-        linearly in its cell; SOC is where it has grown by one, interpolated linearly in its cell.
-        Typical delays take a few cells, so a scalar loop is used for the first ``_knock_steps`` cells
-        and a vectorised pass for the rest. Returns None if the charge does not ignite before EVO.
-        """
-        n, dth, tp = self.n, self.dth, self.c.tau_p_exp
-        m0, m1, m2, iv = self._m0_l, self._m1_l, self._m2_l, self._invV_l
-        exp, log = math.exp, math.log
-        p = c0 * m0[i0] + c1 * m1[i0] + c2 * m2[i0]
-        r0 = exp(tp * log(p) - ea_mr * iv[i0] / p)
-        p = c0 * m0[i0 + 1] + c1 * m1[i0 + 1] + c2 * m2[i0 + 1]
-        r1 = exp(tp * log(p) - ea_mr * iv[i0 + 1] / p)
-        acc = (r0 + r1) * h  # integral over the SOI cell
-        target = (soi_cad - self._th_l[i0]) / dth * acc + 1.0
-        prev = 0.0
-        i = i0 + 1  # acc = integral from point i0 to point i
-        i_stop = min(n - 1, i0 + self._knock_steps)
-        while acc < target and i < i_stop:
-            i += 1
-            p = c0 * m0[i] + c1 * m1[i] + c2 * m2[i]
-            r0, r1 = r1, exp(tp * log(p) - ea_mr * iv[i] / p)
-            prev, acc = acc, acc + (r0 + r1) * h
-        if acc < target:
-            if i >= n - 1:
-                return None
-            M = self._M_m[:, i:]
-            pv = c0 * M[0] + c1 * M[1] + c2 * M[2]
-            r = np.exp(tp * np.log(pv) - ea_mr * self._invV[i:] / pv)
-            integ = acc + np.add.accumulate((r[1:] + r[:-1]) * h)
-            jr = int(integ.searchsorted(target))
-            if jr >= integ.size:
-                return None
-            prev = float(integ[jr - 1]) if jr > 0 else acc
-            acc = float(integ[jr])
-            i += jr + 1
-        return self._th_l[i - 1] + (target - prev) / (acc - prev) * dth
 
     def _motored(self, c0: float, c1: float, c2: float, s_mr: float) -> CycleOut:
         """Motored (or misfired) cycle from the basis coefficients c0 = p_ivc (Pa), c1, c2 (module doc)."""
