@@ -160,3 +160,13 @@ def test_no_controller_code_names_sim_truth(path: Path, codec) -> None:
         assert not (isinstance(value, str) and "SIM_TRUTH" in value), value
         is_int = isinstance(value, int) and not isinstance(value, bool)
         assert not (is_int and value in {frame_id, pgn}), value
+
+
+MAX_MODULE_LINES = 500
+
+
+@pytest.mark.parametrize(
+    "path", [m for p in packages() if p not in NOT_PRODUCT for m in modules(p)], ids=_ids
+)
+def test_no_product_module_is_over_500_lines(path: Path) -> None:
+    assert len(path.read_text(encoding="utf-8").splitlines()) <= MAX_MODULE_LINES
