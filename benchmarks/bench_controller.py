@@ -14,8 +14,9 @@ import time
 import can
 
 from common.stats import percentiles_ms
+from controller.config import DEFAULT_FIRING_ORDER as FIRING_ORDER
 from controller.model import load_model
-from controller.node import FIRING_ORDER, ControllerNode
+from controller.node import ControllerNode
 from controller.supervisor import ControllerConfig, LawName
 from dbc import Codec
 

@@ -35,14 +35,12 @@ from common.stats import percentiles_ms
 from dbc import Codec, CodecError, E2EReceiver
 from dbc.codec import unwrap_counter
 
-from .config import DEFAULT_FIRING_ORDER
 from .firing import FiringOrderCheck, mismatch_text
 from .laws import Ca50Feedback, Measurements
 from .model import X_O2_AMB, ControlModel
 from .modes import Fault
 from .supervisor import Ca50Input, ControllerConfig, CylinderCommand, CylinderController, LawName
 
-FIRING_ORDER = DEFAULT_FIRING_ORDER  #: the configuration's default (``ControllerConfig.firing_order``)
 AFR_STOICH = 14.57  #: stoichiometric air/fuel mass ratio of diesel
 DIESEL_DENSITY_KG_L = 0.832
 _O2_VOLUME_TO_MASS = 32.0 / 28.9

@@ -11,8 +11,9 @@ from collections.abc import Callable, Iterator
 import can
 import pytest
 
+from controller.config import DEFAULT_FIRING_ORDER as FIRING_ORDER
 from controller.model import load_model
-from controller.node import AFR_STOICH, DIESEL_DENSITY_KG_L, FIRING_ORDER, ControllerNode
+from controller.node import AFR_STOICH, DIESEL_DENSITY_KG_L, ControllerNode
 from controller.supervisor import ControllerConfig, Fault, LawName, Mode
 from dbc import Codec
 

@@ -10,8 +10,9 @@ from pathlib import Path
 import can
 import pytest
 
+from controller.config import DEFAULT_FIRING_ORDER as FIRING_ORDER
 from controller.model import load_model
-from controller.node import FIRING_ORDER, ControllerNode
+from controller.node import ControllerNode
 from controller.supervisor import ControllerConfig, LawName, Mode
 from dbc import Codec
 from emulator.config import load_engine_file

@@ -27,7 +27,7 @@ from emulator.plant import Engine
 
 from .conftest import FakeBus, FakeClock, Recorder, make_scenario
 
-FIRING_ORDER = (1, 5, 3, 6, 2, 4)
+FIRING_ORDER = load_engine_file()[0].geometry.firing_order  #: the shipped engine file's
 WINDOW = (1.0, 1.6)  #: the fault window of most tests, s of simulated time
 DURATION_S = 3.0
 

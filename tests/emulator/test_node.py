@@ -21,7 +21,7 @@ from emulator.frames import (
 )
 from emulator.node import SimMode
 
-FIRING_ORDER = (1, 5, 3, 6, 2, 4)  #: the shipped engine file's geometry.firing_order
+FIRING_ORDER = load_engine_file()[0].geometry.firing_order  #: the shipped engine file's
 
 DURATION_10_S = 10.0
 
