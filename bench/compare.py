@@ -14,9 +14,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from .report import targets_met
-
-_DASH = "—"
+from .report import _DASH, _num, _range, targets_met
 
 
 class CompareError(ValueError):
@@ -44,10 +42,8 @@ def _cell(phase: dict[str, Any] | None) -> str:
     if phase is None:
         return _DASH
     settle = phase.get("settle_cycles_max")
-    lo, hi = phase.get("ss_err_min"), phase.get("ss_err_max")
-    band = _DASH if lo is None or hi is None else f"{lo:.2f}..{hi:.2f}"
-    over = phase.get("overshoot_max")
-    return f"{_DASH if settle is None else settle} / {band} / {_DASH if over is None else f'{over:.2f}'}"
+    band = _range(phase.get("ss_err_min"), phase.get("ss_err_max"))
+    return f"{_DASH if settle is None else settle} / {band} / {_num(phase.get('overshoot_max'))}"
 
 
 def _verdict(doc: dict[str, Any] | None) -> str:
