@@ -23,22 +23,19 @@ Definitions (per cylinder and phase; errors ``e = CA50 - ref`` in CAD; unfired e
         it are not "controlled" and never scored. The settling clock of phase 0 starts there (the
         paper's cycle 3); for a later phase it starts at the cylinder's first event of the phase
         (or at activation, if that comes later).
-    settle_cycles
-        number of the cylinder's fired cycles from the clock start until ``|e| <= 1 CAD`` holds
-        for every remaining fired cycle of the phase: 0 if it holds from the start, ``None`` (JSON
-        null) if the last cycle of the phase is still outside the band (never settles).
-    ss_err_min, ss_err_max, err_mean, err_std
-        min, max, mean and population standard deviation (ddof 0) of ``e`` over the controlled
-        fired cycles in the last 2.0 s of the phase, the phase ending at its last COMBUSTION
-        event (any cylinder, by ``time_s``). ``None`` when that window holds no such cycle.
-    overshoot
-        max ``|e|`` over the clocked cycles of the phase from the first cycle with ``|e| <= 1 CAD``
-        on (inclusive); 0.0 when that never happens (and then settle_cycles is ``None``).
+    the metrics of the clocked cycles
+        settle cycles at the paper's +-1 CAD (``settle_cycles``) and at +-0.5 and +-0.1 CAD
+        (``settle_cycles_0p5``, ``settle_cycles_0p1``; ``None``/null = never settles), the
+        integral of |e| (``iae``, CAD x cycles), the peak |e| (``peak_err``), the overshoot and the
+        steady state over the phase's last 2.0 s (``ss_err_min``, ``ss_err_max``, ``err_mean``,
+        ``err_std``), the phase ending at its last COMBUSTION event (any cylinder, by ``time_s``):
+        defined in :mod:`bench.metrics`.
     summary
-        per phase: max settle over cylinders (``None`` if any cylinder never settles), min/max of
-        the ss band over cylinders, min/max overshoot, start/end time and the last reference; the
-        frame counts; and ``whole_run_err_std`` per cylinder: the population std of ``e`` over all
-        fired controlled cycles of the whole run (the paper's Table 12 metric).
+        per phase: :func:`bench.metrics.summarise` over the cylinders (max settle per band, ``None``
+        if any cylinder never settles; min/max of the ss band, overshoot and ss mean; max of iae,
+        peak and ss std), start/end time and the last reference; the frame counts; and
+        ``whole_run_err_std`` per cylinder: the population std of ``e`` over all fired controlled
+        cycles of the whole run (the paper's Table 12 metric).
 
 :func:`write_metrics` writes the document as ``metrics.json`` (indent 2, floats rounded to 4
 decimals, NaN/inf written as null).
@@ -58,15 +55,12 @@ from controller.model import ControlModel, alpha, beta, load_model
 from dbc import Codec
 
 from .buslog import CycleUnwrapper, FrameCounts, decode_frames, read_log
+from .metrics import PAPER_BAND_CAD, SS_WINDOW_S, TIGHT_BANDS_CAD, phase_metrics, summarise
 
 #: Default CA50 reference (CAD aTDC) when a log carries no BENCH_CMD.
 REF_DEFAULT_CAD = 8.0
-#: Settling band half-width (CAD).
-BAND_CAD = 1.0
-#: Length of the steady-state window at the end of each phase (s).
-SS_WINDOW_S = 2.0
-#: Tolerance when comparing |error| with the band (CA50 is quantised to 0.01 CAD on the wire).
-_BAND_EPS = 1e-9
+#: Settling band half-width (CAD): the paper's 1 CAD.
+BAND_CAD = PAPER_BAND_CAD
 SOI_COMMANDED = 0
 
 
@@ -338,27 +332,6 @@ def _opt(value: float) -> float | None:
     return float(value) if math.isfinite(value) else None
 
 
-def settle_index(err: np.ndarray, band: float = BAND_CAD) -> int | None:
-    """Cycles until ``|err| <= band`` holds to the end: 0 if always, ``None`` if the last one is out.
-
-    :param err: CA50 errors (CAD) of consecutive fired cycles from the clock start.
-    """
-    bad = np.flatnonzero(np.abs(err) > band + _BAND_EPS)
-    if bad.size == 0:
-        return 0
-    if bad[-1] == err.size - 1:
-        return None
-    return int(bad[-1]) + 1
-
-
-def overshoot_of(err: np.ndarray, band: float = BAND_CAD) -> float:
-    """Max ``|err|`` (CAD) from the first cycle inside the band on; 0.0 if it never enters the band."""
-    inside = np.flatnonzero(np.abs(err) <= band + _BAND_EPS)
-    if inside.size == 0:
-        return 0.0
-    return float(np.max(np.abs(err[inside[0] :])))
-
-
 def _score_cylinder(
     series: CylinderSeries, phase: int, t_end: float, band: float, window_s: float
 ) -> dict[str, Any] | None:
@@ -366,27 +339,12 @@ def _score_cylinder(
     if not in_phase.any():
         return None
     clocked = in_phase & series.controlled()
-    err = series.error[clocked]
-    times = series.time_s[clocked]
-    window = err[times >= t_end - window_s - 1e-9]
-    ss = window.size > 0
-    return {
-        "phase": int(phase),
-        "cylinder": 0,
-        "settle_cycles": settle_index(err, band) if err.size else None,
-        "ss_err_min": _opt(float(window.min())) if ss else None,
-        "ss_err_max": _opt(float(window.max())) if ss else None,
-        "overshoot": overshoot_of(err, band) if err.size else 0.0,
-        "err_mean": _opt(float(window.mean())) if ss else None,
-        "err_std": _opt(float(window.std())) if ss else None,
-    }
+    err, times = series.error[clocked], series.time_s[clocked]
+    metrics = phase_metrics(err, times, t_end, band_cad=band, window_s=window_s)
+    return {"phase": int(phase), "cylinder": 0, **metrics}
 
 
 def _phase_summary(phase: int, rows: list[dict[str, Any]], run: RunData) -> dict[str, Any]:
-    settles = [r["settle_cycles"] for r in rows]
-    mins = [r["ss_err_min"] for r in rows if r["ss_err_min"] is not None]
-    maxs = [r["ss_err_max"] for r in rows if r["ss_err_max"] is not None]
-    overs = [r["overshoot"] for r in rows]
     times = [s.time_s[s.phase == phase] for s in run.cylinders.values()]
     times = [t for t in times if t.size]
     refs = [
@@ -396,11 +354,7 @@ def _phase_summary(phase: int, rows: list[dict[str, Any]], run: RunData) -> dict
     ]
     return {
         "phase": int(phase),
-        "settle_cycles_max": None if (not settles or None in settles) else int(max(settles)),
-        "ss_err_min": float(min(mins)) if mins else None,
-        "ss_err_max": float(max(maxs)) if maxs else None,
-        "overshoot_min": float(min(overs)) if overs else None,
-        "overshoot_max": float(max(overs)) if overs else None,
+        **summarise(rows),
         "start_s": float(min(t[0] for t in times)),
         "end_s": float(max(t[-1] for t in times)),
         "ca50_ref": float(max(refs)[1]),
@@ -427,7 +381,7 @@ def score(
     """The metrics document of a run (see the module docstring for every definition).
 
     :param scenario: scenario name (e.g. ``"case1"``), copied into the document.
-    :param law: control law (``"adaptive"``, ``"feedforward"``, ``"pid"``), copied into the document.
+    :param law: control law (one of :class:`controller.modes.LawName`), copied into the document.
     :param band_cad: settling band half-width (CAD).
     :param ss_window_s: steady-state window at the end of each phase (s).
     """
@@ -457,6 +411,7 @@ def score(
             "frames": run.counts.as_dict(),
             "ref_default": run.ref_default,
             "band_cad": float(band_cad),
+            "tight_bands_cad": [float(b) for b in TIGHT_BANDS_CAD],
             "ss_window_s": float(ss_window_s),
         },
     }

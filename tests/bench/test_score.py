@@ -10,8 +10,9 @@ import can
 import numpy as np
 import pytest
 
+from bench.metrics import overshoot_of, settle_index
 from bench.plots import plot_run
-from bench.score import load_run, overshoot_of, score, settle_index, write_metrics
+from bench.score import load_run, score, write_metrics
 from dbc import Codec
 
 FIRING_ORDER = (1, 5, 3, 6, 2, 4)
@@ -194,6 +195,24 @@ def test_settle_band_and_overshoot_per_phase(main_doc: dict) -> None:
         assert _row(main_doc, 0, cyl)["ss_err_max"] == pytest.approx(0.0, abs=1e-6)
 
 
+def test_tight_bands_iae_and_peak_per_phase_from_the_log(main_doc: dict) -> None:
+    """Cylinder 1, phase 0: 3.0, 2.0, 0.5, 1.5, 0.8, 0.2, 0.1, then -0.05/0.07 alternating."""
+    r10 = _row(main_doc, 0, 1)
+    assert (r10["settle_cycles"], r10["settle_cycles_0p5"], r10["settle_cycles_0p1"]) == (4, 5, 6)
+    assert r10["peak_err"] == pytest.approx(3.0, abs=1e-6)
+    n_tail = 37 - len(CYL1_P0)  # cycles 3..40 without the unfuelled cycle 12
+    tail = sum(abs(_err(CYL1_P0, k, None)) for k in range(len(CYL1_P0), len(CYL1_P0) + n_tail))
+    assert r10["iae"] == pytest.approx(sum(map(abs, CYL1_P0)) + tail, abs=1e-4)
+    r11 = _row(main_doc, 1, 1)  # -2.0, -1.2, -0.5, 0.9, 1.1, 0.3, then the tail
+    assert (r11["settle_cycles"], r11["settle_cycles_0p5"], r11["settle_cycles_0p1"]) == (5, 5, 6)
+    assert r11["peak_err"] == pytest.approx(2.0, abs=1e-6)
+    p0, p1 = main_doc["summary"]["phases"]
+    assert (p0["settle_cycles_0p5_max"], p0["settle_cycles_0p1_max"]) == (5, 6)
+    assert (p1["settle_cycles_0p5_max"], p1["settle_cycles_0p1_max"]) == (5, 6)
+    assert p0["peak_err_max"] == pytest.approx(3.0, abs=1e-6)
+    assert p1["iae_max"] == pytest.approx(r11["iae"], abs=1e-6)
+
+
 def test_summary_per_phase_and_whole_run_std(main_doc: dict) -> None:
     p0, p1 = main_doc["summary"]["phases"]
     assert (p0["phase"], p1["phase"]) == (0, 1)
@@ -355,11 +374,22 @@ def test_metrics_json_schema(tmp_path: Path, main_doc: dict) -> None:
             "overshoot",
             "err_mean",
             "err_std",
+            "settle_cycles_0p5",
+            "settle_cycles_0p1",
+            "iae",
+            "peak_err",
         }
         assert isinstance(row["phase"], int) and isinstance(row["cylinder"], int)
-        for key in ("ss_err_min", "ss_err_max", "overshoot", "err_mean", "err_std"):
+        for key in ("ss_err_min", "ss_err_max", "overshoot", "err_mean", "err_std", "iae", "peak_err"):
             assert row[key] == round(row[key], 4)
-    assert set(doc["summary"]) >= {"phases", "whole_run_err_std", "frames"}
+    assert set(doc["summary"]) >= {"phases", "whole_run_err_std", "frames", "band_cad", "tight_bands_cad"}
+    assert doc["summary"]["tight_bands_cad"] == [0.5, 0.1]
+    for phase in doc["summary"]["phases"]:
+        assert set(phase) == {
+            "phase", "settle_cycles_max", "settle_cycles_0p5_max", "settle_cycles_0p1_max", "ss_err_min",
+            "ss_err_max", "overshoot_min", "overshoot_max", "err_mean_min", "err_mean_max", "iae_max",
+            "peak_err_max", "err_std_max", "start_s", "end_s", "ca50_ref",
+        }  # fmt: skip
     assert set(doc["summary"]["frames"]) == {
         "total",
         "per_message",
