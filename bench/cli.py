@@ -265,7 +265,9 @@ def build_parser() -> argparse.ArgumentParser:
     )  # fmt: skip
     score.set_defaults(func=_do_score)
 
-    paper = sub.add_parser("paper", help="the paper's four cases (adaptive, feedforward; PID on case 1)")
+    paper = sub.add_parser(
+        "paper", help="the paper's four cases with every law of the controller, one table beside the paper's"
+    )
     paper.add_argument("--out", required=True, metavar="DIR")
     paper.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
     paper.add_argument("--model", metavar="FILE", help="controller model YAML")
@@ -280,7 +282,9 @@ def build_parser() -> argparse.ArgumentParser:
     add_bus_arguments(paper)
     paper.set_defaults(func=_do_paper)
 
-    studies = sub.add_parser("studies", help="the paper's Tables 11 (sensor errors) and 12 (CA50 noise)")
+    studies = sub.add_parser(
+        "studies", help="the paper's Tables 11 (sensor errors) and 12 (CA50 noise, every law)"
+    )
     studies.add_argument("--out", required=True, metavar="DIR")
     studies.add_argument("--engine", metavar="NAME|FILE", help=ENGINE_HELP)
     studies.add_argument(

@@ -1,10 +1,13 @@
 """``hil compare DIR...``: the paper's cases side by side across several ``hil paper`` runs.
 
 Each DIR holds a ``paper.json`` (from ``hil paper --out DIR``, e.g. one per engine or per controller
-model). One row per case, law and phase: per run, the max settle cycles over the cylinders (— = some
-cylinder never settles), the steady-state error band (min..max over cylinders, CAD) and the largest
-overshoot (CAD), then whether the law's paper targets are met in that run (settle <= 10 cycles, steady
-state within +-0.1 CAD adaptive / +-1.3 CAD feedforward).
+model). One row per case, law and phase: per run, the score v2 figures over the cylinders
+(:mod:`bench.metrics`): the max cycles to enter and stay within +-1 CAD (the paper's settle), +-0.5 and
++-0.1 CAD ("never" = some cylinder never does), the steady-state error band (min..max, CAD), the
+largest steady-state std (CAD), the largest overshoot, peak |error| (CAD) and integral of |error|
+(CAD x cycles); then whether the law's paper targets are met in that run (settle <= 10 cycles, steady
+state within +-0.1 CAD adaptive / +-1.3 CAD feedforward). A ``paper.json`` of the older score (no
+v2 keys) shows — in the columns it does not have.
 """
 
 from __future__ import annotations
@@ -14,7 +17,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from .report import _DASH, _num, _range, targets_met
+from .metrics import TIGHT_BANDS_CAD, settle_key
+from .report import _DASH, _num, _range, settle_cell, targets_met
 
 
 class CompareError(ValueError):
@@ -38,12 +42,30 @@ def load_paper(run_dir: str | Path) -> list[dict[str, Any]]:
     return docs
 
 
+#: What a cell holds, in order (the table's legend).
+CELL_LEGEND = (
+    "settle cycles ±1 / ±0.5 / ±0.1 CAD (max over cylinders; never = some cylinder never stays inside) · "
+    "steady-state error min..max (CAD) · steady-state std (max, CAD) · overshoot (max, CAD) · "
+    "peak |error| (max, CAD) · IAE (max, CAD x cycles)"
+)
+
+
 def _cell(phase: dict[str, Any] | None) -> str:
     if phase is None:
         return _DASH
-    settle = phase.get("settle_cycles_max")
-    band = _range(phase.get("ss_err_min"), phase.get("ss_err_max"))
-    return f"{_DASH if settle is None else settle} / {band} / {_num(phase.get('overshoot_max'))}"
+    settles = " / ".join(
+        settle_cell(phase, key)
+        for key in ["settle_cycles_max", *(settle_key(b) + "_max" for b in TIGHT_BANDS_CAD)]
+    )
+    parts = [
+        settles,
+        _range(phase.get("ss_err_min"), phase.get("ss_err_max")),
+        _num(phase.get("err_std_max"), 3),
+        _num(phase.get("overshoot_max")),
+        _num(phase.get("peak_err_max")),
+        _num(phase.get("iae_max"), 1),
+    ]
+    return " · ".join(parts)
 
 
 def _verdict(doc: dict[str, Any] | None) -> str:
@@ -63,8 +85,7 @@ def compare_markdown(labels: Sequence[str], runs: Sequence[list[dict[str, Any]]]
         keys += [(d["scenario"], d["law"]) for d in docs if (d["scenario"], d["law"]) not in keys]
     head = "| case | law | phase | " + " | ".join(labels) + " |"
     lines = [
-        "Per run: settle cycles (max over cylinders) / steady-state error min..max (CAD) / max overshoot"
-        " (CAD); last row per case and law: the paper's targets.",
+        f"Per run: {CELL_LEGEND}; last row per case and law: the paper's targets.",
         "",
         head,
         "|---|---|---|" + "---|" * len(labels),

@@ -1,27 +1,28 @@
-"""``hil paper``: the paper's four cases with the adaptive and feedforward laws, plus PID on Case 1."""
+"""``hil paper``: the paper's four cases with every law the controller has, in one table.
+
+The laws are the controller's own (:class:`controller.modes.LawName`, in its order), so a law added
+there is run and reported here without a change; the paper reports the adaptive and feedforward laws
+on every case and PID on Case 1 (:mod:`bench.paper_figures`), the other rows have no paper figure.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 from typing import Any, TextIO
 
+from controller.modes import LawName
+
 from .report import write_paper
 from .run import run_scenario
 
 SCENARIO_DIR = Path(__file__).resolve().parents[1] / "scenarios"
 
-#: (scenario file, law) of every paper run, in the paper's order.
-PAPER_RUNS: tuple[tuple[str, str], ...] = (
-    ("case1.yaml", "adaptive"),
-    ("case1.yaml", "feedforward"),
-    ("case1.yaml", "pid"),
-    ("case2.yaml", "adaptive"),
-    ("case2.yaml", "feedforward"),
-    ("case3.yaml", "adaptive"),
-    ("case3.yaml", "feedforward"),
-    ("case4.yaml", "adaptive"),
-    ("case4.yaml", "feedforward"),
-)
+#: The paper's four cases (Tables 7-10), in its order.
+PAPER_SCENARIOS: tuple[str, ...] = ("case1.yaml", "case2.yaml", "case3.yaml", "case4.yaml")
+#: Every law of the controller, in its order.
+PAPER_LAWS: tuple[str, ...] = tuple(law.value for law in LawName)
+#: (scenario file, law) of every paper run: every case with every law.
+PAPER_RUNS: tuple[tuple[str, str], ...] = tuple((s, law) for s in PAPER_SCENARIOS for law in PAPER_LAWS)
 
 
 def run_paper(
@@ -35,7 +36,7 @@ def run_paper(
     progress: TextIO | None = None,
     in_process: bool = False,
 ) -> list[dict[str, Any]]:
-    """Run every paper case; write ``paper.json`` and ``paper.md`` into ``out_dir``.
+    """Run every paper case with every law; write ``paper.json`` and ``paper.md`` into ``out_dir``.
 
     :param engine_file: a shipped engine's name or an engine file for every case (default: each
         scenario's own engine, else the default engine).

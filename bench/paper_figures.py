@@ -19,6 +19,9 @@ class PhaseFigures:
     :param ss_err_bound: claimed bound on |steady-state error| when no range is given, CAD.
     :param overshoot: reported overshoot range over cylinders (min, max), CAD.
     :param settle_cycles_max: claimed cycles to reach +-1 CAD (after activation / after the change).
+    :param transient_err: reported range of the error (min, max) during the transient after the
+        change, CAD: its largest magnitude is the paper's peak error.
+    :param peak_err_bound: claimed bound on |error| over the operating point, CAD.
     :param note: the paper's wording.
     """
 
@@ -26,6 +29,8 @@ class PhaseFigures:
     ss_err_bound: float | None = None
     overshoot: tuple[float, float] | None = None
     settle_cycles_max: int | None = None
+    transient_err: tuple[float, float] | None = None
+    peak_err_bound: float | None = None
     note: str = ""
 
 
@@ -46,6 +51,7 @@ PAPER_CASES: dict[str, dict[str, tuple[PhaseFigures, PhaseFigures]]] = {
             PhaseFigures(
                 ss_err=(0.07, 0.26),
                 settle_cycles_max=10,
+                peak_err_bound=0.6,
                 note="errors < 0.6 CAD before the change; ss 0.07..0.26 (Fig. 9)",
             ),
             PhaseFigures(
@@ -86,6 +92,7 @@ PAPER_CASES: dict[str, dict[str, tuple[PhaseFigures, PhaseFigures]]] = {
             PhaseFigures(
                 ss_err=(-0.04, 0.08),
                 settle_cycles_max=10,
+                transient_err=(-0.40, 0.26),
                 note="transient errors -0.40..0.26; ss -0.04..0.08",
             ),
         ),
@@ -121,6 +128,15 @@ PAPER_CASES: dict[str, dict[str, tuple[PhaseFigures, PhaseFigures]]] = {
             ),
         ),
     },
+}
+
+#: Where the paper shows each case and law: its figure and its settings table (Simulation and
+#: Analysis section; the figures are the text's, e.g. "shown in Fig. 8").
+PAPER_SOURCES: dict[str, dict[str, str]] = {
+    "case1": {"adaptive": "Fig. 8, Table 7", "feedforward": "Fig. 9, Table 7", "pid": "Fig. 10, Table 7"},
+    "case2": {"adaptive": "Fig. 13, Table 8", "feedforward": "Fig. 14, Table 8"},
+    "case3": {"adaptive": "Fig. 15, Table 9", "feedforward": "Fig. 16, Table 9"},
+    "case4": {"adaptive": "Fig. 18, Table 10", "feedforward": "Fig. 19, Table 10"},
 }
 
 #: Operating points of Tables 7-10: (first, second) per quantity.
@@ -207,6 +223,11 @@ def law_key(law: str) -> str:
     return {"ff": "feedforward", "feedforward": "feedforward", "adaptive": "adaptive", "pid": "pid"}.get(
         name, name
     )
+
+
+def paper_source(scenario: str, law: str) -> str | None:
+    """The paper's figure and settings table for a scenario and law (``"Fig. 8, Table 7"``), or ``None``."""
+    return PAPER_SOURCES.get(case_key(scenario) or "", {}).get(law_key(law))
 
 
 def paper_phase(scenario: str, law: str, phase: int) -> PhaseFigures | None:

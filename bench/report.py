@@ -1,9 +1,12 @@
 """Markdown comparison of scored runs with the paper's figures, and the per-law target verdicts.
 
-One table per case (all laws scored for it): per phase, our max settle cycles over cylinders, our
-steady-state error band (min..max over cylinders, CAD) and our overshoot (min..max over cylinders,
-CAD), each next to the paper's figure. Then one line per target: met / not met with the numbers.
-Scenarios the paper does not have get their own table with the paper's columns empty.
+ONE table of every case, law and phase (score v2, :mod:`bench.metrics`; over the six cylinders):
+cycles to enter and stay within +-1 CAD (the paper's settle), +-0.5 and +-0.1 CAD (max; "never" when
+some cylinder never does), the steady-state error band (min..max) and the largest steady-state std
+over the last 2 s, the overshoot (min..max), the peak |error| and the integral of |error| (max),
+each of ours next to the paper's published figure where the paper has one (— where it has none),
+and the paper's figure and table the row is compared with. Then one line per target: met / not met
+with the numbers. Scenarios the paper does not have come last with the paper's columns empty.
 """
 
 from __future__ import annotations
@@ -13,10 +16,21 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
-from .paper_figures import TABLE12_ERR_STD, TABLE12_NOISE_CAD, TARGETS, case_key, law_key, paper_phase
+from .metrics import PAPER_BAND_CAD, TIGHT_BANDS_CAD, settle_key
+from .paper_figures import (
+    TABLE12_ERR_STD,
+    TABLE12_NOISE_CAD,
+    TARGETS,
+    PhaseFigures,
+    case_key,
+    law_key,
+    paper_phase,
+    paper_source,
+)  # fmt: skip
 from .score import clean_json
 
 _DASH = "—"
+NEVER = "never"  #: a settle cell when some cylinder never enters and stays in the band
 
 
 def _num(value: float | None, digits: int = 2) -> str:
@@ -27,6 +41,14 @@ def _range(lo: float | None, hi: float | None, digits: int = 2) -> str:
     if lo is None or hi is None:
         return _DASH
     return f"{lo:.{digits}f}..{hi:.{digits}f}"
+
+
+def settle_cell(phase: dict[str, Any], key: str) -> str:
+    """A phase summary's settle cycles ``key`` as a table cell: the number, ``never`` when it is null,
+    — when the summary does not have it (a document of an older score)."""
+    if key not in phase:
+        return _DASH
+    return NEVER if phase[key] is None else str(phase[key])
 
 
 def _phases(doc: dict[str, Any]) -> list[dict[str, Any]]:
@@ -97,73 +119,108 @@ def _target_lines(doc: dict[str, Any]) -> list[str]:
     ]
 
 
-def _case_table(docs: list[dict[str, Any]]) -> list[str]:
-    lines = [
-        "| Law | Phase | Settle cycles (ours, max) | Settle (paper) | SS error (ours) | SS error (paper) "
-        "| Overshoot (ours) | Overshoot (paper) |",
-        "|---|---|---|---|---|---|---|---|",
-    ]
-    for doc in docs:
-        law = law_key(str(doc.get("law", "")))
-        for p in _phases(doc):
-            fig = paper_phase(str(doc.get("scenario", "")), law, int(p["phase"]))
-            paper_settle = (
-                _DASH if fig is None or fig.settle_cycles_max is None else f"<= {fig.settle_cycles_max}"
-            )
-            paper_over = _DASH if fig is None or fig.overshoot is None else _range(*fig.overshoot)
-            settle = _DASH if p.get("settle_cycles_max") is None else str(p["settle_cycles_max"])
-            lines.append(
-                f"| {law} | {p['phase']} | {settle} | {paper_settle} "
-                f"| {_range(p.get('ss_err_min'), p.get('ss_err_max'))} | {_paper_ss(fig)} "
-                f"| {_range(p.get('overshoot_min'), p.get('overshoot_max'))} | {paper_over} |"
-            )
+def _paper_peak(fig: PhaseFigures | None) -> str:
+    if fig is None:
+        return _DASH
+    if fig.transient_err is not None:
+        return f"{max(abs(v) for v in fig.transient_err):.2f} ({_range(*fig.transient_err)})"
+    if fig.peak_err_bound is not None:
+        return f"< {fig.peak_err_bound:g}"
+    return _DASH
+
+
+#: The one table's header (ours next to the paper's where it publishes the figure).
+TABLE_HEADER = (
+    f"| Case | Law | Phase | ±{PAPER_BAND_CAD:g} CAD cycles | Paper | "
+    + " | ".join(f"±{b:g} CAD cycles" for b in TIGHT_BANDS_CAD)
+    + " | SS error (CAD) | Paper | SS std (CAD) | Overshoot (CAD) | Paper | Peak \\|e\\| (CAD) | Paper "
+    "| IAE (CAD·cycles) | Paper source |"
+)
+
+
+def _case_label(scenario: str) -> str:
+    key = case_key(scenario)
+    return f"Case {key[4:]}" if key is not None else f"{scenario} (not in the paper)"
+
+
+def _table_row(doc: dict[str, Any], p: dict[str, Any]) -> str:
+    scenario = str(doc.get("scenario", ""))
+    law = law_key(str(doc.get("law", "")))
+    fig = paper_phase(scenario, law, int(p["phase"]))
+    paper_settle = _DASH if fig is None or fig.settle_cycles_max is None else f"<= {fig.settle_cycles_max}"
+    paper_over = _DASH if fig is None or fig.overshoot is None else _range(*fig.overshoot)
+    tight = " | ".join(settle_cell(p, settle_key(b) + "_max") for b in TIGHT_BANDS_CAD)
+    cells = [
+        _case_label(scenario), law, str(p["phase"]),
+        settle_cell(p, "settle_cycles_max"), paper_settle, tight,
+        _range(p.get("ss_err_min"), p.get("ss_err_max")), _paper_ss(fig), _num(p.get("err_std_max"), 3),
+        _range(p.get("overshoot_min"), p.get("overshoot_max")), paper_over,
+        _num(p.get("peak_err_max")), _paper_peak(fig),
+        _num(p.get("iae_max"), 1), paper_source(scenario, law) or _DASH,
+    ]  # fmt: skip
+    return "| " + " | ".join(cells) + " |"
+
+
+def _order(doc: dict[str, Any]) -> tuple[bool, str]:
+    """Sort key: the paper's cases first (by case), then other scenarios by name; stable per law."""
+    scenario = str(doc.get("scenario", ""))
+    key = case_key(scenario)
+    return key is None, key or scenario
+
+
+def results_table(docs: list[dict[str, Any]]) -> list[str]:
+    """The one table (markdown lines) of every document's phases, the paper's cases first, in order."""
+    ordered = sorted(docs, key=_order)
+    lines = [TABLE_HEADER, "|" + "---|" * TABLE_HEADER.count(" | ") + "---|"]
+    for doc in ordered:
+        lines += [_table_row(doc, p) for p in _phases(doc)]
     return lines
 
 
 def _table12(docs: Iterable[dict[str, Any]]) -> list[str]:
-    adaptive = [d for d in docs if law_key(str(d.get("law", ""))) == "adaptive"]
-    if not adaptive:
+    """Whole-run std per cylinder of every law's Case 2 run, the paper's Table 12 beside the adaptive law."""
+    case2 = [d for d in docs if case_key(str(d.get("scenario", ""))) == "case2"]
+    if not case2:
         return []
     lines = [
         "## Whole-run CA50 error std per cylinder (paper Table 12)",
         "",
-        f"Paper: adaptive law, Case 2 first operating point, without / with {TABLE12_NOISE_CAD:g} CAD CA50 "
-        "noise; std over all controlled cycles, transient included.",
+        f"Paper (Table 12): adaptive law, Case 2 first operating point only (10 s), without / with "
+        f"{TABLE12_NOISE_CAD:g} CAD CA50 noise; std over all controlled cycles, transient included. Ours: "
+        "the whole 20-s Case 2 run (both operating points) of each law; `hil studies` runs Table 12's own "
+        "setting.",
         "",
-        "| Scenario | Cylinder | Ours (CAD) | Paper, no noise (CAD) | Paper, with noise (CAD) |",
-        "|---|---|---|---|---|",
+        "| Scenario | Law | Cylinder | Ours (CAD) | Paper, no noise (CAD) | Paper, with noise (CAD) |",
+        "|---|---|---|---|---|---|",
     ]
-    for doc in adaptive:
+    for doc in case2:
+        law = law_key(str(doc.get("law", "")))
         stds = doc.get("summary", {}).get("whole_run_err_std", {})
         for cyl, (without, with_noise) in TABLE12_ERR_STD.items():
-            ours = stds.get(str(cyl))
-            lines.append(
-                f"| {doc.get('scenario', '?')} | {cyl} | {_num(ours, 4)} | {without:.4f} | {with_noise:.4f} |"
-            )
+            paper = f"{without:.4f} | {with_noise:.4f}" if law == "adaptive" else f"{_DASH} | {_DASH}"
+            ours = _num(stds.get(str(cyl)), 4)
+            lines.append(f"| {doc.get('scenario', '?')} | {law} | {cyl} | {ours} | {paper} |")
     return lines + [""]
 
 
 def paper_report(docs: list[dict[str, Any]]) -> str:
     """Markdown report comparing metrics documents (of :func:`bench.score.score`) with the paper."""
-    groups: dict[str, list[dict[str, Any]]] = {}
-    for doc in docs:
-        scenario = str(doc.get("scenario", ""))
-        groups.setdefault(case_key(scenario) or scenario, []).append(doc)
     lines = ["# HIL results vs. the paper", ""]
     lines += [
-        "Ours: settle = max over cylinders of fired cycles until |CA50 - ref| <= 1 CAD for the rest of the "
-        "phase (— = some cylinder never settles); SS error = min..max over cylinders of CA50 - ref in the "
-        "last 2 s of the phase (CAD); overshoot = min..max over cylinders (CAD).",
+        "Ours, over the six cylinders (score v2, bench/metrics.py): cycles until |CA50 - ref| stays within "
+        "the band for the rest of the phase (max; never = some cylinder never does), from activation "
+        "(phase 0) or the change; SS error = min..max of CA50 - ref in the last 2 s of the phase and SS std "
+        "the largest per-cylinder std there; overshoot = max |error| after first entering ±1 CAD "
+        "(min..max); peak = max |error| after the change; IAE = sum of |error| over the phase's cycles "
+        "(max). Paper: the figure the paper publishes for the row (— = none), from the figure and table "
+        "named in the last column.",
         "",
     ]
-    for key in sorted(groups):
-        title = f"Case {key[4:]}" if case_key(key) == key else f"Scenario {key} (not in the paper)"
-        lines += [f"## {title}", ""]
-        lines += _case_table(groups[key])
-        lines += ["", "Targets:", ""]
-        for doc in groups[key]:
-            lines += _target_lines(doc)
-        lines.append("")
+    lines += results_table(docs)
+    lines += ["", "Targets:", ""]
+    for doc in sorted(docs, key=_order):
+        lines += _target_lines(doc)
+    lines.append("")
     lines += _table12(docs)
     return "\n".join(lines).rstrip() + "\n"
 

@@ -15,11 +15,23 @@ def _doc(law: str, settle: int | None, lo: float, hi: float) -> dict:
     return {"scenario": "case2-ca50-step", "law": law, "rows": [], "summary": {"phases": [phase]}}
 
 
-def test_each_run_is_a_column_with_settle_band_and_overshoot() -> None:
-    runs = [[_doc("adaptive", 3, -0.05, 0.05)], [_doc("adaptive", None, -2.0, 1.0)]]
+def test_each_run_is_a_column_with_every_score_v2_figure() -> None:
+    v2 = _doc("adaptive", 3, -0.05, 0.05)
+    v2["summary"]["phases"][0].update(
+        settle_cycles_0p5_max=7,
+        settle_cycles_0p1_max=None,
+        err_std_max=0.0123,
+        peak_err_max=2.345,
+        iae_max=41.26,
+    )
+    runs = [[v2], [_doc("adaptive", None, -2.0, 1.0)]]
     text = compare_markdown(["a", "b"], runs)
     row = next(line for line in text.splitlines() if line.startswith("| case2-ca50-step | adaptive | 0 |"))
-    assert row == "| case2-ca50-step | adaptive | 0 | 3 / -0.05..0.05 / 0.50 | — / -2.00..1.00 / 0.50 |"
+    assert row == (
+        "| case2-ca50-step | adaptive | 0 | 3 / 7 / never · -0.05..0.05 · 0.012 · 0.50 · 2.35 · 41.3 "
+        "| never / — / — · -2.00..1.00 · — · 0.50 · — · — |"
+    )
+    assert "settle cycles ±1 / ±0.5 / ±0.1 CAD" in text
 
 
 def test_the_targets_row_says_which_run_meets_the_paper_targets() -> None:

@@ -80,11 +80,22 @@ def test_paper_report_shows_both_numbers() -> None:
         _doc("ramp", "adaptive", [(1, 0.0, 0.01, 0.0)]),
     ]
     md = paper_report(docs)
-    assert "## Case 1" in md and "## Case 2" in md and "Scenario ramp (not in the paper)" in md
-    assert "| adaptive | 1 | 6 | <= 10 | -0.07..0.11 | -0.08..0.09 | 0.00..0.90 | 0.60..1.20 |" in md
-    assert "| adaptive | 0 | 4 | <= 10 | -0.03..0.05 | -0.04..0.06 |" in md
-    assert "| feedforward | 0 | 2 | <= 10 | -0.09..0.08 | -0.09..0.08 |" in md
-    assert "| pid | 0 | — | — | -0.10..0.10 | ±0.1 |" in md
+    assert md.count("| Case | Law | Phase |") == 1  # one table
+    rows = [line for line in md.splitlines() if line.startswith("| Case ") or line.startswith("| ramp")]
+    assert [r.split(" | ")[:3] for r in rows[1:]] == [
+        ["| Case 1", "pid", "0"], ["| Case 1", "pid", "1"], ["| Case 2", "adaptive", "0"],
+        ["| Case 2", "adaptive", "1"], ["| Case 2", "feedforward", "0"], ["| Case 2", "feedforward", "1"],
+        ["| ramp (not in the paper)", "adaptive", "0"],
+    ]  # fmt: skip
+    assert (
+        "| Case 2 | adaptive | 1 | 6 | <= 10 | — | — | -0.07..0.11 | -0.08..0.09 | — | 0.00..0.90 "
+        "| 0.60..1.20 |" in md
+    )
+    assert "| Case 2 | feedforward | 0 | 2 | <= 10 | — | — | -0.09..0.08 | -0.09..0.08 |" in md
+    assert "| Case 1 | pid | 0 | never | — | — | — | -0.10..0.10 | ±0.1 |" in md
+    assert md.splitlines()[[i for i, r in enumerate(md.splitlines()) if r.startswith("| ramp")][0]].endswith(
+        "| — |"
+    )
     assert (
         "case2 / adaptive: steady-state error within ±0.1 CAD: NOT met (band phase 0: -0.031..0.052, "
         "phase 1: -0.070..0.110)" in md
@@ -92,7 +103,30 @@ def test_paper_report_shows_both_numbers() -> None:
     assert "case2 / adaptive: within ±1 CAD in <= 10 cycles after activation and after each change: met" in md
     assert "case2 / feedforward: steady-state error within ±1.3 CAD: met" in md
     assert "case1 / pid: no target for this law (reported only)" in md
-    assert "Table 12" in md and "| case2 | 2 | 1.0200 | 1.5743 | 1.6151 |" in md
+    assert "Table 12" in md and "| case2 | adaptive | 2 | 1.0200 | 1.5743 | 1.6151 |" in md
+    assert "| case2 | feedforward | 2 | 1.0200 | — | — |" in md
+    assert "| ramp | adaptive |" not in md  # Table 12 is Case 2's
+
+
+def test_the_table_carries_every_score_v2_column_next_to_the_papers_figure() -> None:
+    doc = _doc("case3-speed-phi", "adaptive", [(1, -0.01, 0.0, 0.73), (4, -0.012, 0.013, 0.97)])
+    doc["summary"]["phases"][1].update(
+        settle_cycles_0p5_max=9, settle_cycles_0p1_max=None, err_std_max=0.0061, peak_err_max=1.234,
+        iae_max=17.26,
+    )  # fmt: skip
+    md = paper_report([doc])
+    assert (
+        "| Case 3 | adaptive | 1 | 4 | <= 10 | 9 | never | -0.01..0.01 | -0.04..0.08 | 0.006 | 0.00..0.97 "
+        "| — | 1.23 | 0.40 (-0.40..0.26) | 17.3 | Fig. 15, Table 9 |" in md
+    )
+
+
+def test_a_law_the_paper_does_not_have_gets_empty_paper_columns() -> None:
+    md = paper_report([_doc("case4", "hybrid", [(2, 0.0, 0.01, 0.3)])])
+    row = next(line for line in md.splitlines() if line.startswith("| Case 4 | hybrid"))
+    cells = row.strip("|").split(" | ")
+    assert cells[4].strip() == "—" and cells[8] == "—" and cells[-1].strip() == "—"
+    assert "case4 / hybrid: no target for this law (reported only)" in md
 
 
 def test_write_paper(tmp_path: Path) -> None:
