@@ -12,6 +12,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from .metrics import PAPER_BAND_CAD, TIGHT_BANDS_CAD
 from .score import RunData
 
 _DPI = 110
@@ -42,11 +43,40 @@ def plot_ca50(run: RunData, path: Path) -> Path | None:
         ax.plot(s.time_s[s.fired], s.ca50[s.fired], lw=0.9, label=f"Cylinder {cyl}")
     t_ref, ref = _reference_steps(run)
     ax.plot(t_ref, ref, "k--", lw=1.2, drawstyle="steps-post", label="Reference CA50")
+    ax.fill_between(t_ref, ref - PAPER_BAND_CAD, ref + PAPER_BAND_CAD, step="post", color="0.5", alpha=0.15,
+                    lw=0, label=f"Reference ±{PAPER_BAND_CAD:g} CAD")  # fmt: skip
     ax.set_title("CA50 of all cylinders")
     ax.set_xlabel("Time (s)")
     ax.set_ylabel("CA50 (CAD aTDC)")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize=8, ncol=2)
+    return _save(fig, path)
+
+
+#: Error plot's y range (CAD): the bands and the settling, not the start-up's first cycles.
+ERROR_YLIM_CAD = 3.0
+
+
+def plot_error(run: RunData, path: Path) -> Path | None:
+    """CA50 - reference of every controlled cylinder vs time with the score's bands: ±1 CAD (the
+    paper's), ±0.5 and ±0.1 CAD (score v2), y clipped to ±3 CAD; ``None`` without controlled data."""
+    series = [(cyl, s, s.controlled()) for cyl, s in run.cylinders.items()]
+    series = [(cyl, s, mask) for cyl, s, mask in series if mask.any()]
+    if not series:
+        return None
+    fig = Figure(figsize=(8, 4.5))
+    ax = fig.add_subplot()
+    for cyl, s, mask in series:
+        ax.plot(s.time_s[mask], s.error[mask], lw=0.9, label=f"Cylinder {cyl}")
+    for band, style in zip((PAPER_BAND_CAD, *TIGHT_BANDS_CAD), ("--", "-.", ":"), strict=True):
+        for sign in (1.0, -1.0):
+            ax.axhline(sign * band, color="k", ls=style, lw=0.9, label=f"±{band:g} CAD" if sign > 0 else None)
+    ax.set_ylim(-ERROR_YLIM_CAD, ERROR_YLIM_CAD)
+    ax.set_title("CA50 error of all cylinders (controlled cycles) and the score's bands")
+    ax.set_xlabel("Time (s)")
+    ax.set_ylabel("CA50 - reference (CAD)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", fontsize=8, ncol=3)
     return _save(fig, path)
 
 
@@ -113,7 +143,8 @@ def plot_states(run: RunData, path: Path, cylinder: int = 1) -> Path | None:
 
 
 def plot_run(run: RunData, out_dir: str | Path) -> list[Path]:
-    """Write ``ca50.png``, ``soi_cyl1.png``, ``pim.png`` and ``states_cyl1.png`` where data allows.
+    """Write ``ca50.png``, ``error.png``, ``soi_cyl1.png``, ``pim.png`` and ``states_cyl1.png`` where
+    data allows.
 
     :returns: the files written (absent data gives no file and no error).
     """
@@ -121,6 +152,7 @@ def plot_run(run: RunData, out_dir: str | Path) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     written = [
         plot_ca50(run, out / "ca50.png"),
+        plot_error(run, out / "error.png"),
         plot_soi(run, out / "soi_cyl1.png"),
         plot_pim(run, out / "pim.png"),
         plot_states(run, out / "states_cyl1.png"),

@@ -206,19 +206,25 @@ def _check_scorable(run: RunData, log: str | Path) -> None:
 
 
 def format_table(doc: dict[str, Any]) -> str:
-    """The score table printed after a run."""
+    """The score table printed after a run: per phase and cylinder, cycles to stay within ±1 (settle),
+    ±0.5 and ±0.1 CAD (- = never), the steady-state band, overshoot, peak |error| (CAD) and IAE
+    (CAD x cycles), as :mod:`bench.metrics` defines them."""
     lines = [
         f"{doc['scenario']} / {doc['law']}",
-        "phase cyl  settle  ss_err_min  ss_err_max  overshoot",
+        "phase cyl  settle  0.5cad  0.1cad  ss_err_min  ss_err_max  overshoot   peak      iae",
     ]
+
+    def cycles(v: int | None) -> str:
+        return "-" if v is None else str(v)
+
+    def num(v: float | None, width: int = 7, digits: int = 3) -> str:
+        return " " * (width - 1) + "-" if v is None else f"{v:{width}.{digits}f}"
+
     for row in doc["rows"]:
-        settle = "-" if row["settle_cycles"] is None else str(row["settle_cycles"])
-
-        def num(v: float | None) -> str:
-            return "      -" if v is None else f"{v:7.3f}"
-
         lines.append(
-            f"{row['phase']:5d} {row['cylinder']:3d}  {settle:>6}  {num(row['ss_err_min']):>10}  "
-            f"{num(row['ss_err_max']):>10}  {num(row['overshoot']):>9}"
+            f"{row['phase']:5d} {row['cylinder']:3d}  {cycles(row['settle_cycles']):>6}  "
+            f"{cycles(row.get('settle_cycles_0p5')):>6}  {cycles(row.get('settle_cycles_0p1')):>6}  "
+            f"{num(row['ss_err_min']):>10}  {num(row['ss_err_max']):>10}  {num(row['overshoot']):>9}  "
+            f"{num(row.get('peak_err'), 5, 2)}  {num(row.get('iae'), 7, 1)}"
         )
     return "\n".join(lines)

@@ -1,8 +1,10 @@
 """``hil studies`` (also ``hil paper --studies``): the paper's Tables 11 and 12 on this engine.
 
-- Table 12: the adaptive law on Case 2's first operating point (10 s), without and with 0.5 CAD
-  CA50 measurement noise; the whole-run standard deviation of CA50 - reference per cylinder,
-  start-up transient included, as in the paper.
+- Table 12: every law of the controller (:data:`bench.paper.PAPER_LAWS`) on Case 2's first
+  operating point (10 s), without and with 0.5 CAD CA50 measurement noise; per cylinder the whole-run
+  standard deviation of CA50 - reference, start-up transient included, as in the paper (which
+  reports the adaptive law only), and score v2's steady-state std over the last 2 s and cycles to
+  enter and stay within +-1 and +-0.1 CAD (:mod:`bench.metrics`).
 - Table 11: the calibrated model's CA50 prediction error with one sensor error at a time, over a
   calibration sweep (``--sweep DIR``; a fresh 288-point sweep is run when none is given). It is
   computed by :func:`bench.calibration.sensitivity.error_response` with the controller's default model
@@ -17,7 +19,9 @@ from typing import Any, TextIO
 
 import yaml
 
+from .paper import PAPER_LAWS
 from .paper_figures import TABLE11, TABLE12_ERR_STD, TABLE12_NOISE_CAD
+from .report import _num, settle_cell
 from .run import run_scenario
 from .score import load_run, whole_run_err_std
 
@@ -39,6 +43,10 @@ def _noise_scenario(directory: Path, noise_cad: float) -> Path:
     return path
 
 
+def _phase0_rows(metrics: dict[str, Any]) -> dict[int, dict[str, Any]]:
+    return {int(r["cylinder"]): r for r in metrics["rows"] if int(r["phase"]) == 0}
+
+
 def table12(
     out: Path,
     *,
@@ -46,23 +54,37 @@ def table12(
     progress: TextIO | None,
     in_process: bool = True,
     engine_file: str | None = None,
+    laws: tuple[str, ...] = PAPER_LAWS,
 ) -> list[dict[str, Any]]:
-    """Table 12's rows: the whole-run std of CA50 - reference (CAD) per cylinder, both noise levels."""
-    stds = {}
-    for noise in (0.0, TABLE12_NOISE_CAD):
-        run = run_scenario(_noise_scenario(out, noise), "adaptive", out / f"table12-noise{noise:g}", bus=bus,
-                           progress=progress, in_process=in_process, engine_file=engine_file)  # fmt: skip
-        stds[noise] = whole_run_err_std(load_run(run.log))
-    return [
-        {
-            "cylinder": c,
-            "ours_no_noise": stds[0.0][str(c)],
-            "ours_noise": stds[TABLE12_NOISE_CAD][str(c)],
-            "paper_no_noise": TABLE12_ERR_STD[c][0],
-            "paper_noise": TABLE12_ERR_STD[c][1],
-        }
-        for c in range(1, 7)
-    ]
+    """Table 12's rows per law and cylinder, both noise levels: the whole-run std of CA50 - reference
+    (CAD), the steady-state std over the last 2 s (CAD) and the cycles to stay within ±1 and ±0.1 CAD,
+    with the paper's figures on the adaptive law's rows (``None`` on the others)."""
+    rows = []
+    for law in laws:
+        stds, scored = {}, {}
+        for noise in (0.0, TABLE12_NOISE_CAD):
+            run = run_scenario(
+                _noise_scenario(out, noise), law, out / f"table12-{law}-noise{noise:g}",
+                bus=bus, progress=progress, in_process=in_process, engine_file=engine_file,
+            )  # fmt: skip
+            stds[noise] = whole_run_err_std(load_run(run.log))
+            scored[noise] = _phase0_rows(run.metrics)
+        for c in range(1, 7):
+            quiet, noisy = scored[0.0].get(c, {}), scored[TABLE12_NOISE_CAD].get(c, {})
+            paper = TABLE12_ERR_STD[c] if law == "adaptive" else (None, None)
+            rows.append({
+                "law": law,
+                "cylinder": c,
+                "ours_no_noise": stds[0.0][str(c)],
+                "ours_noise": stds[TABLE12_NOISE_CAD][str(c)],
+                "ss_std_no_noise": quiet.get("err_std"),
+                "ss_std_noise": noisy.get("err_std"),
+                "settle_cycles_noise": noisy.get("settle_cycles"),
+                "settle_cycles_0p1_noise": noisy.get("settle_cycles_0p1"),
+                "paper_no_noise": paper[0],
+                "paper_noise": paper[1],
+            })  # fmt: skip
+    return rows
 
 
 def table11(
@@ -129,14 +151,22 @@ def studies_markdown(doc: dict[str, Any]) -> str:
         )
     lines += [
         "",
-        "## Table 12: adaptive law, Case 2 first operating point, whole-run std of CA50 - ref (CAD)",
+        f"## Table 12: every law, Case 2 first operating point, without / with {TABLE12_NOISE_CAD:g} CAD "
+        "CA50 noise",
         "",
-        "| Cylinder | Ours: no noise | Ours: 0.5 CAD noise | Paper: no noise | Paper: 0.5 CAD noise |",
-        "|---|---|---|---|---|",
+        "Whole-run std of CA50 - ref over all controlled cycles, start-up included (the paper's Table 12, "
+        "adaptive law only); SS std = std over the last 2 s; settle = cycles to enter and stay within "
+        "±1 / ±0.1 CAD with noise (never = not by the end). CAD unless cycles.",
+        "",
+        "| Law | Cylinder | Ours: no noise | Ours: noise | Paper: no noise | Paper: noise | SS std: no noise "
+        "| SS std: noise | Settle ±1 / ±0.1 CAD: noise |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in doc["table12"]:
         lines.append(
-            f"| {r['cylinder']} | {r['ours_no_noise']:.4f} | {r['ours_noise']:.4f} | "
-            f"{r['paper_no_noise']:.4f} | {r['paper_noise']:.4f} |"
+            f"| {r.get('law', 'adaptive')} | {r['cylinder']} | {_num(r['ours_no_noise'], 4)} | "
+            f"{_num(r['ours_noise'], 4)} | {_num(r['paper_no_noise'], 4)} | {_num(r['paper_noise'], 4)} | "
+            f"{_num(r.get('ss_std_no_noise'), 4)} | {_num(r.get('ss_std_noise'), 4)} | "
+            f"{settle_cell(r, 'settle_cycles_noise')} / {settle_cell(r, 'settle_cycles_0p1_noise')} |"
         )
     return "\n".join(lines) + "\n"

@@ -431,7 +431,13 @@ def test_plots_written(tmp_path: Path) -> None:
     assert run.truth[1].x1.size == 28 and run.states[1].x2hat[0] == pytest.approx(2.1)
     assert run.truth[1].cycle[0] == 3
     paths = plot_run(run, tmp_path / "plots")
-    assert sorted(p.name for p in paths) == ["ca50.png", "pim.png", "soi_cyl1.png", "states_cyl1.png"]
+    assert sorted(p.name for p in paths) == [
+        "ca50.png",
+        "error.png",
+        "pim.png",
+        "soi_cyl1.png",
+        "states_cyl1.png",
+    ]
     for p in paths:
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and p.stat().st_size > 1000
 
@@ -443,6 +449,7 @@ def test_plots_skipped_without_data(tmp_path: Path) -> None:
     run = load_run(build_run(n_cycles=10, change_cycle=None).write(tmp_path / "run2.blf"))
     assert sorted(p.name for p in plot_run(run, tmp_path / "plots2")) == [
         "ca50.png",
+        "error.png",
         "pim.png",
         "soi_cyl1.png",
     ]
