@@ -226,10 +226,12 @@ def paper_report(docs: list[dict[str, Any]]) -> str:
 
 
 def write_paper(docs: list[dict[str, Any]], out_dir: str | Path) -> tuple[Path, Path]:
-    """Write ``paper.json`` (the list of metrics documents, rounded, no NaN) and ``paper.md``."""
+    """Write ``paper.json`` (the list of metrics documents, rounded, no NaN) and ``paper.md`` (of the
+    rounded documents)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     json_path, md_path = out / "paper.json", out / "paper.md"
-    json_path.write_text(json.dumps(clean_json(docs), indent=2, allow_nan=False) + "\n")
-    md_path.write_text(paper_report(docs))
+    rounded = clean_json(docs)  # the report shows what paper.json holds (so `hil compare` agrees with it)
+    json_path.write_text(json.dumps(rounded, indent=2, allow_nan=False) + "\n")
+    md_path.write_text(paper_report(rounded))
     return json_path, md_path
