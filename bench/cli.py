@@ -1,4 +1,5 @@
-"""``hil``: the bench command line (run, score, paper, studies, compare, bench, sweep, calibrate, hub).
+"""``hil``: the bench command line (run, score, paper, studies, compare, bench, sweep, calibrate, campaign,
+hub).
 
 ``hil run`` starts the two nodes as processes on a bus unless ``--in-process``; ``hil paper`` and
 ``hil studies`` run lockstep in process unless ``--processes`` (runs only for their numbers).
@@ -222,6 +223,17 @@ def _do_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _do_campaign(args: argparse.Namespace) -> int:
+    from .campaign.cli import campaign_main
+    from .campaign.spec import CampaignError
+    from .executor import ExecutorError
+
+    try:
+        return campaign_main(args, stdout=sys.stdout, progress=sys.stderr)
+    except (CampaignError, ExecutorError) as exc:
+        raise UsageError(str(exc)) from None
+
+
 def _do_hub(args: argparse.Namespace) -> int:
     from transport import hub
 
@@ -317,6 +329,10 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--out", required=True, metavar="FILE.json")
     bench.add_argument("--engine", metavar="NAME|FILE", help=ENGINE_HELP)
     bench.set_defaults(func=_do_bench)
+
+    from .campaign.cli import add_parser as add_campaign_parser
+
+    add_campaign_parser(sub).set_defaults(func=_do_campaign)
 
     hub = sub.add_parser("hub", help="serve the embedded CAN hub (socketcand rawmode on 127.0.0.1)")
     hub.add_argument("--port", help="TCP port (default: $HIL_HUB_PORT or 29536)")

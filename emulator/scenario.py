@@ -12,7 +12,11 @@ setpoints:                                                # each entry changes o
   - {t: 15, ramp_s: {phi: 0.5}, phi: 0.7, egr: 0.5}      # per key: phi ramps, egr steps
 faults: []                                                # optional, see emulator.faults
 engine: worn-injectors                                    # optional: a shipped engine or a file
+drive_cycle: cycles/transient.csv                         # optional: setpoints from a time series
 ```
+
+``drive_cycle`` (relative to the scenario file) replaces the keys it has columns for at every time,
+interpolated linearly (:mod:`emulator.drive_cycle`).
 
 Every error is a :class:`ScenarioError` whose text names the file, the key and what is allowed;
 it is raised before any bus is opened.
@@ -29,6 +33,7 @@ from common.config import Bounds, Invalid, load, param
 from common.yamlfile import read_yaml
 from dbc import Codec
 
+from .drive_cycle import DriveCycle, DriveCycleError, load_drive_cycle
 from .faults import Fault, FaultError, parse_fault
 
 
@@ -65,6 +70,10 @@ class SetpointEntry:
 
 
 SETPOINT_KEYS = tuple(f.name for f in fields(SetpointEntry) if f.name not in ("t", "ramp_s"))
+#: The envelope of each setpoint key (a drive cycle's columns are checked against it).
+SETPOINT_LIMITS = {
+    f.name: f.metadata["common.config"].bounds for f in fields(SetpointEntry) if f.name in SETPOINT_KEYS
+}
 
 
 @dataclass(frozen=True)
@@ -100,6 +109,7 @@ class ScenarioFile:
     faults: tuple[Any, ...] | None = None
     engine: str | None = None
     description: Any = None
+    drive_cycle: str | None = None
 
     def validate(self) -> None:
         """Setpoint order and coverage: the first at t = 0 names every key with no ramp; the others
@@ -152,6 +162,8 @@ class Scenario:
     #: the engine the scenario runs on (a shipped engine's name or a path relative to the scenario
     #: file), ``None``: the default; ``--engine`` overrides it
     engine: str | None = None
+    #: setpoints from a time series (``drive_cycle:``); its columns replace those keys at every time
+    drive_cycle: DriveCycle | None = None
 
     def engine_file(self) -> str | None:
         """The scenario's engine as ``--engine`` takes it (relative paths resolved against the file)."""
@@ -172,6 +184,8 @@ class Scenario:
                     current[key] = start + (target - start) * (t_s - entry.t_s) / ramp
                 else:
                     current[key] = target
+        if self.drive_cycle is not None:
+            current.update(self.drive_cycle.at(t_s))
         return current
 
     def phase_at(self, t_s: float) -> int:
@@ -212,6 +226,12 @@ def parse_scenario(data: object, source: str = "<scenario>") -> Scenario:
         faults = [parse_fault(f, f"faults[{i}]", codec, source) for i, f in enumerate(raw.faults or ())]
     except FaultError as exc:
         raise ScenarioError(str(exc)) from None
+    cycle = None
+    if raw.drive_cycle is not None:
+        try:
+            cycle = load_drive_cycle(Path(source).parent / raw.drive_cycle, SETPOINT_LIMITS)
+        except DriveCycleError as exc:
+            raise ScenarioError(f"{source}: drive_cycle: {exc}") from None
     return Scenario(
         name=raw.name,
         duration_s=raw.duration_s,
@@ -222,6 +242,7 @@ def parse_scenario(data: object, source: str = "<scenario>") -> Scenario:
         faults=tuple(faults),
         source=source,
         engine=raw.engine,
+        drive_cycle=cycle,
     )
 
 
