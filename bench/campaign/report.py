@@ -226,7 +226,8 @@ def write_report(out_dir: str | Path, runs: list[RunParams], campaign_file: str 
         f"## Worst {len(ranked)} runs", "",
         "By the worst ss_abs_err over cylinders and phases (runs with a cylinder that never settles first). "
         "Each command repeats the run alone.", "",
-        "| # | run | scenario | law | engine | seed | bias, noise | worst ss_abs_err | max settle | command |",
+        "| # | run | scenario | law | engine | seed | bias, noise | worst ss_abs_err | max settle | command"
+        " |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]  # fmt: skip
     for rank, r in enumerate(ranked, 1):
