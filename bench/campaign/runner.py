@@ -3,11 +3,13 @@
 A job (:func:`run_job`, on any worker) writes the run's files into a fresh temporary directory, runs
 both real nodes in lockstep in its process on an in-memory bus (:func:`bench.inprocess.run_in_process`,
 no OS process per run), scores the bus log with the bench's score (:func:`bench.score.score`) and
-returns the score's per-phase per-cylinder rows; nothing of it stays on the worker. The campaign
-(:func:`run_campaign`, here) plans the runs (:mod:`bench.campaign.spec`), skips those already in the
-directory, hands the rest to the executor (:mod:`bench.executor`) and writes each result as it comes
-(:mod:`bench.campaign.results`). A failed run is stored with its one-line error; it never stops the
-campaign. Ctrl-C stops the campaign: finished runs stay, and the same command resumes it.
+returns the score's per-phase per-cylinder rows, each with the cylinder's whole-run scores
+(``whole_run_err_std``, and :func:`bench.cycle_score.cycle_score`'s as ``cycle_*``); nothing of it
+stays on the worker. The campaign (:func:`run_campaign`, here) plans the runs
+(:mod:`bench.campaign.spec`), skips those already in the directory, hands the rest to the executor
+(:mod:`bench.executor`) and writes each result as it comes (:mod:`bench.campaign.results`). A failed
+run is stored with its one-line error; it never stops the campaign. Ctrl-C stops the campaign:
+finished runs stay, and the same command resumes it.
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ _FORMAT_VERSION = 1
 def run_job(job: dict[str, Any]) -> dict[str, Any]:
     """Run one campaign run (:meth:`RunParams.job`) in this process; ``{"rows": [...], "wall_s": s}``
     or ``{"error": "one line", "wall_s": s}``. Never raises for a failing run (only Ctrl-C passes)."""
+    from bench.cycle_score import cycle_score
     from bench.inprocess import run_in_process
     from bench.nodes import RunSpec
     from bench.score import load_run, score
@@ -55,11 +58,17 @@ def run_job(job: dict[str, Any]) -> dict[str, Any]:
                 model_file=model, seed=job["seed"], duration_s=job["duration_s"],
             )  # fmt: skip
             run_in_process(spec)
-            doc = score(load_run(spec.log, model=load_model(model)), job["scenario"], job["law"])
+            data = load_run(spec.log, model=load_model(model))
+            doc = score(data, job["scenario"], job["law"])
+            whole_cycle = cycle_score(data)
     except Exception as exc:  # a failing run is a result, not the campaign's end
         return {"error": f"{type(exc).__name__}: {one_line(exc)}", "wall_s": time.perf_counter() - start}
     whole = doc["summary"].get("whole_run_err_std", {})
-    rows = [{**row, "whole_run_err_std": whole.get(str(row.get("cylinder")))} for row in doc["rows"]]
+    rows = []
+    for row in doc["rows"]:
+        cyl = str(row.get("cylinder"))
+        cycle = {f"cycle_{k}": v for k, v in whole_cycle.get(cyl, {}).items() if k != "worst_t_s"}
+        rows.append({**row, "whole_run_err_std": whole.get(cyl), **cycle})
     return {"rows": rows, "wall_s": time.perf_counter() - start}
 
 
