@@ -40,6 +40,7 @@ def build_sweep_parser(prog: str = SWEEP_PROG) -> argparse.ArgumentParser:
     p.add_argument("--out", default="sweep", help="output directory (default ./sweep)")
     p.add_argument("--seed", type=int, default=0, help="design and plant seed (default 0)")
     p.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
+    p.add_argument("--dask", metavar="SPEC", help="run on Dask: local:N or tcp://HOST:PORT")
     p.add_argument("--keep-logs", action="store_true", help="write DIR/logs/point_NNN.blf")
     p.add_argument("--resume", action="store_true", help="skip points already finished in DIR/points")
     p.add_argument("--duration", type=float, default=DURATION_S, help=f"s per point (default {DURATION_S:g})")
@@ -95,6 +96,7 @@ def sweep_main(argv: Sequence[str] | None = None, *, prog: str = SWEEP_PROG, deb
         path = run_sweep(
             args.points, args.out, args.seed, args.workers, args.keep_logs, report,
             resume=args.resume, duration_s=args.duration, window_s=args.window, engine=args.engine,
+            dask=args.dask,
         )  # fmt: skip
     except SweepError as exc:
         _error(str(exc), debug)

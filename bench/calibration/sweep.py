@@ -27,7 +27,6 @@ The command line (``hil sweep``, ``python -m bench.calibration.sweep``) is in :m
 
 from __future__ import annotations
 
-import concurrent.futures as cf
 import dataclasses
 import json
 import math
@@ -307,15 +306,15 @@ def _load_point(path: Path, index: int, point: dict[str, float]) -> list[SweepRo
         return None
 
 
-def _job(args: tuple[int, dict[str, float], int, float, float, str, str | None, str | None]) -> int:
-    index, point, seed, duration_s, window_s, out_dir, log_path, engine = args
+def _job(args: tuple[int, dict[str, float], int, float, float, str, str | None, str | None]) -> str:
+    """One point on any worker; the point file's text (the sweep writes it: no shared disk needed)."""
+    index, point, seed, duration_s, window_s, _out_dir, log_path, engine = args
     rows = run_point(
         index, point, seed=seed, duration_s=duration_s, window_s=window_s,
         log_path=Path(log_path) if log_path else None, engine=engine,
     )  # fmt: skip
     payload = {"index": index, "point": point, "rows": [dataclasses.asdict(row) for row in rows]}
-    write_atomic(_point_file(Path(out_dir), index), json.dumps(payload, allow_nan=True) + "\n")
-    return index
+    return json.dumps(payload, allow_nan=True) + "\n"
 
 
 #: The program's name when run as a module (``hil`` passes ``hil sweep``).
@@ -342,6 +341,7 @@ def run_sweep(
     duration_s: float = DURATION_S,
     window_s: float = WINDOW_S,
     engine: str | None = None,
+    dask: str | None = None,
 ) -> Path:
     """Run the calibration sweep and write ``out_dir/sweep.csv``.
 
@@ -354,7 +354,8 @@ def run_sweep(
     seed : int
         Sweep seed (design and plant seeds), non-negative.
     workers : int, optional
-        Worker processes (default ``os.cpu_count()``); 1 runs in this process.
+        Worker processes of the local pool (:class:`bench.executor.LocalPool`, default ``os.cpu_count()``);
+        1 runs in this process.
     keep_logs : bool
         Also write each point's frames to ``out_dir/logs/point_NNN.blf``.
     progress : callable, optional
@@ -369,6 +370,10 @@ def run_sweep(
     engine : str, optional
         A shipped engine's name or an engine file (default: the default engine); recorded in
         ``sweep.json``, so ``resume`` refuses a directory swept on another engine.
+    dask : str, optional
+        Run the points on Dask instead (:class:`bench.executor.DaskExecutor`: ``local:N`` or
+        ``tcp://HOST:PORT``; not with ``workers``). With a remote cluster, ``keep_logs`` writes the logs
+        on the workers' disks.
 
     Returns
     -------
@@ -378,7 +383,7 @@ def run_sweep(
     Raises
     ------
     SweepError
-        Bad arguments, or ``resume`` on a directory made with other parameters.
+        Bad arguments (``--dask`` included), or ``resume`` on a directory made with other parameters.
     SweepRunError
         A point failed (finished points stay in ``out_dir/points`` for ``resume``).
     """
@@ -436,33 +441,21 @@ def run_sweep(
     done = len(results)
     if progress is not None:
         progress(done, points)
+    from bench.executor import ExecutorError, make_executor
+
     n_workers = min(workers or os.cpu_count() or 1, max(1, len(todo)))
-    if n_workers == 1:
-        for job in todo:
-            try:
-                _job(job)
-            except Exception as exc:
-                raise SweepRunError(f"point {job[0]}: {type(exc).__name__}: {exc}") from exc
+    try:
+        executor = make_executor(workers=workers, dask=dask) if dask else make_executor(workers=n_workers)
+    except ExecutorError as exc:
+        raise SweepError(str(exc)) from None
+    with executor:  # Ctrl-C, or SIGTERM under hil: no new point; the finished ones are kept
+        for outcome in executor.run(_job, [(job[0], job) for job in todo]):
+            if not outcome.ok:  # the executor cancels the points not started yet
+                raise SweepRunError(f"point {outcome.key}: {outcome.error}")
+            write_atomic(_point_file(out, outcome.key), outcome.value)
             done += 1
             if progress is not None:
                 progress(done, points)
-    else:
-        with cf.ProcessPoolExecutor(max_workers=n_workers) as pool:
-            futures = {pool.submit(_job, job): job[0] for job in todo}
-            try:
-                for fut in cf.as_completed(futures):
-                    try:
-                        fut.result()
-                    except Exception as exc:
-                        for other in futures:
-                            other.cancel()
-                        raise SweepRunError(f"point {futures[fut]}: {type(exc).__name__}: {exc}") from exc
-                    done += 1
-                    if progress is not None:
-                        progress(done, points)
-            except KeyboardInterrupt:  # Ctrl-C, or SIGTERM under hil: no new point; running ones finish
-                pool.shutdown(wait=False, cancel_futures=True)
-                raise
     all_rows: list[SweepRow] = []
     for index, point in enumerate(plan):
         rows = results.get(index) or _load_point(_point_file(out, index), index, point)
