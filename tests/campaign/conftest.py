@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
@@ -27,3 +28,12 @@ def small_campaign(tmp_path: Path) -> Path:
 def without_wall_time(rows: list[dict]) -> list[dict]:
     """The rows without the wall-clock column (the only field that may differ between two runs)."""
     return [{k: v for k, v in row.items() if k != "wall_s"} for row in rows]
+
+
+def need_dask() -> None:
+    """Skip without Dask distributed (the optional extra ``cluster``), except under CI, where it is installed
+    (``make test`` installs ``.[dev,cluster]``) and its absence is a failure."""
+    if os.environ.get("CI", "").lower() in ("1", "true", "yes"):
+        import distributed  # noqa: F401
+    else:
+        pytest.importorskip("distributed")

@@ -11,7 +11,7 @@ from bench.campaign.spec import CampaignError
 from bench.cli import main
 from bench.nodes import LAW_NAMES
 
-from .conftest import write_campaign
+from .conftest import need_dask, write_campaign
 
 MATRIX = "name: m\nmatrix:\n  scenarios: [CASES/case1.yaml]\n  laws: [adaptive]\n"
 
@@ -105,7 +105,7 @@ def test_a_missing_campaign_file_exits_2(tmp_path, capsys):
 
 
 def test_a_bad_dask_address_exits_2_before_any_run(small_campaign, tmp_path, capsys):
-    pytest.importorskip("distributed")
+    need_dask()
     assert main(["campaign", str(small_campaign), "--out", str(tmp_path / "o"), "--dask", "nowhere"]) == 2
     assert "--dask: expected local:N" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()

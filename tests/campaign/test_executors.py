@@ -10,7 +10,7 @@ from bench.campaign.results import ResultStore
 from bench.campaign.runner import run_campaign
 from bench.executor import DaskExecutor, ExecutorError, LocalPool, make_executor
 
-from .conftest import without_wall_time
+from .conftest import need_dask, without_wall_time
 
 
 def _rows(out: Path) -> list[dict]:
@@ -29,7 +29,7 @@ def test_a_campaign_gives_the_same_rows_on_one_worker_and_on_a_pool_of_two(small
 def test_a_campaign_gives_the_same_rows_on_the_process_pool_and_a_dask_local_cluster(
     small_campaign, tmp_path
 ):
-    pytest.importorskip("distributed")
+    need_dask()
     with LocalPool(2) as pool:
         run_campaign(small_campaign, tmp_path / "pool", executor=pool)
     with DaskExecutor("local:2") as dask:
@@ -39,7 +39,7 @@ def test_a_campaign_gives_the_same_rows_on_the_process_pool_and_a_dask_local_clu
 
 
 def test_a_dask_local_cluster_listens_on_loopback_only():
-    pytest.importorskip("distributed")
+    need_dask()
     psutil = pytest.importorskip("psutil")
     with DaskExecutor("local:1") as dask:
         info = dask._client.scheduler_info()
@@ -57,7 +57,7 @@ def test_a_dask_local_cluster_listens_on_loopback_only():
 
 @pytest.mark.parametrize("spec", ["local", "local:0", "local:x", "udp://h:1", "tcp://host", "8786"])
 def test_a_bad_dask_option_is_a_one_line_error_naming_the_allowed_forms(spec):
-    pytest.importorskip("distributed")
+    need_dask()
     with pytest.raises(ExecutorError, match="^--dask") as err:
         make_executor(dask=spec)
     assert "\n" not in str(err.value)
