@@ -4,7 +4,7 @@
   table as :func:`bench.score.score` wrote it, whatever fields it has), plus ``ss_abs_err`` =
   max(|ss_err_min|, |ss_err_max|) (CAD) when the score has the steady-state band: median, 95th
   percentile and max per law, and a box plot per field (``plots/FIELD.png``). Rows that never settle
-  (``settle_cycles`` null) are counted, not plotted.
+  (a ``settle_cycles*`` field null) are counted, not plotted.
 - **Worst 10 runs**: ranked by the run's worst ``ss_abs_err`` over cylinders and phases (a run with a
   cylinder that never settles first), each with the ``hil run`` command that repeats it alone (its files
   are written to ``DIR/repro/RUN_ID/``). Failed runs are listed with their error and command.
@@ -213,9 +213,9 @@ def write_report(out_dir: str | Path, runs: list[RunParams], campaign_file: str 
         cells = ["{} / {} / {}".format(*(_fmt(v) for v in _stats(by_law[law]))) for law in laws]
         lines.append(f"| {field} | " + " | ".join(cells) + " |")
         _box_plot(plots / f"{field}.png", field, {law: by_law[law] for law in laws})
-    if "settle_cycles" in (ok_rows[0] if ok_rows else {}):
-        never = {law: sum(r["law"] == law and r["settle_cycles"] is None for r in ok_rows) for law in laws}
-        lines.append("| never settles (rows) | " + " | ".join(str(never[law]) for law in laws) + " |")
+    for key in [k for k in (ok_rows[0] if ok_rows else {}) if k.startswith("settle_cycles")]:
+        never = {law: sum(r["law"] == law and r[key] is None for r in ok_rows) for law in laws}
+        lines.append(f"| {key}: never settles (rows) | " + " | ".join(str(never[law]) for law in laws) + " |")
     lines += [""] + [f"![{f}](plots/{f}.png)" for f in fields] + [""]
 
     ranked = sorted(
