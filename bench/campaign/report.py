@@ -160,7 +160,7 @@ def _robustness(lines: list[str], plots: Path, runs: dict[str, dict[str, Any]], 
         lines += [f"### {metric} vs {key}", "", "median / 95th percentile over the runs in a bin (runs)", ""]
         lines += ["| " + key + " | " + " | ".join(laws) + " |", "|---|" + "---|" * len(laws)]
         for i, (lo, hi) in enumerate(bins):
-            label = f"{lo:g}" if lo == hi else f"{lo:.4g} .. {hi:.4g}"
+            label = f"{lo:g}" if lo == hi else f"{lo:.3g} .. {hi:.3g}"
             cells = []
             for law in laws:
                 ys = [y for x, y in points[law] if _in_bin(x, lo, hi, i == len(bins) - 1)]
