@@ -1,76 +1,105 @@
-"""A progress line for long work: done, failed, rate and ETA, rewritten in place on a terminal.
+"""A progress line for long work (``hil paper``, ``hil sweep``, campaigns): done/total, elapsed, ETA.
 
-``Progress(total, label)``; ``.update(done, failed)`` after each finished item; ``.close()`` at the end.
-Quiet when the stream (stderr by default) is not a terminal, so logs and pipes stay clean.
+On a terminal the line is rewritten in place (``\\r``) and ended with a newline when the work is done
+or :meth:`Progress.close` is called; when the stream is not a terminal (a CI log, a pipe) nothing is
+written at all, so logs keep only the commands' own lines.
+
+The ETA is the mean time per finished item since the first :meth:`Progress.update` times the items
+left; before any item finished it is ``?``.
 """
 
 from __future__ import annotations
 
 import sys
 import time
+from collections.abc import Callable
 from typing import TextIO
 
 __all__ = ["Progress", "format_eta"]
 
 
-def format_eta(seconds: float) -> str:
-    """``"1h02m"``, ``"3m05s"``, ``"12s"``; ``"-"`` while unknown."""
-    if seconds != seconds or seconds == float("inf") or seconds < 0:
-        return "-"
-    s = int(round(seconds))
-    if s >= 3600:
-        return f"{s // 3600}h{s % 3600 // 60:02d}m"
-    if s >= 60:
-        return f"{s // 60}m{s % 60:02d}s"
-    return f"{s}s"
+def format_eta(seconds: float | None) -> str:
+    """``?``, ``42 s``, ``3 min 05 s`` or ``1 h 02 min`` (rounded to whole seconds)."""
+    if seconds is None:
+        return "?"
+    s = max(0, round(seconds))
+    if s < 60:
+        return f"{s} s"
+    if s < 3600:
+        return f"{s // 60} min {s % 60:02d} s"
+    return f"{s // 3600} h {s % 3600 // 60:02d} min"
 
 
 class Progress:
-    """One line ``label: done/total (failed F) R/s ETA T`` on ``stream`` (a terminal only).
+    """One progress line on ``stream`` (default stderr), only when it is a terminal.
 
-    :param total: number of items.
-    :param label: what the items are (``"campaign"``, ``"sweep"``).
-    :param stream: where to write (default ``sys.stderr``); nothing is written unless it is a tty.
-    :param min_interval_s: wall seconds between redraws (the last update is always drawn).
+    :param label: what is being done, e.g. ``"hil paper"``.
+    :param total: number of items (> 0).
+    :param unit: the items' name in the line (``"runs"``, ``"points"``).
+    :param clock: seconds, monotonic (injected for tests).
     """
 
     def __init__(
-        self, total: int, label: str, *, stream: TextIO | None = None, min_interval_s: float = 0.2
+        self,
+        label: str,
+        total: int,
+        *,
+        unit: str = "",
+        stream: TextIO | None = None,
+        clock: Callable[[], float] = time.monotonic,
     ) -> None:
-        self.total = int(total)
         self.label = label
+        self.total = max(1, int(total))
+        self.unit = unit
         self.stream = sys.stderr if stream is None else stream
         self.enabled = bool(getattr(self.stream, "isatty", lambda: False)())
-        self.min_interval_s = min_interval_s
-        self.done = 0
-        self.failed = 0
-        self._start = time.monotonic()
+        self._clock = clock
+        self._t0 = clock()
         self._first_done: int | None = None
-        self._last_draw = -1e9
+        self._t_first = self._t0
+        self._open = False
+        self.done = 0
 
-    def line(self) -> str:
-        """The text of the line now (also for a caller that prints it elsewhere)."""
-        elapsed = time.monotonic() - self._start
-        fresh = self.done - (self._first_done or 0)
-        rate = fresh / elapsed if elapsed > 0 and fresh > 0 else 0.0
-        eta = (self.total - self.done) / rate if rate > 0 else float("nan")
-        failed = f", {self.failed} failed" if self.failed else ""
-        return f"{self.label}: {self.done}/{self.total} done{failed}, {rate:.2f}/s, ETA {format_eta(eta)}"
+    def eta_s(self) -> float | None:
+        """Seconds left at the mean rate since the first update (``None`` before an item finished)."""
+        if self._first_done is None or self.done <= self._first_done:
+            return None
+        rate_s = (self._clock() - self._t_first) / (self.done - self._first_done)
+        return rate_s * (self.total - self.done)
 
-    def update(self, done: int, failed: int = 0) -> None:
-        """Record ``done`` items finished so far (failures included) and ``failed`` of them failed."""
-        if self._first_done is None:
-            self._first_done = done  # items already done before this session (resume) are not timed
-            self._start = time.monotonic()
-        self.done, self.failed = int(done), int(failed)
-        now = time.monotonic()
-        if self.enabled and (now - self._last_draw >= self.min_interval_s or self.done >= self.total):
-            self.stream.write("\r" + self.line() + "\033[K")
-            self.stream.flush()
-            self._last_draw = now
+    def line(self, note: str = "") -> str:
+        """The text of the line: ``label: done / total unit, elapsed, ETA eta[: note]``."""
+        unit = f" {self.unit}" if self.unit else ""
+        elapsed, eta = format_eta(self._clock() - self._t0), format_eta(self.eta_s())
+        text = f"{self.label}: {self.done} / {self.total}{unit}, {elapsed} elapsed, ETA {eta}"
+        return f"{text}: {note}" if note else text
+
+    def update(self, done: int, note: str = "") -> None:
+        """``done`` items finished (absolute count); ``note`` says what runs now."""
+        self.done = min(int(done), self.total)
+        if self._first_done is None:  # work done before this process (e.g. a resumed sweep) has no rate
+            self._first_done, self._t_first = self.done, self._clock()
+        if not self.enabled:
+            return
+        self.stream.write("\r\x1b[K" + self.line(note))
+        self._open = True
+        if self.done >= self.total:
+            self.close()
+        self.stream.flush()
+
+    def advance(self, n: int = 1, note: str = "") -> None:
+        """``n`` more items finished."""
+        self.update(self.done + n, note)
 
     def close(self) -> None:
-        """End the line (a newline on a terminal)."""
-        if self.enabled:
-            self.stream.write("\r" + self.line() + "\033[K\n")
+        """End the line on a terminal (idempotent)."""
+        if self._open:
+            self.stream.write("\n")
             self.stream.flush()
+            self._open = False
+
+    def __enter__(self) -> Progress:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

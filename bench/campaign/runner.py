@@ -165,10 +165,10 @@ def run_campaign(
     todo = [r for r in runs if r.run_id not in done]
     by_id = {r.run_id: r for r in todo}
     executor = executor or LocalPool()
-    bar = Progress(len(runs), "campaign", stream=progress)
+    bar = Progress("campaign", len(runs), unit="runs", stream=progress)
     finished, ran = len(runs) - len(todo), 0
     failed = len(store.failed_ids() & ({r.run_id for r in runs} - set(by_id))) if finished else 0
-    bar.update(finished, failed)
+    bar.update(finished, f"{failed} failed")
     start = time.perf_counter()
     try:
         for outcome in executor.run(run_job, [(r.run_id, r.job()) for r in todo]):
@@ -181,7 +181,7 @@ def run_campaign(
             ran += 1
             finished += 1
             failed += "error" in result
-            bar.update(finished, failed)
+            bar.update(finished, f"{failed} failed")
     finally:
         bar.close()
         wall = time.perf_counter() - start

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import io
+
 import bench.inprocess
 from bench.campaign.results import ResultStore, has_pyarrow
 from bench.campaign.runner import run_campaign
@@ -49,3 +51,22 @@ def test_retry_failed_runs_the_failed_runs_again(small_campaign, tmp_path, monke
         run_campaign(small_campaign, tmp_path / "c", executor=LocalPool(1))
     summary = run_campaign(small_campaign, tmp_path / "c", executor=LocalPool(1), retry_failed=True)
     assert summary.ran == 2 and summary.failed == 0
+
+
+class _Tty(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+def test_the_progress_line_on_a_terminal_counts_runs_done_and_failed(small_campaign, tmp_path, monkeypatch):
+    monkeypatch.setattr(bench.inprocess, "run_in_process", _fail_pid(bench.inprocess.run_in_process))
+    tty = _Tty()
+    run_campaign(small_campaign, tmp_path / "c", executor=LocalPool(1), progress=tty)
+    last = tty.getvalue().strip().split("\r")[-1]
+    assert "campaign: 4 / 4 runs" in last and "ETA" in last and last.endswith("2 failed")
+
+
+def test_the_progress_line_is_quiet_off_a_terminal(small_campaign, tmp_path):
+    stream = io.StringIO()
+    run_campaign(small_campaign, tmp_path / "c", executor=LocalPool(1), progress=stream)
+    assert stream.getvalue() == ""
