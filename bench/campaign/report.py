@@ -32,7 +32,7 @@ from .spec import BIAS_LIMITS, NOISE_LIMITS, RunParams, is_number, reproduce_fil
 __all__ = ["metric_fields", "write_report"]
 
 #: Columns that describe a run or a row's place, never a score.
-_NOT_METRICS = {"run", "draw", "seed", "wall_s", "phase", "cylinder"}
+_NOT_METRICS = {"run", "draw", "seed", "wall_s", "phase", "cylinder", "cycle_cycles"}
 WORST_N = 10
 _MAX_BINS = 6
 
