@@ -109,3 +109,14 @@ def test_a_bad_dask_address_exits_2_before_any_run(small_campaign, tmp_path, cap
     assert main(["campaign", str(small_campaign), "--out", str(tmp_path / "o"), "--dask", "nowhere"]) == 2
     assert "--dask: expected local:N" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
+
+
+def test_a_drive_cycle_scenario_ships_its_csv_with_the_job_and_runs_without_it_on_disk(tmp_path):
+    from bench.campaign.runner import run_job
+
+    body = "name: c\nduration_s: 1.5\nmatrix:\n  scenarios: [CASES/cycle-synthetic.yaml]\n  laws: [pid]\n"
+    path = write_campaign(tmp_path, body)
+    (run,) = plan(path)
+    assert "drive_cycle.csv" in run.files and "drive_cycle: drive_cycle.csv" in run.files["scenario.yaml"]
+    result = run_job(run.job())
+    assert "error" not in result and result["rows"]
