@@ -14,7 +14,8 @@ A job is ``fn(arg)`` with ``fn`` a module-level function; jobs must not rely on 
 system (a Dask worker may be another machine): they take their inputs in ``arg`` and return their
 results. :meth:`Executor.run` yields an :class:`Outcome` per job as jobs finish (in any order), with
 the job's value or its one-line error (an exception of ``fn``, a worker that died); a failed job
-never stops the others. Ctrl-C (or SIGTERM under ``hil``) cancels the jobs not started yet.
+never stops the others. Ctrl-C (or SIGTERM under ``hil``) cancels the jobs not started yet and ends
+the local workers at once (their jobs' results are lost; jobs write nothing themselves).
 """
 
 from __future__ import annotations
@@ -110,9 +111,21 @@ class LocalPool(Executor):
                     yield Outcome(futures[fut], error=_error_text(exc)) if exc else Outcome(
                         futures[fut], fut.result()
                     )
-            except BaseException:  # Ctrl-C, or the caller stopped iterating: nothing new starts
+            except KeyboardInterrupt:  # Ctrl-C or SIGTERM: stop now; what runs is lost, not half-written
+                _stop_workers(pool)
+                raise
+            except BaseException:  # the caller stopped iterating: nothing new starts, running jobs finish
                 pool.shutdown(wait=False, cancel_futures=True)
                 raise
+
+
+def _stop_workers(pool: cf.ProcessPoolExecutor) -> None:
+    """Cancel what has not started and end the worker processes (a job's result is returned, never
+    written by the worker, so nothing is left half-done)."""
+    processes = list(getattr(pool, "_processes", {}).values())  # no public API before Python 3.14
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        process.kill()  # SIGKILL: a pool worker inherits the signal handlers and would go on
 
 
 class DaskExecutor(Executor):
