@@ -167,6 +167,7 @@ class RunParams:
     duration_s: float | None
     files: dict[str, str] = field(repr=False)
     draw: int | None = None  #: the draw's number (runs of one draw differ only in the law)
+    engine_label: str = ""  #: the engine as the campaign or the scenario names it (the table's column)
 
     @property
     def run_id(self) -> str:
@@ -188,7 +189,8 @@ class RunParams:
         """The run's columns in the results table (every bias and noise key, so all rows agree)."""
         out: dict[str, Any] = {
             "run_id": self.run_id, "run": self.index, "draw": self.draw, "scenario": self.scenario,
-            "scenario_file": self.scenario_file, "law": self.law, "engine": self.engine or engines.DEFAULT,
+            "scenario_file": self.scenario_file, "law": self.law,
+            "engine": self.engine_label or self.engine or engines.DEFAULT,
             "seed": self.seed,
         }  # fmt: skip
         out |= {f"bias_{k}": float(self.bias.get(k, 0.0)) for k in BIAS_LIMITS}
@@ -264,6 +266,7 @@ def _run(
 ) -> RunParams:  # fmt: skip
     base, path, extra, cycle = files.scenario(scenario_file, where)
     data = copy.deepcopy(base)
+    label = str(engine if engine is not None else data.get("engine") or engines.DEFAULT)
     if engine is None and data.get("engine") is not None:
         engine_name, engine_files = files.engine(data["engine"], Path(path).parent, f"{where}: engine")
     else:
@@ -282,7 +285,7 @@ def _run(
     return RunParams(
         index, scenario_file, str(data["name"]), law, engine_name, seed, dict(bias), dict(noise),
         tuple(faults), duration_s, {"scenario.yaml": text, **extra, **engine_files, **files.model_files},
-        draw,
+        draw, label,
     )  # fmt: skip
 
 

@@ -120,3 +120,15 @@ def test_a_drive_cycle_scenario_ships_its_csv_with_the_job_and_runs_without_it_o
     assert "drive_cycle.csv" in run.files and "drive_cycle: drive_cycle.csv" in run.files["scenario.yaml"]
     result = run_job(run.job())
     assert "error" not in result and result["rows"]
+
+
+def test_an_engine_file_of_the_campaign_is_shipped_merged_and_named_as_written(tmp_path):
+    from bench.campaign.runner import run_job
+
+    (tmp_path / "mine.yaml").write_text("base: maxxforce13\nname: mine\n", encoding="utf-8")
+    body = MATRIX.replace("name: m", "name: m\nduration_s: 1.0") + "  engines: [mine.yaml]\n"
+    path = write_campaign(tmp_path, body)
+    (run,) = plan(path)
+    assert run.engine == "engine.yaml" and "base:" not in run.files["engine.yaml"]
+    assert run.columns()["engine"] == "mine.yaml"
+    assert "error" not in run_job(run.job())
