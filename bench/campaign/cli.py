@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import os
 from pathlib import Path
 from typing import TextIO
 
-from bench.executor import DASK_FORMS, ExecutorError, make_executor
+from bench.executor import DASK_FORMS, make_executor
 
 from .spec import CampaignError
 
@@ -49,10 +48,7 @@ def campaign_main(args: argparse.Namespace, *, stdout: TextIO, progress: TextIO 
         report = write_report(out, runs, args.campaign)
         stdout.write(f"report: {report}\n")
         return 0
-    workers = args.workers
-    if workers is not None and not 1 <= workers <= (os.cpu_count() or 1) * 64:
-        raise ExecutorError(f"--workers: expected 1..{(os.cpu_count() or 1) * 64}, got {workers}")
-    with make_executor(workers=workers, dask=args.dask) as executor:
+    with make_executor(workers=args.workers, dask=args.dask) as executor:
         summary = run_campaign(args.campaign, out, executor=executor, retry_failed=args.retry_failed,
                                progress=progress, runs=runs)  # fmt: skip
     stdout.write(
