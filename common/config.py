@@ -14,11 +14,11 @@ Declare a frozen dataclass and put each field's rule next to it::
     cfg = load(Window, {"lo_cad": -5}, source="f.yaml", error=MyError)   # or load_file(Window, path, ...)
 
 Supported field types: nested dataclasses, ``tuple[T, ...]`` and ``tuple[T1, T2]``, ``dict[str, T]``,
-``int`` (integral numbers; ``bool`` is not an int here), ``float`` (finite unless ``finite=False``),
-``str``, ``bool``, ``Enum`` (spelled as the member's value when that is a string, else its name),
-``T | None``, other unions (each alternative tried in order), ``Any``. Keys absent from the file take
-the field's default; a field without a default is required; unknown keys are errors. Bounds of a
-tuple, table or dict field apply to every number inside it.
+``int`` (integers only: ``1.5`` and ``1.0`` are not, nor is a ``bool``), ``float`` (finite unless
+``finite=False``), ``str``, ``bool``, ``Enum`` (spelled as the member's value when that is a string,
+else its name), ``T | None``, other unions (each alternative tried in order), ``Any``. Keys absent from
+the file take the field's default; a field without a default is required; unknown keys are errors.
+Bounds of a tuple, table or dict field apply to every number inside it.
 
 Every error is one line, ``"<source>: <key.path>: expected <lo>..<hi> <unit>, got <value>"`` (or
 ``expected one of ...``, ``unknown key; allowed: ...``, ``missing (required keys: ...)``), raised as the
@@ -38,6 +38,7 @@ from dataclasses import MISSING, dataclass, field
 from pathlib import Path
 from typing import Any, TypeVar
 
+from .text import excerpt, single_line
 from .yamlfile import read_yaml
 
 __all__ = [
@@ -89,7 +90,7 @@ class Bounds:
     def check(self, key: str, value: float) -> float:
         """``value`` if inside, else :class:`Invalid` ``"<key>: expected <range>, got <value>"``."""
         if not self.contains(value):
-            raise Invalid(key, f"expected {self.describe()}, got {value!r}")
+            raise Invalid(key, f"expected {self.describe()}, got {excerpt(value)}")
         return value
 
 
@@ -168,6 +169,26 @@ def _is_number(value: Any) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool)
 
 
+def _finite(value: float) -> bool:
+    """Finite as a float (an integer too large for a float is not)."""
+    try:
+        return math.isfinite(value)
+    except OverflowError:
+        return False
+
+
+def _nan(value: float) -> bool:
+    return isinstance(value, float) and math.isnan(value)
+
+
+def _key(key: Any) -> str:
+    """A file key as it appears in a key path: itself when short and plain, else its excerpt."""
+    text = str(key)
+    if isinstance(key, str) and text and len(text) <= 40 and text.isprintable() and text.strip() == text:
+        return text
+    return excerpt(key)
+
+
 def _in(rule: Rule) -> str:
     return f" in {rule.bounds.describe()}" if rule.bounds is not None else ""
 
@@ -191,7 +212,7 @@ def _length(rule: Rule, items: list[Any], where: str, value: Any) -> None:
     lo, hi = (rule.length, rule.length) if isinstance(rule.length, int) else rule.length
     if not lo <= len(items) <= hi:
         want = f"{lo}" if lo == hi else f"{lo}..{hi}"
-        raise Invalid(where, f"expected {want} values, got {len(items)}: {value!r}")
+        raise Invalid(where, f"expected {want} values, got {len(items)}: {excerpt(value)}")
 
 
 def _convert(tp: Any, value: Any, where: str, rule: Rule) -> Any:
@@ -207,7 +228,7 @@ def _convert(tp: Any, value: Any, where: str, rule: Rule) -> Any:
     if origin is tuple:
         args = typing.get_args(tp)
         if not isinstance(value, list | tuple):
-            raise Invalid(where, f"expected a list, got {value!r}")
+            raise Invalid(where, f"expected a list, got {excerpt(value)}")
         items = list(value)
         if len(args) == 2 and args[1] is Ellipsis:
             _length(rule, items, where, value)
@@ -221,30 +242,31 @@ def _convert(tp: Any, value: Any, where: str, rule: Rule) -> Any:
     if origin is dict:
         _, elem = typing.get_args(tp)
         if not isinstance(value, Mapping):
-            raise Invalid(where, f"expected a mapping, got {value!r}")
-        return {str(k): _convert(elem, v, _join(where, str(k)), rule) for k, v in value.items()}
+            raise Invalid(where, f"expected a mapping, got {excerpt(value)}")
+        return {str(k): _convert(elem, v, _join(where, _key(k)), rule) for k, v in value.items()}
     if isinstance(tp, type) and issubclass(tp, enum.Enum):
         return _enum(tp, value, where)
     if tp is bool:
         if not isinstance(value, bool):
-            raise Invalid(where, f"expected true or false, got {value!r}")
+            raise Invalid(where, f"expected true or false, got {excerpt(value)}")
         return value
     if tp is int:
-        if not _is_number(value) or not math.isfinite(value) or int(value) != value:
-            raise Invalid(where, f"expected an integer{_in(rule)}, got {value!r}")
+        if not isinstance(value, int) or isinstance(value, bool):  # 1.5 and 1.0 are not integers
+            raise Invalid(where, f"expected an integer{_in(rule)}, got {excerpt(value)}")
         if rule.bounds is not None:
             rule.bounds.check(where, value)
         return int(value)
     if tp is float:
-        if not _is_number(value) or (rule.finite and not math.isfinite(value)) or math.isnan(value):
+        too_big = (rule.finite or isinstance(value, int)) and not _finite(value)
+        if not _is_number(value) or _nan(value) or too_big:
             raise Invalid(where, f"expected a{' finite' if rule.bounds is None else ''} number{_in(rule)}, "
-                                 f"got {value!r}")  # fmt: skip
+                                 f"got {excerpt(value)}")  # fmt: skip
         if rule.bounds is not None:
             rule.bounds.check(where, value)  # the value as written in the file
         return float(value)
     if tp is str:
         if not isinstance(value, str):
-            raise Invalid(where, f"expected a string, got {value!r}")
+            raise Invalid(where, f"expected a string, got {excerpt(value)}")
         return value
     raise TypeError(f"{where}: common.config does not support the type {tp!r}")
 
@@ -262,7 +284,8 @@ def _union(args: tuple[Any, ...], value: Any, where: str, rule: Rule) -> Any:
     deepest = max(errors, key=lambda e: len(e.key))
     if len(options) == 1 or len(deepest.key) > len(where):
         raise deepest  # the alternative that matched the shape and failed inside names the problem
-    raise Invalid(where, f"expected {' or '.join(_describe(o) for o in options)}{_in(rule)}, got {value!r}")
+    expected = " or ".join(_describe(o) for o in options)
+    raise Invalid(where, f"expected {expected}{_in(rule)}, got {excerpt(value)}")
 
 
 def _enum(tp: type[enum.Enum], value: Any, where: str) -> enum.Enum:
@@ -271,7 +294,7 @@ def _enum(tp: type[enum.Enum], value: Any, where: str) -> enum.Enum:
     for member in tp:
         if isinstance(value, str) and value.lower() in (spelling(member).lower(), member.name.lower()):
             return member
-    raise Invalid(where, f"expected one of {', '.join(spelling(m) for m in tp)}, got {value!r}")
+    raise Invalid(where, f"expected one of {', '.join(spelling(m) for m in tp)}, got {excerpt(value)}")
 
 
 def _file_key(f: dataclasses.Field[Any]) -> str:
@@ -287,18 +310,18 @@ def _field(f: dataclasses.Field[Any], tp: Any, value: Any, at: str) -> Any:
     except Invalid:
         if rule.expected is None:
             raise
-        raise Invalid(at, f"expected {rule.expected}, got {value!r}") from None
+        raise Invalid(at, f"expected {rule.expected}, got {excerpt(value)}") from None
 
 
 def _build(cls: type[T], data: Any, where: str, keys: Collection[str] | None = None) -> T:
     fields = [f for f in dataclasses.fields(cls) if f.init]  # type: ignore[arg-type]
     names = [_file_key(f) for f in fields]
     if not isinstance(data, Mapping):
-        raise Invalid(where, f"expected a mapping with keys {', '.join(names)}, got {data!r}")
+        raise Invalid(where, f"expected a mapping with keys {', '.join(names)}, got {excerpt(data)}")
     allowed = [n for n in names if keys is None or n in keys]
     for key in data:
         if key not in allowed:
-            raise Invalid(_join(where, str(key)), f"unknown key; allowed: {', '.join(sorted(allowed))}")
+            raise Invalid(_join(where, _key(key)), f"unknown key; allowed: {', '.join(sorted(allowed))}")
     required = [_file_key(f) for f in fields if f.default is MISSING and f.default_factory is MISSING]
     for key in required:
         if key not in data:
@@ -318,7 +341,7 @@ def _build(cls: type[T], data: Any, where: str, keys: Collection[str] | None = N
     except Invalid as exc:
         raise Invalid(_join(where, exc.key), exc.message) from None
     except ValueError as exc:  # a __post_init__ of the class's own
-        raise Invalid(where, str(exc)) from None
+        raise Invalid(where, single_line(str(exc), 200)) from None
     return obj
 
 
@@ -338,8 +361,8 @@ def check(obj: Any) -> None:
 
 
 def _raise(error: type[Exception], source: str | None, exc: Invalid) -> typing.NoReturn:
-    text = str(exc) or "invalid"
-    raise error(f"{source}: {text}" if source else text) from None
+    text = single_line(str(exc) or "invalid")
+    raise error(f"{single_line(source)}: {text}" if source else text) from None
 
 
 def load(

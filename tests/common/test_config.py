@@ -71,7 +71,7 @@ def test_absent_keys_take_the_declared_defaults() -> None:
 def test_values_are_converted_to_the_declared_types() -> None:
     cfg = _load(
         {"name": "a", "period_s": 1, "window": [-10, 2], "order": [1, 2, 3, 4, 5, 6],
-         "inner": {"count": 4.0}, "colour": "dark_blue", "level": "HIGH", "enabled": True, "limit": 2,
+         "inner": {"count": 4}, "colour": "dark_blue", "level": "HIGH", "enabled": True, "limit": 2,
          "ramps": {"phi": 1}, "type": "y"}
     )  # fmt: skip
     assert cfg.period_s == 1.0 and isinstance(cfg.period_s, float)
@@ -108,6 +108,26 @@ def test_an_integer_field_rejects_fractions_and_booleans() -> None:
     text = _error({"name": "a", "inner": {"count": 2.5}})
     assert "inner.count: expected an integer in 1..10, got 2.5" in text
     assert "inner.count: expected an integer" in _error({"name": "a", "inner": {"count": True}})
+
+
+def test_an_integer_field_rejects_a_float_even_when_it_is_whole() -> None:
+    text = _error({"name": "a", "inner": {"count": 4.0}})
+    assert "inner.count: expected an integer in 1..10, got 4.0" in text
+
+
+def test_a_long_bad_value_is_quoted_as_a_short_excerpt() -> None:
+    text = _error({"name": "a", "inner": {"gain": "x" * 10_000}})
+    assert text.startswith("f.yaml: inner.gain: expected a number in 0..2 -, got 'xxxx")
+    assert len(text) < 120 and "(10002 characters)" in text
+
+
+def test_a_key_with_a_line_break_stays_on_one_line() -> None:
+    text = _error({"name": "a", "bad\nkey": 1})
+    assert "\n" not in text and "'bad\\nkey': unknown key" in text
+
+
+def test_an_integer_too_large_for_a_float_is_not_a_finite_number() -> None:
+    assert "inner.gain: expected a number in 0..2" in _error({"name": "a", "inner": {"gain": 10**400}})
 
 
 def test_every_element_of_a_tuple_is_range_checked_by_index() -> None:

@@ -1,0 +1,41 @@
+"""Quoting input in one-line error messages: a short excerpt of a value, and text kept on one line.
+
+Every input error is one line (see ``common.config``); a bad value is quoted by :func:`excerpt`, at most
+:data:`EXCERPT_CHARS` characters of its ``repr``, so a huge or hostile value never makes a huge message.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+__all__ = ["EXCERPT_CHARS", "excerpt", "single_line"]
+
+#: The longest quote of a bad value in an error line, characters.
+EXCERPT_CHARS = 40
+
+#: Every control character (``str.splitlines`` breaks a line at some of them), with its escape.
+_CONTROLS = {c: repr(chr(c))[1:-1] for c in (*range(0x20), 0x7F, 0x85, 0x2028, 0x2029)}
+
+
+def excerpt(value: Any, limit: int = EXCERPT_CHARS) -> str:
+    """``repr(value)`` cut to ``limit`` characters (``...`` and the full length appended when cut).
+
+    Never raises: a value whose ``repr`` fails (e.g. an integer of more than 4300 digits) is named by
+    its type. The result holds no line break or other control character.
+    """
+    try:
+        text = repr(value)
+    except Exception:
+        return f"<a {type(value).__name__} that cannot be shown>"
+    text = single_line(text)
+    if len(text) <= limit:
+        return text
+    return f"{text[: max(limit - 3, 1)]}... ({len(text)} characters)"
+
+
+def single_line(text: str, limit: int | None = None) -> str:
+    """``text`` with every control character escaped (``\\n`` for a newline), cut to ``limit`` characters."""
+    flat = text.translate(_CONTROLS)
+    if limit is not None and len(flat) > limit:
+        return flat[: max(limit - 3, 1)] + "..."
+    return flat
