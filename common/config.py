@@ -257,8 +257,8 @@ def _convert(tp: Any, value: Any, where: str, rule: Rule) -> Any:
             rule.bounds.check(where, value)
         return int(value)
     if tp is float:
-        too_big = (rule.finite or isinstance(value, int)) and not _finite(value)
-        if not _is_number(value) or _nan(value) or too_big:
+        number = _is_number(value) and not _nan(value)
+        if not number or ((rule.finite or isinstance(value, int)) and not _finite(value)):
             raise Invalid(where, f"expected a{' finite' if rule.bounds is None else ''} number{_in(rule)}, "
                                  f"got {excerpt(value)}")  # fmt: skip
         if rule.bounds is not None:
