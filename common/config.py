@@ -38,11 +38,12 @@ from dataclasses import MISSING, dataclass, field
 from pathlib import Path
 from typing import Any, TypeVar
 
-from .text import excerpt, single_line
+from .text import excerpt, key_text, single_line
 from .yamlfile import read_yaml
 
 __all__ = [
-    "Bounds", "Invalid", "Rule", "bounds", "check", "convert", "load", "load_file", "param", "spelling",
+    "Bounds", "Invalid", "Rule", "bounds", "check", "check_text", "convert", "load", "load_file", "param",
+    "spelling",
 ]  # fmt: skip
 
 T = TypeVar("T")
@@ -152,6 +153,13 @@ def param(
     return field(default=default, default_factory=default_factory, metadata=bounds(lo, hi, unit, **rule))
 
 
+def check_text(key: str, value: str, what: str = "a name", max_chars: int = 80) -> None:
+    """:class:`Invalid` unless ``value`` is 1..``max_chars`` printable characters (no line break, no
+    control character): names and file paths that end up in messages, logs and file names."""
+    if not value.strip() or len(value) > max_chars or not value.isprintable():
+        raise Invalid(key, f"expected {what} of 1..{max_chars} printable characters, got {excerpt(value)}")
+
+
 def spelling(member: enum.Enum) -> str:
     """How an enum member is written in a file: its value if that is a string, else its name."""
     return member.value if isinstance(member.value, str) else member.name
@@ -179,14 +187,6 @@ def _finite(value: float) -> bool:
 
 def _nan(value: float) -> bool:
     return isinstance(value, float) and math.isnan(value)
-
-
-def _key(key: Any) -> str:
-    """A file key as it appears in a key path: itself when short and plain, else its excerpt."""
-    text = str(key)
-    if isinstance(key, str) and text and len(text) <= 40 and text.isprintable() and text.strip() == text:
-        return text
-    return excerpt(key)
 
 
 def _in(rule: Rule) -> str:
@@ -243,7 +243,7 @@ def _convert(tp: Any, value: Any, where: str, rule: Rule) -> Any:
         _, elem = typing.get_args(tp)
         if not isinstance(value, Mapping):
             raise Invalid(where, f"expected a mapping, got {excerpt(value)}")
-        return {str(k): _convert(elem, v, _join(where, _key(k)), rule) for k, v in value.items()}
+        return {str(k): _convert(elem, v, _join(where, key_text(k)), rule) for k, v in value.items()}
     if isinstance(tp, type) and issubclass(tp, enum.Enum):
         return _enum(tp, value, where)
     if tp is bool:
@@ -321,7 +321,7 @@ def _build(cls: type[T], data: Any, where: str, keys: Collection[str] | None = N
     allowed = [n for n in names if keys is None or n in keys]
     for key in data:
         if key not in allowed:
-            raise Invalid(_join(where, _key(key)), f"unknown key; allowed: {', '.join(sorted(allowed))}")
+            raise Invalid(_join(where, key_text(key)), f"unknown key; allowed: {', '.join(sorted(allowed))}")
     required = [_file_key(f) for f in fields if f.default is MISSING and f.default_factory is MISSING]
     for key in required:
         if key not in data:

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["EXCERPT_CHARS", "excerpt", "single_line"]
+__all__ = ["EXCERPT_CHARS", "excerpt", "key_text", "single_line"]
 
 #: The longest quote of a bad value in an error line, characters.
 EXCERPT_CHARS = 40
@@ -39,3 +39,12 @@ def single_line(text: str, limit: int | None = None) -> str:
     if limit is not None and len(flat) > limit:
         return flat[: max(limit - 3, 1)] + "..."
     return flat
+
+
+def key_text(key: Any) -> str:
+    """A file key as it appears in a key path (``faults[2].message``): itself when it is a short,
+    plain string, else its :func:`excerpt` (so a key with a line break or 10,000 characters is quoted)."""
+    text = key if isinstance(key, str) else ""
+    if text and len(text) <= EXCERPT_CHARS and text.isprintable() and text.strip() == text:
+        return text
+    return excerpt(key)

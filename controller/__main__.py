@@ -165,8 +165,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         setup = prepare(args)
     except UsageError as exc:
-        _stderr(f"error: {exc}")
-        report_error("controller", args.status_fd, str(exc), 2)
+        text = one_line(exc)  # the inputs' messages are one line already; this keeps stderr so whatever
+        _stderr(f"error: {text}")
+        report_error("controller", args.status_fd, text, 2)
         return 2
     status = StatusWriter("controller", args.status_fd)
     try:

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from common.config import Invalid, check, param
+from common.text import excerpt
 
 __all__ = ["CYLINDERS", "CombustionCoefficients", "ControlModel", "CylinderCoefficients", "ModelUnits"]
 
@@ -29,7 +30,9 @@ _NUMBER = "a finite number (YAML 1.1 floats need a dot, e.g. 1.0e-5)"
 
 
 def _coefficient() -> Any:
-    """A required coefficient field: a finite number."""
+    """A required coefficient field: a finite number (its scale depends on the file's units; the
+    coefficients together are checked over the operating envelope when the file is loaded,
+    ``controller.model_file.ENVELOPE``)."""
     return param(expected=_NUMBER)
 
 
@@ -62,7 +65,7 @@ class ModelUnits:
         for name, allowed in _UNITS.items():
             value = getattr(self, name)
             if value not in allowed:
-                raise Invalid(name, f"expected one of {', '.join(allowed)}, got {value!r}")
+                raise Invalid(name, f"expected one of {', '.join(allowed)}, got {excerpt(value)}")
 
     def pressure_from_bar(self, p_bar: float) -> float:
         """Convert a pressure in bar to the file's pressure unit."""

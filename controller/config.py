@@ -15,12 +15,16 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from common.config import Invalid, check, load_file, param
+from common.config import Invalid, check, check_text, load_file, param
+from common.text import excerpt
 from controller.limiter import SoiLimits
 from controller.modes import LawName
 from controller.pid import PidGains
 
 __all__ = ["DEFAULT_FIRING_ORDER", "ConfigError", "ControllerConfig", "load_controller_config"]
+
+#: The widest SOI window a configuration may give, CAD aTDC (a diesel's injection timing range).
+SOI_RANGE_CAD = (-40.0, 20.0)
 
 #: The Maxxforce 13's firing order (the controller cannot read the engine file; it checks this one
 #: against the order COMBUSTION frames arrive in).
@@ -68,16 +72,16 @@ class ControllerConfig:
     """
 
     law: LawName = LawName.ADAPTIVE
-    soi_window_cad: tuple[float, float] = param(unit="CAD", default=(-12.0, 2.0))
-    soi_rate_cad_per_cycle: float = param(0.0, None, "CAD", lo_open=True, default=2.0)
+    soi_window_cad: tuple[float, float] = param(*SOI_RANGE_CAD, "CAD", default=(-12.0, 2.0))
+    soi_rate_cad_per_cycle: float = param(0.0, 40.0, "CAD", lo_open=True, default=2.0)
     observer_gain: float = param(0.0, 2.0, lo_open=True, hi_open=True, default=0.3)
     x_r_mean: float = param(0.0, 1.0, "fraction", hi_open=True, default=0.0642)
     pid: PidGains = field(default_factory=PidGains)
-    ca50_ref_default_cad: float = param(unit="CAD", default=8.0)
-    ca50_timeout_cycles: int = param(0, None, "cycles", default=3)
-    sensor_timeout_s: float = param(0.0, None, "s", lo_open=True, default=0.5)
+    ca50_ref_default_cad: float = param(-20.0, 40.0, "CAD", default=8.0)
+    ca50_timeout_cycles: int = param(0, 1000, "cycles", default=3)
+    sensor_timeout_s: float = param(0.0, 60.0, "s", lo_open=True, default=0.5)
     source_address: int = param(0, 253, default=0x27)
-    base_soi_cad: float = param(unit="CAD", default=-6.0)
+    base_soi_cad: float = param(*SOI_RANGE_CAD, "CAD", default=-6.0)
     firing_order: tuple[int, ...] = param(1, 6, length=6, default=DEFAULT_FIRING_ORDER)
     model_file: str | None = None
 
@@ -85,16 +89,20 @@ class ControllerConfig:
         check(self)
 
     def validate(self) -> None:
-        """Cross-field rules: window order, base SOI inside it, firing order a permutation."""
+        """Cross-field rules: window order, base SOI inside it, a printable model path, firing order a
+        permutation."""
         lo, hi = window = self.soi_window_cad
         if not lo < hi:
-            raise Invalid("soi_window_cad", f"expected [min, max] with min < max, got {list(window)!r}")
+            problem = f"expected [min, max] with min < max, got {excerpt(list(window))}"
+            raise Invalid("soi_window_cad", problem)
         if not lo <= self.base_soi_cad <= hi:
-            problem = f"expected inside soi_window_cad {lo:g}..{hi:g} CAD, got {self.base_soi_cad!r}"
+            problem = f"expected inside soi_window_cad {lo:g}..{hi:g} CAD, got {excerpt(self.base_soi_cad)}"
             raise Invalid("base_soi_cad", problem)
+        if self.model_file is not None:
+            check_text("model_file", self.model_file, "a file path", max_chars=1024)
         order = self.firing_order
         if sorted(order) != list(range(1, len(order) + 1)):
-            raise Invalid("firing_order", f"expected each cylinder 1..6 once, got {list(order)!r}")
+            raise Invalid("firing_order", f"expected each cylinder 1..6 once, got {excerpt(list(order))}")
 
     @property
     def limits(self) -> SoiLimits:

@@ -13,6 +13,7 @@ This module imports neither ``emulator`` nor any CAN library.
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 from collections.abc import Sequence
@@ -20,6 +21,7 @@ from dataclasses import astuple, dataclass, fields
 from pathlib import Path
 
 from common.config import Invalid, load_file
+from common.text import single_line
 
 from .coefficients import CYLINDERS, CombustionCoefficients, ControlModel, CylinderCoefficients, ModelUnits
 
@@ -90,7 +92,40 @@ def load_model(path: str | Path | None = None) -> ControlModel:
         default = MODELS_DIR / "default.yaml"
         path = default if default.exists() else MODELS_DIR / "paper.yaml"
     path = Path(path)
-    return load_file(ModelFile, path, what="model file", error=ModelFileError).model(str(path))
+    model = load_file(ModelFile, path, what="model file", error=ModelFileError).model(str(path))
+    _check_envelope(model, str(path))
+    return model
+
+
+#: The corners the coefficients are tried at before a controller starts (the paper's Table 2 widened):
+#: speed rpm, intake manifold pressure bar, temperature K, EGR fraction, phi, previous SOI CAD aTDC.
+ENVELOPE = {"speed_rpm": (800.0, 2000.0), "p_im_bar": (1.0, 3.2), "t_im_K": (280.0, 345.0),
+            "egr": (0.0, 0.6), "phi": (0.3, 1.0), "soi_prev_cad": (-20.0, 5.0)}  # fmt: skip
+
+
+def _check_envelope(model: ControlModel, source: str) -> None:
+    """Every cylinder's feedforward SOI (Eq. 35) is a finite number at every corner of :data:`ENVELOPE`:
+    coefficients each inside their range can still overflow together (``exp(c13 P^c14 / T)``).
+
+    :raises ModelFileError: naming the file, the cylinder and the corner.
+    """
+    from .model import soi_feedforward  # controller.model imports this module
+
+    names = tuple(ENVELOPE)
+    for corner in itertools.product(*ENVELOPE.values()):
+        point = dict(zip(names, corner, strict=True))
+        soi_prev = point.pop("soi_prev_cad")
+        for cylinder in CYLINDERS:
+            try:
+                soi = soi_feedforward(model, cylinder, 8.0, soi_prev, **point)
+                finite = math.isfinite(soi)
+            except (ArithmeticError, ValueError) as exc:  # overflow, a complex power, a domain error
+                finite, soi = False, exc
+            if not finite:
+                where = ", ".join(f"{k} {v:g}" for k, v in point.items())
+                raise ModelFileError(f"{source}: cylinder {cylinder}: the coefficients give no finite SOI "
+                                     f"(Eq. 35) at {where}, previous SOI {soi_prev:g} CAD: got "
+                                     f"{single_line(str(soi), 60)}")  # fmt: skip
 
 
 def _num(x: float) -> str:

@@ -37,9 +37,9 @@ class PidGains:
         Derivative gain, CAD SOI per CAD CA50 change per cycle.
     """
 
-    kp: float = param(0.0, None, "CAD/CAD", default=0.05)
-    ki: float = param(0.0, None, "CAD/CAD/cycle", default=0.1)
-    kd: float = param(0.0, None, "CAD/(CAD/cycle)", default=0.0)
+    kp: float = param(0.0, 10.0, "CAD/CAD", default=0.05)
+    ki: float = param(0.0, 10.0, "CAD/CAD/cycle", default=0.1)
+    kd: float = param(0.0, 10.0, "CAD/(CAD/cycle)", default=0.0)
 
     def __post_init__(self) -> None:
         check(self)

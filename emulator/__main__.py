@@ -27,6 +27,7 @@ import can
 from common.failure import close_log, one_line, report_failure
 from common.status import StatusFdError, StatusWriter, check_status_fd, report_error
 from dbc import Codec
+from engines import DEFAULT as DEFAULT_ENGINE
 from transport import (
     BusConfigError,
     ResilientBus,
@@ -39,7 +40,7 @@ from transport import (
     stop_on_signals,
 )
 
-from .config import EngineFileError, load_engine_file
+from .config import EngineFileError, check_plant_runs, load_engine_file
 from .ecu import EcuConfig
 from .faults import FaultError, FaultInjector, parse_cli_fault
 from .node import EngineNode, SimMode
@@ -180,7 +181,8 @@ def prepare(args: argparse.Namespace) -> EmulatorSetup:
     """
     try:
         scenario = load_scenario(args.scenario)
-        plant_cfg, ecu = load_engine_file(args.engine or scenario.engine_file())
+        engine_file = args.engine or scenario.engine_file()
+        plant_cfg, ecu = load_engine_file(engine_file)
         if args.mode == "lockstep" and args.time_scale is not None:
             raise UsageError("--time-scale: only for --mode realtime")
         time_scale = 1.0 if args.time_scale is None else args.time_scale
@@ -193,6 +195,7 @@ def prepare(args: argparse.Namespace) -> EmulatorSetup:
         seed = args.seed if args.seed is not None else (scenario.seed or 0)
         noise = NoiseConfig(**scenario.noise)
         bias = SensorBias(**scenario.bias)
+        check_plant_runs(plant_cfg, ecu, scenario, str(engine_file or DEFAULT_ENGINE))
         engine = Engine(plant_cfg, seed=seed, noise=noise, bias=bias)
         if args.log:
             check_log_file(args.log)
@@ -218,8 +221,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         setup = prepare(args)
     except UsageError as exc:
-        _stderr(f"error: {exc}")
-        report_error("emulator", args.status_fd, str(exc), 2)
+        text = one_line(exc)  # the inputs' messages are one line already; this keeps stderr so whatever
+        _stderr(f"error: {text}")
+        report_error("emulator", args.status_fd, text, 2)
         return 2
     status = StatusWriter("emulator", args.status_fd)
     try:

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from common.config import Invalid, load, param
+from common.text import excerpt
 
 SOI_LIMITS_CAD = (-30.0, 10.9)  #: the widest SOI the emulated injector accepts, CAD aTDC
 _WINDOW = "[min, max] with -30 <= min < max <= 10.9 CAD"
@@ -63,12 +64,12 @@ class EcuConfig:
         """Cross-field rules: window order, table shape and axes, base map inside the window, latch."""
         lo, hi = self.soi_window_cad
         if not lo < hi:
-            raise Invalid("soi_window_cad", f"expected {_WINDOW}, got {list(self.soi_window_cad)!r}")
+            raise Invalid("soi_window_cad", f"expected {_WINDOW}, got {excerpt(list(self.soi_window_cad))}")
         if isinstance(self.base_soi_cad, tuple):
             for name in ("base_map_speed_rpm", "base_map_boost_bar"):
                 axis = getattr(self, name)
                 if not all(a < b for a, b in zip(axis, axis[1:], strict=False)):
-                    raise Invalid(name, f"expected {_AXIS}, got {list(axis)!r}")
+                    raise Invalid(name, f"expected {_AXIS}, got {excerpt(list(axis))}")
             rows, cols = len(self.base_map_speed_rpm), len(self.base_map_boost_bar)
             if not rows or not cols or len(self.base_soi_cad) != rows or any(
                 len(row) != cols for row in self.base_soi_cad
@@ -81,7 +82,7 @@ class EcuConfig:
         if not all(lo <= v <= hi for v in bases):
             raise Invalid(
                 "base_soi_cad",
-                f"expected values inside soi_window_cad {lo:g}..{hi:g} CAD, got {self.base_soi_cad!r}",
+                f"expected values inside soi_window_cad {lo:g}..{hi:g} CAD, got {excerpt(self.base_soi_cad)}",
             )
         if self.latch_advance_cad < -lo:
             raise Invalid(

@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from common.config import Invalid, convert, load, param
+from common.text import excerpt, key_text, single_line
 from dbc import Codec, profile2_crc
 from dbc.codec import E2E_SIGNALS
 
@@ -112,10 +113,10 @@ def parse_fault(raw: Any, where: str, codec: Codec, source: str | None = None) -
     for key in raw:
         if key not in allowed:
             problem = f"unknown key for a {kind} fault; allowed: {', '.join(sorted(allowed))}"
-            raise _error(source, _at(where, key), problem)
+            raise _error(source, _at(where, key_text(key)), problem)
     message = raw.get("message")
-    if message not in codec.specs:
-        problem = f"expected a DBC message ({', '.join(sorted(codec.specs))}), got {message!r}"
+    if not isinstance(message, str) or message not in codec.specs:
+        problem = f"expected a DBC message ({', '.join(sorted(codec.specs))}), got {excerpt(message)}"
         raise _error(source, _at(where, "message"), problem)
     spec = codec.spec(message)
     if kind in (FaultKind.CORRUPT_CRC, FaultKind.CORRUPT_COUNTER) and not spec.is_protected:
@@ -131,7 +132,7 @@ def parse_fault(raw: Any, where: str, codec: Codec, source: str | None = None) -
         measured = measured_signals(codec, message)
         if raw.get("signal") not in measured:
             listed = ", ".join(measured) if measured else "none: it carries no measured signal"
-            problem = f"expected a measured signal of {message} ({listed}), got {raw.get('signal')!r}"
+            problem = f"expected a measured signal of {message} ({listed}), got {excerpt(raw.get('signal'))}"
             raise _error(source, _at(where, "signal"), problem)
     return load(Fault, raw, source=source, error=FaultError, where=where)
 
@@ -141,8 +142,8 @@ def _at(where: str, key: str) -> str:
 
 
 def _error(source: str | None, where: str, problem: str) -> FaultError:
-    text = f"{where}: {problem}" if where else problem
-    return FaultError(f"{source}: {text}" if source else text)
+    text = single_line(f"{where}: {problem}" if where else problem)
+    return FaultError(f"{single_line(source)}: {text}" if source else text)
 
 
 def measured_signals(codec: Codec, message: str) -> tuple[str, ...]:

@@ -25,7 +25,8 @@ from pathlib import Path
 from typing import Any
 
 import engines
-from common.config import Bounds, Invalid, load, param
+from common.config import Bounds, Invalid, check_text, load, param
+from common.text import excerpt
 from common.yamlfile import read_yaml
 from dbc import Codec
 
@@ -94,7 +95,7 @@ class ScenarioFile:
     name: str
     duration_s: float = param(0.1, 36000.0, "s")
     setpoints: tuple[SetpointEntry, ...] = param()
-    seed: int | None = param(0, None, default=None)
+    seed: int | None = param(0, 2**32 - 1, default=None)
     noise: Noise | None = None
     bias: Bias | None = None
     faults: tuple[Any, ...] | None = None
@@ -102,10 +103,11 @@ class ScenarioFile:
     description: Any = None
 
     def validate(self) -> None:
-        """Setpoint order and coverage: the first at t = 0 names every key with no ramp; the others
-        follow in time up to ``duration_s`` and name at least one key."""
-        if not self.name.strip():
-            raise Invalid("name", f"expected a non-empty string, got {self.name!r}")
+        """A printable name and engine; setpoint order and coverage: the first at t = 0 names every key
+        with no ramp; the others follow in time up to ``duration_s`` and name at least one key."""
+        check_text("name", self.name, "a scenario name")
+        if self.engine is not None:
+            check_text("engine", self.engine, "a shipped engine's name or a file path", max_chars=1024)
         if not self.setpoints:
             raise Invalid("setpoints", "expected a non-empty list of mappings")
         last_t = -1.0
@@ -113,9 +115,9 @@ class ScenarioFile:
             where = f"setpoints[{index}]"
             Bounds(0.0, self.duration_s, "s").check(f"{where}.t", entry.t)
             if index == 0 and entry.t != 0.0:
-                raise Invalid(f"{where}.t", f"expected 0 for the first setpoint, got {entry.t!r}")
+                raise Invalid(f"{where}.t", f"expected 0 for the first setpoint, got {excerpt(entry.t)}")
             if entry.t <= last_t:
-                raise Invalid(f"{where}.t", f"expected a time after {last_t:g} s, got {entry.t!r}")
+                raise Invalid(f"{where}.t", f"expected a time after {last_t:g} s, got {excerpt(entry.t)}")
             last_t = entry.t
             values = entry.values()
             if index == 0:
@@ -123,7 +125,7 @@ class ScenarioFile:
                 if missing:
                     raise Invalid(where, f"missing {', '.join(missing)} (the first setpoint names every key)")
                 if entry.ramp_s:
-                    problem = f"expected 0 for the first setpoint, got {entry.ramp_s!r}"
+                    problem = f"expected 0 for the first setpoint, got {excerpt(entry.ramp_s)}"
                     raise Invalid(f"{where}.ramp_s", problem)
             elif not values:
                 raise Invalid(where, f"names no setpoint key ({', '.join(SETPOINT_KEYS)})")

@@ -17,6 +17,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from common.text import excerpt
 from common.yamlfile import read_yaml
 
 __all__ = ["DEFAULT", "ENGINES_DIR", "EngineFileError", "names", "read_engine_data", "resolve"]
@@ -75,7 +76,8 @@ def _read(path: Path, depth: int) -> tuple[str, dict[str, Any]]:
         return source, data
     base = data.pop("base")
     if not isinstance(base, str) or not base:
-        raise EngineFileError(f"{source}: base: expected a shipped engine's name or a path, got {base!r}")
+        problem = f"expected a shipped engine's name or a path, got {excerpt(base)}"
+        raise EngineFileError(f"{source}: base: {problem}")
     if depth >= _MAX_BASE_DEPTH:
         raise EngineFileError(f"{source}: base: more than {_MAX_BASE_DEPTH} levels of bases (a cycle?)")
     try:

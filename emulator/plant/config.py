@@ -15,7 +15,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from common.config import Invalid, load, param
+from common.config import Invalid, check_text, load, param
+from common.text import excerpt
 from engines import EngineFileError, read_engine_data
 
 from .errors import PlantConfigError
@@ -27,7 +28,8 @@ def _order(key: str, value: float, op: str, ref: str, ref_value: float, unit: st
     """:class:`Invalid` ``"<key>: expected <op> <ref> (<ref_value> <unit>), got <value>"`` unless it holds."""
     holds = {"<": value < ref_value, "<=": value <= ref_value, ">": value > ref_value}[op]
     if not holds:
-        raise Invalid(key, f"expected {op} {ref} ({ref_value:g}{' ' + unit if unit else ''}), got {value!r}")
+        unit = f" {unit}" if unit else ""
+        raise Invalid(key, f"expected {op} {ref} ({ref_value:g}{unit}), got {value:g}")
 
 
 @dataclass(frozen=True)
@@ -58,74 +60,81 @@ class Geometry:
 
 @dataclass(frozen=True)
 class AirPathParams:
-    """Wahlstrom-Eriksson (2011) mean-value air-path parameters (SI units, turbo speed in rad/s)."""
+    """Wahlstrom-Eriksson (2011) mean-value air-path parameters (SI units, turbo speed in rad/s).
 
-    c_pa: float
-    c_va: float
-    R_a: float
-    gamma_a: float
-    c_pe: float
-    R_e: float
-    gamma_e: float
-    gamma_cyl: float
-    T_amb: float = param(0.0, None, "K", lo_open=True)
-    p_amb: float = param(0.0, None, "Pa", lo_open=True)
-    V_im: float = param(0.0, None, "m3", lo_open=True)
-    V_em: float = param(0.0, None, "m3", lo_open=True)
-    V_d: float = param(0.0, None, "m3", lo_open=True)
-    q_HV: float
-    AFs: float
-    X_Oc: float
-    c_vol: Floats = param(length=3)
-    eta_igch: float
-    c_fric: Floats = param(length=3)
-    eta_sc: float
-    x_cv: float
-    T_w: float
-    h_tot: float
-    d_pipe: float
-    l_pipe: float
-    n_pipe: float
-    R_c: float = param(0.0, None, "m", lo_open=True)
-    c_wPsi: Floats = param(length=3)
-    c_wPhi: Floats = param(length=3)
-    Q_c: Floats = param(length=4)
-    eta_cmax: float
-    W_copt: float
-    pi_copt: float
-    c_pi: float
-    R_t: float = param(0.0, None, "m", lo_open=True)
-    BSR_opt: float
-    eta_tmmax: float
-    c_m: Floats = param(length=3)
-    w_tlin: float
-    c_mlin: float
-    A_vgtmax: float = param(0.0, None, "m2", lo_open=True)
-    K_t: float
-    c_f1: float
-    c_f2: float
-    c_vgt1: float
-    c_vgt2: float
-    J_t: float = param(0.0, None, "kg m2", lo_open=True)
-    A_egrmax: float = param(0.0, None, "m2", lo_open=True)
+    Ranges: physical limits (specific heats, gas constants, efficiencies, ambient conditions) and, for
+    the fitted map coefficients, about two orders of magnitude around the W-E values; a combination
+    the plant cannot run is refused before any bus opens by the emulator's dry run
+    (``emulator.__main__.prepare``).
+    """
+
+    c_pa: float = param(500.0, 2000.0, "J/(kg K)")
+    c_va: float = param(300.0, 1500.0, "J/(kg K)")
+    R_a: float = param(200.0, 400.0, "J/(kg K)")
+    gamma_a: float = param(1.0, 1.67, lo_open=True)
+    c_pe: float = param(500.0, 2000.0, "J/(kg K)")
+    R_e: float = param(200.0, 400.0, "J/(kg K)")
+    gamma_e: float = param(1.0, 1.67, lo_open=True)
+    gamma_cyl: float = param(1.0, 1.67, lo_open=True)
+    T_amb: float = param(200.0, 350.0, "K")
+    p_amb: float = param(5.0e4, 1.2e5, "Pa")
+    V_im: float = param(0.0, 0.5, "m3", lo_open=True)
+    V_em: float = param(0.0, 0.5, "m3", lo_open=True)
+    V_d: float = param(0.0, 0.1, "m3", lo_open=True)
+    q_HV: float = param(1.0e7, 1.0e8, "J/kg")
+    AFs: float = param(1.0, 100.0)
+    X_Oc: float = param(0.05, 0.5, "fraction")
+    c_vol: Floats = param(-10.0, 10.0, length=3)
+    eta_igch: float = param(0.0, 1.0, lo_open=True)
+    c_fric: Floats = param(-10.0, 10.0, length=3)
+    eta_sc: float = param(0.0, 2.0, lo_open=True)
+    x_cv: float = param(0.0, 1.0, "fraction")
+    T_w: float = param(250.0, 600.0, "K")
+    h_tot: float = param(0.0, 1000.0, "W/(m2 K)")
+    d_pipe: float = param(0.0, 1.0, "m", lo_open=True)
+    l_pipe: float = param(0.0, 10.0, "m", lo_open=True)
+    n_pipe: float = param(0.0, 16.0, lo_open=True)
+    R_c: float = param(0.0, 1.0, "m", lo_open=True)
+    c_wPsi: Floats = param(-1000.0, 1000.0, length=3)
+    c_wPhi: Floats = param(-1000.0, 1000.0, length=3)
+    Q_c: Floats = param(-100.0, 100.0, length=4)
+    eta_cmax: float = param(0.0, 1.0, lo_open=True)
+    W_copt: float = param(0.0, 10.0, "kg/s", lo_open=True)
+    pi_copt: float = param(0.0, 10.0, lo_open=True)
+    c_pi: float = param(0.0, 10.0, lo_open=True)
+    R_t: float = param(0.0, 1.0, "m", lo_open=True)
+    BSR_opt: float = param(0.0, 5.0, lo_open=True)
+    eta_tmmax: float = param(0.0, 1.0, lo_open=True)
+    c_m: Floats = param(-1.0e5, 1.0e5, length=3)
+    w_tlin: float = param(0.0, 2.0e4, "rad/s", lo_open=True)
+    c_mlin: float = param(0.0, 10.0, lo_open=True)
+    A_vgtmax: float = param(0.0, 0.01, "m2", lo_open=True)
+    K_t: float = param(0.0, 100.0, lo_open=True)
+    c_f1: float = param(-100.0, 100.0)
+    c_f2: float = param(-100.0, 100.0)
+    c_vgt1: float = param(0.0, 1.0e4, lo_open=True)
+    c_vgt2: float = param(0.0, 1.0e4, lo_open=True)
+    J_t: float = param(0.0, 1.0, "kg m2", lo_open=True)
+    A_egrmax: float = param(0.0, 0.01, "m2", lo_open=True)
     Pi_egropt: float = param(0.0, 1.0, lo_open=True, hi_open=True)
-    c_egr: Floats = param(length=3)  #: c_egr[0] < 0 (validate)
+    c_egr: Floats = param(-10.0, 10.0, length=3)  #: c_egr[0] < 0 (validate)
     tau_degr: float = param(0.0, 1.0, "s")
-    tau_egr1: float = param(0.0, None, "s", lo_open=True)
-    tau_egr2: float = param(0.0, None, "s", lo_open=True)
-    K_egr: float
+    tau_egr1: float = param(0.0, 10.0, "s", lo_open=True)
+    tau_egr2: float = param(0.0, 10.0, "s", lo_open=True)
+    K_egr: float = param(0.0, 100.0, lo_open=True)
     tau_dvgt: float = param(0.0, 1.0, "s")
-    tau_vgt: float = param(0.0, None, "s", lo_open=True)
-    egr_area_scale: float = param(0.0, None, lo_open=True)  #: x A_egrmax (so 50 % EGR is reachable), -
-    vgt_area_scale: float = param(0.0, None, lo_open=True)  #: x A_vgtmax (turbine flow capacity scaling), -
+    tau_vgt: float = param(0.0, 10.0, "s", lo_open=True)
+    egr_area_scale: float = param(0.0, 10.0, lo_open=True)  #: x A_egrmax (so 50 % EGR is reachable), -
+    vgt_area_scale: float = param(0.0, 10.0, lo_open=True)  #: x A_vgtmax (turbine flow capacity scaling), -
     u_vgt_min_pct: float = param(0.0, 100.0, "%", hi_open=True)  #: VGT lower limit, % open (W-E: 20)
-    w_t_init_rad_s: float = param(0.0, None, "rad/s", lo_open=True)  #: turbo speed at start, rad/s
+    w_t_init_rad_s: float = param(0.0, 2.0e4, "rad/s", lo_open=True)  #: turbo speed at start, rad/s
     substep_s: float = param(0.0, 0.005, "s", lo_open=True)  #: fixed explicit substep of the integrator, s
 
     def validate(self) -> None:
         """f_egr is a downward parabola."""
         if not self.c_egr[0] < 0.0:
-            raise Invalid("c_egr[0]", f"expected < 0 (f_egr is a downward parabola), got {self.c_egr[0]!r}")
+            raise Invalid("c_egr[0]", f"expected < 0 (f_egr is a downward parabola), got {self.c_egr[0]:g}")
+        _order("w_tlin", self.w_tlin, ">", "c_m[1]", self.c_m[1], "rad/s")  # the friction fit's linear part
 
 
 @dataclass(frozen=True)
@@ -189,10 +198,10 @@ class IntakeMixing:
         """The runner mean equals the manifold EGR fraction; every runner keeps some EGR."""
         if abs(sum(self.jet_pattern)) > 1e-6:
             raise Invalid("jet_pattern", "expected zero mean (the runner mean must equal the manifold EGR "
-                                         f"fraction), got {list(self.jet_pattern)!r}")  # fmt: skip
+                                         f"fraction), got {excerpt(list(self.jet_pattern))}")  # fmt: skip
         if not self.near_amp_max + self.jet_amp < 0.9:
-            raise Invalid("jet_amp", f"expected near_amp_max + jet_amp < 0.9, got {self.near_amp_max!r} + "
-                                     f"{self.jet_amp!r}")  # fmt: skip
+            problem = f"expected near_amp_max + jet_amp < 0.9, got {self.near_amp_max:g} + {self.jet_amp:g}"
+            raise Invalid("jet_amp", problem)
 
 
 @dataclass(frozen=True)
@@ -230,31 +239,32 @@ class AirPathControl:
     of the static model maps to ln(VGT area) and EGR valve area (see ``airpath_control``).
     """
 
-    boost_kp: float = param(0.0)  #: boost loop proportional gain (target offset per unit error), -
-    boost_ki_per_s: float = param(0.0, None, "1/s")  #: boost loop integral gain, 1/s
-    boost_int_limit_bar: float = param(0.0, None, "bar")  #: |boost integrator| limit, bar
+    boost_kp: float = param(0.0, 100.0)  #: boost loop proportional gain (target offset per unit error), -
+    boost_ki_per_s: float = param(0.0, 1000.0, "1/s")  #: boost loop integral gain, 1/s
+    boost_int_limit_bar: float = param(0.0, 10.0, "bar")  #: |boost integrator| limit, bar
     #: boost gains x (boost_sched_pr / (p_em/p_im))^boost_sched_exp above this steady-state
     #: exhaust/intake pressure ratio (turbine near its power limit), -
-    boost_sched_pr: float = param(0.0, None, lo_open=True)
-    boost_sched_exp: float  #: exponent of the boost gain schedule, -
-    egr_kp: float = param(0.0)  #: EGR loop proportional gain, -
-    egr_ki_per_s: float = param(0.0, None, "1/s")  #: EGR loop integral gain, 1/s
-    egr_int_limit: float = param(0.0)  #: |EGR integrator| limit, EGR fraction
+    boost_sched_pr: float = param(0.0, 10.0, lo_open=True)
+    boost_sched_exp: float = param(0.0, 20.0)  #: exponent of the boost gain schedule, -
+    egr_kp: float = param(0.0, 100.0)  #: EGR loop proportional gain, -
+    egr_ki_per_s: float = param(0.0, 1000.0, "1/s")  #: EGR loop integral gain, 1/s
+    egr_int_limit: float = param(0.0, 1.0)  #: |EGR integrator| limit, EGR fraction
     #: exhaust-pressure limiter: the boost integrator stops closing the VGT above
     #: this multiple of the feedforward (steady-state) p_em, -
-    pem_limit_ratio: float = param(1.0, None, lo_open=True)
+    pem_limit_ratio: float = param(1.0, 10.0, lo_open=True)
     #: EGR valve command upper limit, % (the W-E f_egr peaks at 80.06 %)
     u_egr_max_pct: float = param(0.0, 100.0, "%", lo_open=True)
     #: boost loop proportional gain from switch-on until the boost first reaches its
     #: target (start-up spool-up mode), -
-    startup_boost_kp: float = param(0.0)
-    startup_boost_ki_per_s: float = param(0.0, None, "1/s")  #: boost loop integral gain in the start-up mode
+    startup_boost_kp: float = param(0.0, 100.0)
+    #: boost loop integral gain in the start-up mode
+    startup_boost_ki_per_s: float = param(0.0, 1000.0, "1/s")
     #: first-order prefilter of both targets and both feedforwards, s (0: none)
-    ff_filter_s: float = param(0.0, None, "s")
+    ff_filter_s: float = param(0.0, 60.0, "s")
     #: extra first-order lag of the VGT feedforward behind the EGR one, s (0: none)
-    vgt_ff_lag_s: float = param(0.0, None, "s")
+    vgt_ff_lag_s: float = param(0.0, 60.0, "s")
     #: extra first-order lag of the boost setpoint (expected turbo response), s (0: none)
-    boost_lag_s: float = param(0.0, None, "s")
+    boost_lag_s: float = param(0.0, 60.0, "s")
 
 
 @dataclass(frozen=True)
@@ -276,7 +286,7 @@ class Valves:
     def validate(self) -> None:
         """Ascending L/D axis; one C_D per breakpoint."""
         if list(self.cd_ld) != sorted(self.cd_ld):
-            raise Invalid("cd_ld", f"expected ascending L/D breakpoints, got {list(self.cd_ld)!r}")
+            raise Invalid("cd_ld", f"expected ascending L/D breakpoints, got {excerpt(list(self.cd_ld))}")
         for name in ("cd_intake", "cd_exhaust"):
             table = getattr(self, name)
             if len(table) != len(self.cd_ld):
@@ -416,11 +426,12 @@ class EngineConfig:
 
     def validate(self) -> None:
         """The rules that need the number of cylinders: orders are permutations, one value per cylinder."""
+        check_text("name", self.name, "an engine name")
         n = self.geometry.n_cyl
         for key, order in (("geometry.firing_order", self.geometry.firing_order),
                            ("intake_mixing.runner_position", self.intake_mixing.runner_position)):
             if sorted(order) != list(range(1, n + 1)):
-                problem = f"expected a permutation of 1..{n} (each cylinder once), got {list(order)!r}"
+                problem = f"expected a permutation of 1..{n} (each cylinder once), got {excerpt(list(order))}"
                 raise Invalid(key, problem)
         per_cylinder = [("intake_mixing.jet_pattern", self.intake_mixing.jet_pattern),
                         ("gas_exchange.exhaust_branch", self.gas_exchange.exhaust_branch)]
@@ -433,7 +444,7 @@ class EngineConfig:
         v_d = n * math.pi / 4.0 * g.bore_m**2 * g.stroke_m
         if abs(self.airpath.V_d - v_d) > 0.005 * v_d:
             problem = f"expected the geometry's displacement n_cyl pi/4 bore^2 stroke = {v_d:.6f} m3"
-            raise Invalid("airpath.V_d", f"{problem} (within 0.5 %), got {self.airpath.V_d!r}")
+            raise Invalid("airpath.V_d", f"{problem} (within 0.5 %), got {self.airpath.V_d:g}")
 
 
 def parse_engine_config(data: Any, source: str | None = None) -> EngineConfig:

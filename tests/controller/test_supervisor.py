@@ -148,7 +148,7 @@ def test_a_bad_direct_construction_is_refused_as_well() -> None:
         ("- 1\n", "expected a mapping"),
         ("firing_order: [1, 5, 3, 6, 2]\n", "firing_order: expected 6 values"),
         ("firing_order: [1, 5, 3, 6, 2, 2]\n", "firing_order: expected each cylinder 1..6 once"),
-        ("sensor_timeout_s: 0\n", "sensor_timeout_s: expected > 0 s, got 0"),
+        ("sensor_timeout_s: 0\n", "sensor_timeout_s: expected > 0 and <= 60 s, got 0"),
     ],
 )
 def test_bad_config_names_file_and_key(tmp_path: Path, text: str, key: str) -> None:

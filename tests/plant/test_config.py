@@ -224,7 +224,7 @@ def test_an_unknown_section_and_a_missing_key_are_rejected() -> None:
 @pytest.mark.parametrize(
     "path,value,problem",
     [
-        ("airpath.T_w", math.nan, "expected a finite number, got nan"),
+        ("airpath.T_w", math.nan, "expected a number in 250..600 K, got nan"),
         ("combustion.tau_A_ms", math.inf, "expected a number in > 0 and <= 100 ms, got inf"),
         ("valves.intake_count", 2.5, "expected an integer in 1..4, got 2.5"),
         ("walls.coolant_K", "363", "expected a number in 230..420 K, got '363'"),
