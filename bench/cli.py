@@ -1,4 +1,5 @@
-"""``hil``: the bench command line (run, score, paper, studies, compare, bench, sweep, calibrate, hub).
+"""``hil``: the bench command line (run, score, paper, studies, compare, bench, sweep, calibrate,
+fuzz-files, hub).
 
 ``hil run`` starts the two nodes as processes on a bus unless ``--in-process``; ``hil paper`` and
 ``hil studies`` run lockstep in process unless ``--processes`` (runs only for their numbers).
@@ -222,6 +223,12 @@ def _do_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _do_fuzz_files(args: argparse.Namespace) -> int:
+    from .fuzzfiles import main as fuzz_main
+
+    return fuzz_main(args.fuzz_argv, prog="hil fuzz-files")
+
+
 def _do_hub(args: argparse.Namespace) -> int:
     from transport import hub
 
@@ -318,6 +325,13 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--engine", metavar="NAME|FILE", help=ENGINE_HELP)
     bench.set_defaults(func=_do_bench)
 
+    fuzz = sub.add_parser(
+        "fuzz-files", help="mutated input files against the nodes' checks (see `hil fuzz-files --help`)",
+        add_help=False,
+    )  # fmt: skip
+    fuzz.add_argument("fuzz_argv", nargs=argparse.REMAINDER)
+    fuzz.set_defaults(func=_do_fuzz_files)
+
     hub = sub.add_parser("hub", help="serve the embedded CAN hub (socketcand rawmode on 127.0.0.1)")
     hub.add_argument("--port", help="TCP port (default: $HIL_HUB_PORT or 29536)")
     hub.set_defaults(func=_do_hub)
@@ -334,6 +348,8 @@ def _parse(argv: list[str]) -> argparse.Namespace:
     debug = argv[:1] == ["--debug"]
     if argv[int(debug) : int(debug) + 1] == ["sweep"]:
         return argparse.Namespace(debug=debug, func=_do_sweep, sweep_argv=argv[int(debug) + 1 :])
+    if argv[int(debug) : int(debug) + 1] == ["fuzz-files"]:
+        return argparse.Namespace(debug=debug, func=_do_fuzz_files, fuzz_argv=argv[int(debug) + 1 :])
     return build_parser().parse_args(argv)
 
 

@@ -1,10 +1,10 @@
 """``python -m controller`` / ``maxxforce-controller``: the combustion-phasing controller on a CAN bus.
 
 Nothing here knows about the emulator: the same command runs on ``socketcan can0`` or a USB adapter.
-Exit codes: 0 stopped cleanly, 1 runtime failure (the bus cannot be opened, the node fails during
-the run), 2 usage or input error. A runtime failure is one line ``error: ...`` on stderr (the
-traceback with ``--debug``); the log is flushed and closed, the ``--summary`` file carries an
-``error`` field (see :mod:`common.failure`).
+Exit codes: 0 stopped cleanly (with ``--check``: every input is valid), 1 runtime failure (the bus
+cannot be opened, the node fails during the run), 2 usage or input error. A runtime failure is one line
+``error: ...`` on stderr (the traceback with ``--debug``); the log is flushed and closed, the
+``--summary`` file carries an ``error`` field (see :mod:`common.failure`).
 With ``--status-fd N`` the node also reports ``ready``, ``done`` and ``error`` as JSON lines on that
 descriptor (format: :mod:`common.status`).
 
@@ -71,6 +71,10 @@ def build_parser() -> argparse.ArgumentParser:
         "--status-fd", type=int, metavar="N", help="write status events as JSON lines to descriptor N"
     )
     parser.add_argument("--debug", action="store_true", help="show the traceback of a runtime failure")
+    parser.add_argument(
+        "--check", action="store_true", help="check every input (files, options, bus settings) and exit: "
+        "0 when valid, 2 with the one-line error; no bus is opened",
+    )  # fmt: skip
     add_bus_arguments(parser)
     return parser
 
@@ -169,6 +173,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         _stderr(f"error: {text}")
         report_error("controller", args.status_fd, text, 2)
         return 2
+    if args.check:
+        _stderr(f"controller: inputs valid: law {setup.law.value}, model {setup.model.source}")
+        return 0
     status = StatusWriter("controller", args.status_fd)
     try:
         bus = ResilientBus(setup.bus_config)

@@ -1,9 +1,9 @@
 """``python -m emulator`` / ``maxxforce-emulator``: the engine process on a CAN bus.
 
-Exit codes: 0 done, 1 runtime failure (the bus cannot be opened, the plant or the node fails during
-the run), 2 usage or input error. A runtime failure is one line ``error: ...`` on stderr (the
-traceback with ``--debug``); the log is flushed and closed, the ``--summary`` file carries an
-``error`` field (see :mod:`common.failure`).
+Exit codes: 0 done (with ``--check``: every input is valid), 1 runtime failure (the bus cannot be
+opened, the plant or the node fails during the run), 2 usage or input error. A runtime failure is one
+line ``error: ...`` on stderr (the traceback with ``--debug``); the log is flushed and closed, the
+``--summary`` file carries an ``error`` field (see :mod:`common.failure`).
 With ``--status-fd N`` the node also reports ``ready``, ``progress``, ``done`` and ``error`` as JSON
 lines on that descriptor (format: :mod:`common.status`).
 
@@ -83,6 +83,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="inject a fault, KIND:MESSAGE[:SIGNAL][:key=value...] (repeatable; see emulator/faults.py)",
     )
     parser.add_argument("--debug", action="store_true", help="show the traceback of a runtime failure")
+    parser.add_argument(
+        "--check", action="store_true", help="check every input (files, options, bus settings) and exit: "
+        "0 when valid, 2 with the one-line error; no bus is opened",
+    )  # fmt: skip
     add_bus_arguments(parser)
     return parser
 
@@ -225,6 +229,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         _stderr(f"error: {text}")
         report_error("emulator", args.status_fd, text, 2)
         return 2
+    if args.check:
+        _stderr(f"emulator: inputs valid: {setup.scenario.name} on engine {setup.engine.cfg.name}")
+        return 0
     status = StatusWriter("emulator", args.status_fd)
     try:
         bus = ResilientBus(setup.bus_config)

@@ -30,7 +30,8 @@ if TYPE_CHECKING:
 
 __all__ = ["DRY_RUN_POINTS", "DRY_RUN_S", "EngineFileError", "check_plant_runs", "load_engine_file"]
 
-DRY_RUN_S = 0.05  #: simulated time the air path runs at each operating point of the dry run, s
+DRY_RUN_S = 3.0  #: simulated time the air path runs at each operating point of the dry run, s
+DRY_RUN_STEPS = 6  #: combustion events per cylinder at each operating point of the dry run
 DRY_RUN_POINTS = 8  #: the dry run tries at most this many of the scenario's setpoints
 
 
@@ -52,9 +53,11 @@ def load_engine_file(engine: str | Path | None = None) -> tuple[EngineConfig, Ec
 
 
 def check_plant_runs(plant: EngineConfig, ecu: EcuConfig, scenario: Scenario, source: str) -> None:
-    """Dry-run the plant on a copy: at each of the scenario's first :data:`DRY_RUN_POINTS` setpoints, the
-    air path for :data:`DRY_RUN_S` and one combustion per cylinder at the ECU's base SOI; every
-    result must be finite. Takes about 10 ms per point.
+    """Dry-run the plant on a copy: at each of the scenario's first :data:`DRY_RUN_POINTS` setpoints,
+    :data:`DRY_RUN_STEPS` times one combustion per cylinder (at the ECU's base SOI, then at either end
+    of its SOI window, in turn) and the air path for
+    a part of :data:`DRY_RUN_S`; every result must be finite. Takes about 20-30 ms per point (the air
+    path costs about 2.5 ms per simulated second, a combustion event about 0.1 ms).
 
     :param source: names the engine in the message.
     :raises EngineFileError: ``"<source>: the plant cannot run with these values at setpoint N (t = T s):
@@ -67,9 +70,12 @@ def check_plant_runs(plant: EngineConfig, ecu: EcuConfig, scenario: Scenario, so
             point = f"setpoint {index} (t = {entry.t_s:g} s)"
             targets = scenario.targets_at(entry.t_s)
             engine.set_targets(Targets(**{f.name: targets[f.name] for f in dataclasses.fields(Targets)}))
-            engine.advance(DRY_RUN_S)
-            soi = ecu.base_soi_at(targets["speed_rpm"], targets["boost_bar"])
-            results = [engine.combust(c, soi) for c in range(1, plant.geometry.n_cyl + 1)]
+            base = ecu.base_soi_at(targets["speed_rpm"], targets["boost_bar"])
+            sois = (base, *ecu.soi_window_cad)  # whatever a controller commands lies in the window
+            for step in range(DRY_RUN_STEPS):  # fueled, as in a run: the combustion sets the air path's fuel
+                soi = sois[step % len(sois)]
+                results = [engine.combust(c, soi) for c in range(1, plant.geometry.n_cyl + 1)]
+                engine.advance(DRY_RUN_S / DRY_RUN_STEPS)
             sensed = dataclasses.astuple(engine.sensors())
             values = [v for r in results for v in (r.ca50_cad, r.imep_bar, r.p_max_bar) if v is not None]
             bad = [v for v in (*values, *sensed) if isinstance(v, float) and not math.isfinite(v)]

@@ -68,14 +68,14 @@ class AirPathParams:
     (``emulator.__main__.prepare``).
     """
 
-    c_pa: float = param(500.0, 2000.0, "J/(kg K)")
-    c_va: float = param(300.0, 1500.0, "J/(kg K)")
-    R_a: float = param(200.0, 400.0, "J/(kg K)")
-    gamma_a: float = param(1.0, 1.67, lo_open=True)
-    c_pe: float = param(500.0, 2000.0, "J/(kg K)")
-    R_e: float = param(200.0, 400.0, "J/(kg K)")
-    gamma_e: float = param(1.0, 1.67, lo_open=True)
-    gamma_cyl: float = param(1.0, 1.67, lo_open=True)
+    c_pa: float = param(950.0, 1100.0, "J/(kg K)")  #: air, 300-600 K: 1005-1050
+    c_va: float = param(680.0, 820.0, "J/(kg K)")
+    R_a: float = param(280.0, 295.0, "J/(kg K)")  #: air: 287
+    gamma_a: float = param(1.3, 1.45)  #: = c_pa / c_va (validate)
+    c_pe: float = param(1000.0, 1400.0, "J/(kg K)")  #: exhaust gas, 500-1000 K
+    R_e: float = param(280.0, 295.0, "J/(kg K)")
+    gamma_e: float = param(1.2, 1.4)
+    gamma_cyl: float = param(1.2, 1.45)
     T_amb: float = param(200.0, 350.0, "K")
     p_amb: float = param(5.0e4, 1.2e5, "Pa")
     V_im: float = param(0.0, 0.5, "m3", lo_open=True)
@@ -131,7 +131,12 @@ class AirPathParams:
     substep_s: float = param(0.0, 0.005, "s", lo_open=True)  #: fixed explicit substep of the integrator, s
 
     def validate(self) -> None:
-        """f_egr is a downward parabola."""
+        """The air's gas constant and gamma are its specific heats' (within 2 %); f_egr is a downward
+        parabola; the friction fit's linear part starts above its quadratic's vertex."""
+        for key, value, expected, name in (("gamma_a", self.gamma_a, self.c_pa / self.c_va, "c_pa / c_va"),
+                                           ("R_a", self.R_a, self.c_pa - self.c_va, "c_pa - c_va")):
+            if not abs(value / expected - 1.0) <= 0.02:
+                raise Invalid(key, f"expected {name} = {expected:g} within 2 %, got {value:g}")
         if not self.c_egr[0] < 0.0:
             raise Invalid("c_egr[0]", f"expected < 0 (f_egr is a downward parabola), got {self.c_egr[0]:g}")
         _order("w_tlin", self.w_tlin, ">", "c_m[1]", self.c_m[1], "rad/s")  # the friction fit's linear part
