@@ -8,10 +8,12 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["EXCERPT_CHARS", "excerpt", "key_text", "single_line"]
+__all__ = ["EXCERPT_CHARS", "PATH_CHARS", "excerpt", "key_text", "path_text", "single_line"]
 
 #: The longest quote of a bad value in an error line, characters.
 EXCERPT_CHARS = 40
+#: The longest file path shown in an error line, characters (longer ones lose their middle).
+PATH_CHARS = 160
 
 #: Every control character (``str.splitlines`` breaks a line at some of them), with its escape.
 _CONTROLS = {c: repr(chr(c))[1:-1] for c in (*range(0x20), 0x7F, 0x85, 0x2028, 0x2029)}
@@ -48,3 +50,13 @@ def key_text(key: Any) -> str:
     if text and len(text) <= EXCERPT_CHARS and text.isprintable() and text.strip() == text:
         return text
     return excerpt(key)
+
+
+def path_text(path: object) -> str:
+    """A file path as an error line names it: on one line, and at most :data:`PATH_CHARS` characters
+    (a longer one keeps its start and its end, the file's name)."""
+    text = single_line(str(path))
+    if len(text) <= PATH_CHARS:
+        return text
+    half = (PATH_CHARS - 3) // 2
+    return f"{text[:half]}...{text[-half:]}"

@@ -25,7 +25,7 @@ import yaml
 from yaml.composer import ComposerError
 from yaml.events import AliasEvent
 
-from .text import excerpt, single_line
+from .text import excerpt, path_text, single_line
 
 __all__ = ["MAX_BYTES", "MAX_DEPTH", "MAX_NODES", "parse_yaml", "read_yaml"]
 
@@ -145,7 +145,7 @@ def read_yaml(
     Every failure is one line ``error("<path>: ...")``: ``no such <what>``, ``cannot read: <reason>``,
     ``not a regular file``, ``too large``, ``not UTF-8 text (byte N)``, ``bad YAML at line N: ...``.
     """
-    source = single_line(str(path))
+    source = path_text(path)
     data = _read_bytes(path, source, what, error, max_bytes)
     try:
         text = data.decode("utf-8")

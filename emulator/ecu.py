@@ -15,6 +15,8 @@ from common.text import excerpt
 SOI_LIMITS_CAD = (-30.0, 10.9)  #: the widest SOI the emulated injector accepts, CAD aTDC
 _WINDOW = "[min, max] with -30 <= min < max <= 10.9 CAD"
 _AXIS = "a list of numbers, strictly ascending (an axis of the base_soi_cad table)"
+_SPEED_AXIS = "a list of numbers, strictly ascending (an axis of the base_soi_cad table, 0..5000 rpm)"
+_BOOST_AXIS = "a list of numbers, strictly ascending (an axis of the base_soi_cad table, 0..10 bar)"
 _TABLE = (
     "a number, or a table of numbers with one row per base_map_speed_rpm entry and one column per "
     "base_map_boost_bar entry (axes of numbers, strictly ascending)"
@@ -56,8 +58,8 @@ class EcuConfig:
     command_horizon_cycles: int = param(1, 100, default=2)
     lockstep_wait_s: float = param(0.001, 60.0, "s", default=1.0)
     base_soi_cad: float | tuple[tuple[float, ...], ...] = param(default=-6.0, expected=_TABLE)
-    base_map_speed_rpm: tuple[float, ...] = param(default=(), expected=_AXIS)
-    base_map_boost_bar: tuple[float, ...] = param(default=(), expected=_AXIS)
+    base_map_speed_rpm: tuple[float, ...] = param(0.0, 5000.0, "rpm", default=(), expected=_SPEED_AXIS)
+    base_map_boost_bar: tuple[float, ...] = param(0.0, 10.0, "bar", default=(), expected=_BOOST_AXIS)
     soi_override_cad: float | None = param(*SOI_LIMITS_CAD, "CAD", default=None)
 
     def validate(self) -> None:

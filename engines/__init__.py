@@ -17,7 +17,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from common.text import excerpt
+from common.text import excerpt, path_text
 from common.yamlfile import read_yaml
 
 __all__ = ["DEFAULT", "ENGINES_DIR", "EngineFileError", "names", "read_engine_data", "resolve"]
@@ -51,11 +51,20 @@ def resolve(engine: str | Path | None, relative_to: Path | None = None) -> Path:
     path = Path(text).expanduser()
     if not path.is_absolute() and relative_to is not None:
         path = relative_to / path
-    if path.suffix == "" and not path.exists():
+    if path.suffix == "" and not _exists(path):
         raise EngineFileError(
-            f"{text}: no such engine; shipped engines: {', '.join(names())} (or give a path to a YAML file)"
+            f"{path_text(text)}: no such engine; shipped engines: {', '.join(names())} (or give a path to a "
+            "YAML file)"
         )
     return path
+
+
+def _exists(path: Path) -> bool:
+    """``path.exists()``, false for a name the system cannot even look up (too long, a NUL in it)."""
+    try:
+        return path.exists()
+    except (OSError, ValueError):
+        return False
 
 
 def read_engine_data(engine: str | Path | None) -> tuple[str, dict[str, Any]]:
@@ -75,7 +84,7 @@ def _read(path: Path, depth: int) -> tuple[str, dict[str, Any]]:
     if "base" not in data:
         return source, data
     base = data.pop("base")
-    if not isinstance(base, str) or not base:
+    if not isinstance(base, str) or not base.strip() or len(base) > 1024 or not base.isprintable():
         problem = f"expected a shipped engine's name or a path, got {excerpt(base)}"
         raise EngineFileError(f"{source}: base: {problem}")
     if depth >= _MAX_BASE_DEPTH:

@@ -138,3 +138,19 @@ def test_values_each_allowed_that_the_plant_cannot_run_are_refused_before_the_bu
     assert emulator_cli.main([*argv, "--check"]) in (0, 2)
     err = capsys.readouterr().err.splitlines()
     assert len(err) == 1
+
+
+@pytest.mark.parametrize("engine", ["x" * 300, "a/" + "y" * 300 + ".yaml"])
+def test_an_engine_name_too_long_for_the_system_is_one_line(tmp_path, capsys, engine: str) -> None:
+    text = CASE1 + f"engine: {engine}\n"
+    line = _one_error_line(capsys, emulator_cli.main, ["--scenario", _scenario(tmp_path, text)])
+    shipped = "no such engine; shipped engines: maxxforce13, large-spread, worn-injectors (or give a path"
+    assert line.endswith((f"{shipped} to a YAML file)", ".yaml: no such engine file"))
+
+
+def test_a_base_with_a_control_character_is_one_line(tmp_path, capsys) -> None:
+    path = tmp_path / "engine.yaml"
+    path.write_text('base: "maxx\\x00force13"\nname: bad\n', encoding="utf-8")
+    argv = ["--scenario", str(REPO / "scenarios" / "case1.yaml"), "--engine", str(path)]
+    line = _one_error_line(capsys, emulator_cli.main, argv)
+    assert "engine.yaml: base: expected a shipped engine's name or a path, got 'maxx\\x00force13'" in line

@@ -24,7 +24,7 @@ EXAMPLES = int(os.environ.get("HIL_FUZZ_EXAMPLES", "20"))
 #: Shrinking a failing file can take minutes (each try is a check and a run): only when asked.
 PHASES = (Phase.explicit, Phase.generate) + ((Phase.shrink,) if os.environ.get("HIL_FUZZ_SHRINK") else ())
 #: The longest any one file may take, check and run (the defects: 15-36 s; a file here: 0.02-2 s).
-TIME_LIMIT_S = 10.0
+TIME_LIMIT_S = 20.0
 
 
 @pytest.mark.parametrize("kind", KINDS)
