@@ -28,7 +28,7 @@ def excerpt(value: Any, limit: int = EXCERPT_CHARS) -> str:
     try:
         text = repr(value)
     except Exception:
-        return f"<a {type(value).__name__} that cannot be shown>"
+        return f"<a value of type {type(value).__name__} that cannot be shown>"
     text = single_line(text)
     if len(text) <= limit:
         return text

@@ -167,3 +167,11 @@ def test_a_path_with_a_nul_character_is_a_one_line_error():
     with pytest.raises(InputError) as info:
         read_yaml("a\x00b.yaml", "model file", InputError)
     assert _only_line(info) == "a\\x00b.yaml: cannot read: the path holds a NUL character"
+
+
+def test_a_long_path_keeps_its_start_and_its_file_name(tmp_path):
+    path = tmp_path / ("d" * 200) / "scenario.yaml"
+    with pytest.raises(InputError) as info:
+        read_yaml(path, "scenario file", InputError)
+    text = _only_line(info)
+    assert text.startswith(str(tmp_path)[:20]) and text.endswith("dddd/scenario.yaml: no such scenario file")

@@ -131,13 +131,17 @@ def test_a_huge_bad_value_is_quoted_as_a_short_excerpt(tmp_path, capsys) -> None
     assert "name: expected a string, got ['lol', 'lol'," in line and "(35000 characters)" in line
 
 
-def test_values_each_allowed_that_the_plant_cannot_run_are_refused_before_the_bus(tmp_path, capsys) -> None:
-    # each inside its range; together the turbine cannot drive the compressor: the dry run finds it
-    text = "airpath: {eta_tmmax: 0.001, J_t: 0.9}\nvalves: {intake_max_lift_m: 0.0001}\n"
-    argv = _engine(tmp_path, text)
-    assert emulator_cli.main([*argv, "--check"]) in (0, 2)
-    err = capsys.readouterr().err.splitlines()
-    assert len(err) == 1
+@pytest.mark.parametrize("text,failure", [
+    ("airpath: {c_f1: 0.0}", "ZeroDivisionError: float division by zero"),  # the VGT area map's slope
+    ("airpath: {c_vol: [10.0, 10.0, 10.0]}", "ValueError: math domain error"),  # volumetric efficiency
+    ("injection: {hole_diameter_m: 1.0e-7}", "OverflowError: math range error"),
+])  # fmt: skip
+def test_values_each_in_range_that_the_plant_cannot_run_are_refused_before_the_bus(
+    tmp_path, capsys, text: str, failure: str
+) -> None:
+    line = _one_error_line(capsys, emulator_cli.main, _engine(tmp_path, text + "\n"))
+    expected = f"engine.yaml: the plant cannot run with these values at setpoint 0 (t = 0 s): {failure}"
+    assert line.endswith(expected)
 
 
 @pytest.mark.parametrize("engine", ["x" * 300, "a/" + "y" * 300 + ".yaml"])

@@ -4,7 +4,7 @@ then runs (both nodes in process, 0.2 s simulated) - within a time limit per fil
 
 Hypothesis drives the mutations of :mod:`bench.fuzzfiles` (values, types, keys, nesting, aliases,
 bytes, encodings) and shrinks a failing file. Derandomized: the same files on every run. The default
-suite tries ``HIL_FUZZ_EXAMPLES`` (default 20) files per kind, about a minute in all on this VM; set
+suite tries ``HIL_FUZZ_EXAMPLES`` (default 40) files per kind, under a minute in all on this VM; set
 it higher for a longer hunt, e.g. ``HIL_FUZZ_EXAMPLES=500`` (and ``HIL_FUZZ_SHRINK=1`` to have a
 failing file shrunk, which can take minutes). ``hil fuzz-files`` reports the counts.
 """
@@ -20,7 +20,7 @@ from hypothesis import strategies as st
 
 from bench.fuzzfiles import ENDINGS, KINDS, base_document, check_file, mutate_file
 
-EXAMPLES = int(os.environ.get("HIL_FUZZ_EXAMPLES", "20"))
+EXAMPLES = int(os.environ.get("HIL_FUZZ_EXAMPLES", "40"))
 #: Shrinking a failing file can take minutes (each try is a check and a run): only when asked.
 PHASES = (Phase.explicit, Phase.generate) + ((Phase.shrink,) if os.environ.get("HIL_FUZZ_SHRINK") else ())
 #: The longest any one file may take, check and run (the defects: 15-36 s; a file here: 0.02-2 s).
