@@ -31,6 +31,7 @@ from __future__ import annotations
 import dataclasses
 import enum
 import math
+import numbers
 import types
 import typing
 from collections.abc import Collection, Mapping
@@ -251,7 +252,7 @@ def _convert(tp: Any, value: Any, where: str, rule: Rule) -> Any:
             raise Invalid(where, f"expected true or false, got {excerpt(value)}")
         return value
     if tp is int:
-        if not isinstance(value, int) or isinstance(value, bool):  # 1.5 and 1.0 are not integers
+        if not isinstance(value, numbers.Integral) or isinstance(value, bool):  # 1.5 and 1.0 are not
             raise Invalid(where, f"expected an integer{_in(rule)}, got {excerpt(value)}")
         if rule.bounds is not None:
             rule.bounds.check(where, value)
