@@ -1,5 +1,5 @@
 """``hil``: the bench command line (run, score, paper, studies, compare, bench, sweep, calibrate, campaign,
-hub).
+fuzz-files, hub).
 
 ``hil run`` starts the two nodes as processes on a bus unless ``--in-process``; ``hil paper`` and
 ``hil studies`` run lockstep in process unless ``--processes`` (runs only for their numbers).
@@ -232,6 +232,10 @@ def _do_campaign(args: argparse.Namespace) -> int:
         return campaign_main(args, stdout=sys.stdout, progress=sys.stderr)
     except (CampaignError, ExecutorError) as exc:
         raise UsageError(str(exc)) from None
+def _do_fuzz_files(args: argparse.Namespace) -> int:
+    from .fuzzfiles import main as fuzz_main
+
+    return fuzz_main(args.fuzz_argv, prog="hil fuzz-files")
 
 
 def _do_hub(args: argparse.Namespace) -> int:
@@ -333,6 +337,12 @@ def build_parser() -> argparse.ArgumentParser:
     from .campaign.cli import add_parser as add_campaign_parser
 
     add_campaign_parser(sub).set_defaults(func=_do_campaign)
+    fuzz = sub.add_parser(
+        "fuzz-files", help="mutated input files against the nodes' checks (see `hil fuzz-files --help`)",
+        add_help=False,
+    )  # fmt: skip
+    fuzz.add_argument("fuzz_argv", nargs=argparse.REMAINDER)
+    fuzz.set_defaults(func=_do_fuzz_files)
 
     hub = sub.add_parser("hub", help="serve the embedded CAN hub (socketcand rawmode on 127.0.0.1)")
     hub.add_argument("--port", help="TCP port (default: $HIL_HUB_PORT or 29536)")
@@ -350,6 +360,8 @@ def _parse(argv: list[str]) -> argparse.Namespace:
     debug = argv[:1] == ["--debug"]
     if argv[int(debug) : int(debug) + 1] == ["sweep"]:
         return argparse.Namespace(debug=debug, func=_do_sweep, sweep_argv=argv[int(debug) + 1 :])
+    if argv[int(debug) : int(debug) + 1] == ["fuzz-files"]:
+        return argparse.Namespace(debug=debug, func=_do_fuzz_files, fuzz_argv=argv[int(debug) + 1 :])
     return build_parser().parse_args(argv)
 
 

@@ -10,10 +10,13 @@ from dataclasses import dataclass
 from typing import Any
 
 from common.config import Invalid, load, param
+from common.text import excerpt
 
 SOI_LIMITS_CAD = (-30.0, 10.9)  #: the widest SOI the emulated injector accepts, CAD aTDC
 _WINDOW = "[min, max] with -30 <= min < max <= 10.9 CAD"
 _AXIS = "a list of numbers, strictly ascending (an axis of the base_soi_cad table)"
+_SPEED_AXIS = "a list of numbers, strictly ascending (an axis of the base_soi_cad table, 0..5000 rpm)"
+_BOOST_AXIS = "a list of numbers, strictly ascending (an axis of the base_soi_cad table, 0..10 bar)"
 _TABLE = (
     "a number, or a table of numbers with one row per base_map_speed_rpm entry and one column per "
     "base_map_boost_bar entry (axes of numbers, strictly ascending)"
@@ -55,20 +58,20 @@ class EcuConfig:
     command_horizon_cycles: int = param(1, 100, default=2)
     lockstep_wait_s: float = param(0.001, 60.0, "s", default=1.0)
     base_soi_cad: float | tuple[tuple[float, ...], ...] = param(default=-6.0, expected=_TABLE)
-    base_map_speed_rpm: tuple[float, ...] = param(default=(), expected=_AXIS)
-    base_map_boost_bar: tuple[float, ...] = param(default=(), expected=_AXIS)
+    base_map_speed_rpm: tuple[float, ...] = param(0.0, 5000.0, "rpm", default=(), expected=_SPEED_AXIS)
+    base_map_boost_bar: tuple[float, ...] = param(0.0, 10.0, "bar", default=(), expected=_BOOST_AXIS)
     soi_override_cad: float | None = param(*SOI_LIMITS_CAD, "CAD", default=None)
 
     def validate(self) -> None:
         """Cross-field rules: window order, table shape and axes, base map inside the window, latch."""
         lo, hi = self.soi_window_cad
         if not lo < hi:
-            raise Invalid("soi_window_cad", f"expected {_WINDOW}, got {list(self.soi_window_cad)!r}")
+            raise Invalid("soi_window_cad", f"expected {_WINDOW}, got {excerpt(list(self.soi_window_cad))}")
         if isinstance(self.base_soi_cad, tuple):
             for name in ("base_map_speed_rpm", "base_map_boost_bar"):
                 axis = getattr(self, name)
                 if not all(a < b for a, b in zip(axis, axis[1:], strict=False)):
-                    raise Invalid(name, f"expected {_AXIS}, got {list(axis)!r}")
+                    raise Invalid(name, f"expected {_AXIS}, got {excerpt(list(axis))}")
             rows, cols = len(self.base_map_speed_rpm), len(self.base_map_boost_bar)
             if not rows or not cols or len(self.base_soi_cad) != rows or any(
                 len(row) != cols for row in self.base_soi_cad
@@ -81,7 +84,7 @@ class EcuConfig:
         if not all(lo <= v <= hi for v in bases):
             raise Invalid(
                 "base_soi_cad",
-                f"expected values inside soi_window_cad {lo:g}..{hi:g} CAD, got {self.base_soi_cad!r}",
+                f"expected values inside soi_window_cad {lo:g}..{hi:g} CAD, got {excerpt(self.base_soi_cad)}",
             )
         if self.latch_advance_cad < -lo:
             raise Invalid(
