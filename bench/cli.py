@@ -232,6 +232,8 @@ def _do_campaign(args: argparse.Namespace) -> int:
         return campaign_main(args, stdout=sys.stdout, progress=sys.stderr)
     except (CampaignError, ExecutorError) as exc:
         raise UsageError(str(exc)) from None
+
+
 def _do_fuzz_files(args: argparse.Namespace) -> int:
     from .fuzzfiles import main as fuzz_main
 
