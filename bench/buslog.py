@@ -1,7 +1,9 @@
 """The bench's one bus-log decoder: frames from any python-can log (or memory) through the shared codec.
 
 :func:`read_log` reads a log file of any format :class:`can.LogReader` knows (.blf .asc .log .csv
-.trc ...). :func:`decode_frames` turns a stream of frames into :class:`dbc.Decoded` frames (message
+.trc, .mf4 with the extra ``mf4``), timestamps as recorded: the project's logs are anchored at the
+wall clock (:mod:`transport.logfile`), so the bench works on relative time, seconds since the first
+frame (:func:`relative_time`; ``FrameCounts.first_timestamp``). :func:`decode_frames` turns a stream of frames into :class:`dbc.Decoded` frames (message
 name, scaled signals, timestamp in s as logged), in stream order:
 
 - error and remote frames are skipped and counted ``non_data``;
@@ -31,7 +33,7 @@ import can
 from dbc import Codec, Decoded, DecodeError, E2EReceiver, UnknownMessageError
 from dbc.codec import unwrap_counter
 
-__all__ = ["CycleUnwrapper", "FrameCounts", "LogFileError", "decode_frames", "read_log"]
+__all__ = ["CycleUnwrapper", "FrameCounts", "LogFileError", "decode_frames", "read_log", "relative_time"]
 
 
 class LogFileError(ValueError):
@@ -76,6 +78,20 @@ def read_log(path: str | Path) -> Iterator[can.Message]:
             yield from reader
     except (ValueError, struct.error, EOFError, can.io.blf.BLFParseError) as exc:
         raise LogFileError(f"{path}: cannot read the log: {exc}") from exc
+
+
+def relative_time(messages: Iterable[can.Message]) -> Iterator[can.Message]:
+    """The frames with their timestamps made relative to the first frame's (s; the first is 0).
+
+    The frames are changed in place (a reader's frames are its own); for simulated-time logs this is
+    the simulated time, for a wall-clock recording the time since recording began.
+    """
+    start: float | None = None
+    for msg in messages:
+        if start is None:
+            start = float(msg.timestamp)
+        msg.timestamp = float(msg.timestamp) - start
+        yield msg
 
 
 def decode_frames(

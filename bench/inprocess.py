@@ -44,6 +44,7 @@ import can
 import controller.__main__ as controller_cli
 import emulator.__main__ as emulator_cli
 from common.failure import EXIT_FAILURE, one_line
+from transport import open_log
 
 from .nodes import RunError, RunSpec, prepare_nodes, show_progress
 
@@ -157,7 +158,7 @@ def run_in_process(spec: RunSpec, *, progress: TextIO | None = None) -> tuple[di
             raise _ControllerFailed(exc) from exc
 
     engine_bus.before_recv = pump
-    listener = can.Logger(str(spec.log))
+    listener = open_log(spec.log, clock="sim")
     engine = emu_setup.node(
         engine_bus,
         listener=listener,
@@ -181,6 +182,7 @@ def run_in_process(spec: RunSpec, *, progress: TextIO | None = None) -> tuple[di
     if progress is not None and progress.isatty():
         progress.write("\n")
     emu_summary = emu_setup.finish(emu_summary, stop.is_set())
+    emu_summary["log"] = listener.describe()
     ctrl_summary = controller_cli.finish(controller.summary(time.perf_counter() - start), ctrl_bus)
     for name, summary, text in (
         ("emulator", emu_summary, f"{emu_setup.banner()}\n{emulator_cli.format_summary(emu_summary)}"),

@@ -31,12 +31,14 @@ from common.status import StatusFdError, StatusWriter, check_status_fd, report_e
 from dbc import Codec
 from transport import (
     BusConfigError,
+    FrameLog,
     ResilientBus,
     TransportError,
     add_bus_arguments,
     check_log_file,
     check_output_file,
     describe,
+    open_log,
     resolve_config,
     stop_on_signals,
 )
@@ -181,13 +183,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         timer = threading.Timer(args.duration, stop.set)
         timer.daemon = True
         timer.start()
-    listener: can.Listener | None = None
+    listener: FrameLog | None = None
     node: ControllerNode | None = None
     failure: Exception | None = None
     summary: dict[str, Any] | None = None
     start = time.monotonic()
     try:
-        listener = can.Logger(args.log) if args.log else None
+        listener = open_log(args.log, clock="wall") if args.log else None  # frames carry wall-clock time
         node = setup.node(bus, listener=listener, stop=stop)
         _stderr(setup.banner())
         status.emit("ready", **setup.ready_fields())
@@ -199,11 +201,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         bus.shutdown()
     if failure is not None:
         known = finish(_partial_summary(node, time.monotonic() - start), bus)
+        if listener is not None:
+            known["log"] = listener.describe()
         message = f"controller node failed: {type(failure).__name__}: {one_line(failure)}"
         return report_failure(message, failure, status=status, debug=args.debug, summary_file=args.summary,
                               summary=known)  # fmt: skip
     assert summary is not None
     summary = finish(summary, bus)
+    if listener is not None:
+        summary["log"] = listener.describe()
     _stderr(format_summary(summary))
     if args.summary:
         Path(args.summary).write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")

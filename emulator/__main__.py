@@ -29,12 +29,14 @@ from common.status import StatusFdError, StatusWriter, check_status_fd, report_e
 from dbc import Codec
 from transport import (
     BusConfigError,
+    FrameLog,
     ResilientBus,
     TransportError,
     add_bus_arguments,
     check_log_file,
     check_output_file,
     describe,
+    open_log,
     resolve_config,
     stop_on_signals,
 )
@@ -230,7 +232,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         status.close()
         return 1
     stop = stop_on_signals()
-    listener: can.Listener | None = None
+    listener: FrameLog | None = None
     node: EngineNode | None = None
 
     def progress(t_s: float, duration_s: float) -> None:
@@ -241,7 +243,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     failure: Exception | None = None
     summary: dict[str, Any] | None = None
     try:
-        listener = can.Logger(args.log) if args.log else None
+        listener = open_log(args.log, clock="sim") if args.log else None  # sim time from the start
         node = setup.node(bus, listener=listener, stop=stop, progress=progress)
         _stderr(setup.banner())
         status.emit("ready", **setup.ready_fields())
@@ -253,10 +255,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         bus.shutdown()
     if failure is not None:
         known = setup.finish(_partial_summary(node), stop.is_set())
+        if listener is not None:
+            known["log"] = listener.describe()
         return report_failure(failure_text(failure, node), failure, status=status, debug=args.debug,
                               summary_file=args.summary, summary=known)  # fmt: skip
     assert summary is not None
     summary = setup.finish(summary, stop.is_set())
+    if listener is not None:
+        summary["log"] = listener.describe()
     _stderr(format_summary(summary))
     if args.summary:
         Path(args.summary).write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")

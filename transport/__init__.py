@@ -6,7 +6,6 @@ from .bus import (
     ResilientBus,
     TransportError,
     add_bus_arguments,
-    check_log_file,
     check_output_file,
     describe,
     hub_config,
@@ -16,9 +15,11 @@ from .bus import (
     stop_on_signals,
     vcan_available,
 )
+from .logfile import FrameLog, check_log_file, open_log
 
 __all__ = [
     "BusConfigError",
+    "FrameLog",
     "ResilientBus",
     "TransportError",
     "add_bus_arguments",
@@ -28,6 +29,7 @@ __all__ = [
     "hub_config",
     "hub_port",
     "open_bus",
+    "open_log",
     "resolve_config",
     "stop_on_signals",
     "vcan_available",

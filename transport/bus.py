@@ -10,12 +10,15 @@ adapter and the hub all go through :func:`open_bus` with no other code path.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import errno
 import logging
 import os
 import signal
 import socket
 import threading
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -52,21 +55,6 @@ def hub_port() -> int:
     if not 1 <= port <= 65535:
         raise BusConfigError(f"{HUB_PORT_ENV}: expected an integer 1..65535, but got {raw!r}")
     return port
-
-
-def check_log_file(path: str, option: str = "--log") -> None:
-    """A log path python-can can write (known extension, existing directory).
-
-    :raises BusConfigError: naming ``option``, the allowed extensions or the missing directory.
-    """
-    from can.io.logger import MESSAGE_WRITERS
-
-    suffix = "".join(Path(path).suffixes[-2:]).lower()
-    if not any(suffix.endswith(known) for known in MESSAGE_WRITERS):
-        raise BusConfigError(
-            f"{option}: expected a file ending in one of {', '.join(sorted(MESSAGE_WRITERS))}, but got {path}"
-        )
-    check_output_file(path, option)
 
 
 def check_output_file(path: str, option: str) -> None:
@@ -126,17 +114,86 @@ def open_bus(config: dict[str, Any], *, connect_timeout_s: float = 5.0) -> can.B
     For ``socketcand`` the server is probed first, so a missing hub fails within
     ``connect_timeout_s`` with a clear message instead of python-can's 10 s retry loop.
 
-    :raises TransportError: the bus cannot be opened.
+    :raises TransportError: the bus cannot be opened; one line naming the bus, the cause and, for a
+        kernel without CAN or a missing vendor library, what to do (:func:`open_error_text`).
     """
     config = dict(config)
     if config.get("interface") == "socketcand":
         logging.getLogger("can.interfaces.socketcand").setLevel(logging.ERROR)
         _probe_tcp(config, connect_timeout_s)
         config.setdefault("tcp_tune", True)
+    with _held_can_logs() as held:
+        try:
+            bus = can.Bus(**config)
+        except Exception as exc:  # python-can raises many types (OSError, CanError, ImportError ...)
+            held.clear()  # the interface's import-time warnings: the one line below says it
+            raise TransportError(open_error_text(config, exc)) from exc
+    return bus
+
+
+#: Interfaces whose python-can driver needs a vendor library or package: what to install.
+VENDOR_LIBRARIES: dict[str, str] = {
+    "kvaser": "Kvaser CANlib (libcanlib.so; Kvaser's Linux driver and SDK, linuxcan)",
+    "pcan": "PEAK-System's PCAN-Basic (libpcanbasic.so; the PCAN-Basic API for Linux)",
+    "vector": "Vector's XL Driver Library (vxlapi64.dll; Windows only)",
+    "ixxat": "HMS IXXAT VCI (Windows) or ECI (Linux) driver",
+    "etas": "ETAS BOA (Windows only)",
+    "neovi": "Intrepid's python-ics (pip install python-ics)",
+    "nixnet": "NI-XNET and its Python package (pip install nixnet)",
+    "gs_usb": "gs_usb and pyusb (pip install gs-usb)",
+    "canalystii": "canalystii (pip install canalystii)",
+    "cantact": "cantact (pip install cantact)",
+    "serial": "pyserial (pip install pyserial)",
+    "seeedstudio": "pyserial (pip install pyserial)",
+}
+
+
+def open_error_text(config: dict[str, Any], exc: BaseException) -> str:
+    """One line for a bus that cannot be opened: the bus, the cause and a hint where one is known."""
+    where = f"bus: cannot open {describe(config)}"
+    cause = " | ".join(line.strip() for line in str(exc).splitlines() if line.strip()) or type(exc).__name__
+    interface = str(config.get("interface"))
+    if interface == "socketcan" and isinstance(exc, OSError):
+        if exc.errno == errno.EAFNOSUPPORT:
+            return (
+                f"{where}: this kernel has no SocketCAN ({exc.strerror}); use the embedded hub (no -i/-c, "
+                "or start `can-hub`) or run the command under .ci/vcan/with-vcan for a vcan0"
+            )
+        if exc.errno == errno.ENODEV:
+            return (
+                f"{where}: no such CAN interface here ({exc.strerror}); `ip link` lists them, a virtual one: "
+                "sudo modprobe vcan && sudo ip link add dev vcan0 type vcan && sudo ip link set up vcan0"
+            )
+    library = VENDOR_LIBRARIES.get(interface)
+    missing = (ImportError, NameError, AttributeError, OSError, TypeError)
+    missing += (can.CanInterfaceNotImplementedError,)
+    if library is not None and isinstance(exc, missing):
+        text = f"{where}: its driver needs {library}, missing or unusable here"
+        return f"{text} ({type(exc).__name__}: {cause})"
+    return f"{where}: {cause}"
+
+
+@contextlib.contextmanager
+def _held_can_logs() -> Iterator[list[logging.LogRecord]]:
+    """Hold python-can's log records while a bus opens; pass them on afterwards unless cleared
+    (a failed open is one line, not a driver's import warnings followed by a traceback)."""
+    held: list[logging.LogRecord] = []
+
+    class _Hold(logging.Handler):
+        def emit(self, record: logging.LogRecord) -> None:
+            held.append(record)
+
+    root = logging.getLogger("can")
+    handler, propagate = _Hold(), root.propagate
+    root.addHandler(handler)
+    root.propagate = False
     try:
-        return can.Bus(**config)
-    except Exception as exc:  # python-can raises many types (OSError, CanError, ImportError ...)
-        raise TransportError(f"bus: cannot open {describe(config)}: {exc}") from exc
+        yield held
+    finally:
+        root.removeHandler(handler)
+        root.propagate = propagate
+        for record in held:
+            root.handle(record)
 
 
 def _probe_tcp(config: dict[str, Any], timeout_s: float) -> None:

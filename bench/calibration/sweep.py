@@ -44,6 +44,7 @@ import engines
 from bench.buslog import decode_frames
 from common.config import Bounds, Rule, convert
 from dbc import Codec
+from transport import open_log
 
 from .design import DESIGN_KEYS, RANGES, design
 from .table import SweepRow, write_atomic, write_table
@@ -234,7 +235,8 @@ def run_point(
     window_s : float
         Averaging window at the end of the run, s.
     log_path : Path, optional
-        Write every frame to this log file (any :class:`can.Logger` format, e.g. ``.blf``).
+        Write every frame to this log file (:func:`transport.open_log`: any python-can format, e.g.
+        ``.blf``; simulated time from the wall-clock time the point started).
     engine : str, optional
         A shipped engine's name or an engine file (default: the default engine).
 
@@ -264,7 +266,7 @@ def run_point(
     engine = Engine(plant_cfg, seed=point_seed(seed, index))
     codec = Codec.default()
     bus, recorder = memory_bus_pair(peer="recorder")  # the recorder never sends: the node hears nothing
-    listener = can.Logger(str(log_path)) if log_path is not None else None
+    listener = open_log(log_path, clock="sim") if log_path is not None else None
     node = EngineNode(
         bus,  # type: ignore[arg-type]  # duck-typed transport: send/recv and the error counters
         codec,

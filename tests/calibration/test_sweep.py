@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bench.buslog import read_log
+from bench.buslog import read_log, relative_time
 from bench.calibration import design as D
 from bench.calibration import sweep as S
 from bench.calibration import table as T
@@ -72,7 +72,7 @@ def test_tiny_sweep_end_to_end(tiny: Path) -> None:
 def test_a_kept_point_log_read_back_gives_the_same_rows(tiny: Path) -> None:
     table = [r for r in T.read_table(tiny / "sweep.csv") if r.point == 1]
     start = TINY["duration_s"] - TINY["window_s"]
-    from_log = S.rows_from_frames(read_log(tiny / "logs" / "point_001.blf"), start)
+    from_log = S.rows_from_frames(relative_time(read_log(tiny / "logs" / "point_001.blf")), start)
     for row in table:
         for name, value in from_log[row.cylinder].items():
             assert value == pytest.approx(getattr(row, name), rel=1e-8, nan_ok=True), (row.cylinder, name)
