@@ -3,8 +3,9 @@
 :func:`read_log` reads a log file of any format :class:`can.LogReader` knows (.blf .asc .log .csv
 .trc, .mf4 with the extra ``mf4``), timestamps as recorded: the project's logs are anchored at the
 wall clock (:mod:`transport.logfile`), so the bench works on relative time, seconds since the first
-frame (:func:`relative_time`; ``FrameCounts.first_timestamp``). :func:`decode_frames` turns a stream of frames into :class:`dbc.Decoded` frames (message
-name, scaled signals, timestamp in s as logged), in stream order:
+frame (:func:`relative_time`; ``FrameCounts.first_timestamp``). :func:`decode_frames` turns a stream
+of frames into :class:`dbc.Decoded` frames (message name, scaled signals, timestamp in s as logged),
+in stream order:
 
 - error and remote frames are skipped and counted ``non_data``;
 - a frame whose identifier is not in the DBC (or is a standard 11-bit frame) is counted ``unknown``;

@@ -5,6 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, TextIO
 
+from common.progress import Progress
+
 from .report import write_paper
 from .run import run_scenario
 
@@ -44,8 +46,12 @@ def run_paper(
     out = Path(out_dir)
     scenarios = Path(scenario_dir) if scenario_dir is not None else SCENARIO_DIR
     docs = []
+    bar = None if progress is None else Progress("hil paper", len(PAPER_RUNS), unit="runs", stream=progress)
+    tty = bar is not None and bar.enabled  # a terminal: one progress line, not every run's own lines
     for index, (scenario, law) in enumerate(PAPER_RUNS, 1):
-        if progress is not None:
+        if tty:
+            bar.update(index - 1, f"{scenario} {law}")  # type: ignore[union-attr]
+        elif progress is not None:
             progress.write(f"hil paper: [{index}/{len(PAPER_RUNS)}] {scenario} {law}\n")
         result = run_scenario(
             scenarios / scenario,
@@ -55,9 +61,11 @@ def run_paper(
             bus=bus,
             model_file=model_file,
             engine_file=engine_file,
-            progress=progress,
+            progress=None if tty else progress,
             in_process=in_process,
         )
         docs.append(result.metrics)
+    if tty:
+        bar.update(len(PAPER_RUNS))  # type: ignore[union-attr]
     write_paper(docs, out)
     return docs

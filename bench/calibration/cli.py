@@ -12,10 +12,10 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 import traceback
 from collections.abc import Sequence
 
+from common.progress import Progress
 from controller.model import ModelFileError
 
 from .fit import DRIFT_LIMITS, FIT_PROG, SOC_WEIGHT, CalibrationError, calibrate, fit_command
@@ -71,25 +71,12 @@ def sweep_main(argv: Sequence[str] | None = None, *, prog: str = SWEEP_PROG, deb
         0 on success, 2 on bad arguments, 1 when a point fails to run.
     """
     args = build_sweep_parser(prog).parse_args(argv)
-    t0 = time.perf_counter()
-    first: list[int] = []
+    bar: list[Progress] = []
 
-    tty = sys.stderr.isatty()
-    last_line = [-1]
-
-    def report(done: int, total: int) -> None:
-        if not first:
-            first.append(done)
-        elapsed = time.perf_counter() - t0
-        ran = done - first[0]
-        eta = f"{elapsed / ran * (total - done):.0f} s" if ran else "?"
-        text = f"sweep: {done} / {total} points, {elapsed:.1f} s elapsed, ETA {eta}"
-        if tty:
-            sys.stderr.write(f"\r{text:<70}" + ("\n" if done == total else ""))
-        elif done == total or done * 10 // total != last_line[0]:  # a log file: about every 10 %
-            last_line[0] = done * 10 // total
-            sys.stderr.write(text + "\n")
-        sys.stderr.flush()
+    def report(done: int, total: int) -> None:  # on a terminal only (common.progress)
+        if not bar:
+            bar.append(Progress("sweep", total, unit="points"))
+        bar[0].update(done)
 
     try:
         path = run_sweep(
@@ -100,7 +87,8 @@ def sweep_main(argv: Sequence[str] | None = None, *, prog: str = SWEEP_PROG, deb
         _error(str(exc), debug)
         return 2
     except SweepRunError as exc:
-        sys.stderr.write("\n" if tty else "")  # end the progress line
+        if bar:
+            bar[0].close()  # end the progress line
         _error(f"{exc} (finished points are kept; rerun with --resume)", debug)
         return 1
     sys.stdout.write(f"{path}\n")

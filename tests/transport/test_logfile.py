@@ -26,7 +26,8 @@ def _engine_frames(codec: Codec, n_cycles: int = 5) -> list[can.Message]:
     """COMBUSTION frames of six cylinders at 1200 rpm (20 ms per cylinder), simulated time from 0 s."""
     frames = []
     for k in range(6 * n_cycles):
-        values = dict(Cylinder=k % 6 + 1, Cycle=k // 6, CA50=7.0 + 0.01 * k, SOI=-5.0, CA50Valid=1, SoiSource=0)
+        values = dict(Cylinder=k % 6 + 1, Cycle=k // 6, CA50=7.0 + 0.01 * k, SOI=-5.0, CA50Valid=1,
+                      SoiSource=0)  # fmt: skip
         frames.append(codec.encode("COMBUSTION", values, timestamp=0.02 * k))
     return frames
 
@@ -91,11 +92,12 @@ def test_an_unknown_log_extension_is_a_one_line_error_naming_the_allowed_ones(tm
 
 def test_an_mf4_log_without_asammdf_names_the_extra_to_install(tmp_path: Path, monkeypatch) -> None:
     real = importlib.util.find_spec
-    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "asammdf" else real(name, *a))
+    monkeypatch.setattr(importlib.util, "find_spec", lambda n, *a: None if n == "asammdf" else real(n, *a))
     with pytest.raises(BusConfigError) as err:
         check_log_file(str(tmp_path / "run.mf4"))
     assert str(err.value) == (
-        f"--log {tmp_path / 'run.mf4'}: MF4 logs need asammdf, the extra 'mf4': pip install 'maxxforce-hil[mf4]'"
+        f"--log {tmp_path / 'run.mf4'}: MF4 logs need asammdf, the extra 'mf4': "
+        "pip install 'maxxforce-hil[mf4]'"
     )
 
 
@@ -117,11 +119,12 @@ def test_a_node_given_an_mf4_log_without_asammdf_exits_2_with_that_line(tmp_path
 
 
 @needs_asammdf
-def test_an_mf4_log_reads_back_through_the_bench_decoder_frame_for_frame(codec: Codec, tmp_path: Path) -> None:
+def test_an_mf4_log_reads_back_through_the_bench_decoder_frame_for_frame(codec: Codec, tmp_path) -> None:
     frames = _engine_frames(codec)
     log = _write(tmp_path / "run.mf4", frames)
     back = list(read_log(log.path))
-    assert [(m.arbitration_id, bytes(m.data)) for m in back] == [(m.arbitration_id, bytes(m.data)) for m in frames]
+    written = [(f.arbitration_id, bytes(f.data)) for f in frames]
+    assert [(m.arbitration_id, bytes(m.data)) for m in back] == written
     assert back[0].timestamp == pytest.approx(log.start_unix_s, abs=0.05)
     decoded = [d.signals["CA50"] for d in decode_frames(back, codec)]
     assert decoded == pytest.approx([7.0 + 0.01 * k for k in range(30)])
@@ -138,14 +141,15 @@ def test_asammdf_extracts_the_same_signals_from_an_mf4_log_with_our_dbc(codec: C
         ca50 = signals.get("CA50", group=group)
         cylinder = signals.get("Cylinder", group=group)
         start = mdf.header.start_time.timestamp()
-    ours = [(d.signals["Cylinder"], d.signals["CA50"], d.timestamp) for d in decode_frames(read_log(log.path), codec)]
+    decoded = decode_frames(read_log(log.path), codec)
+    ours = [(d.signals["Cylinder"], d.signals["CA50"], d.timestamp) for d in decoded]
     assert list(cylinder.samples) == [c for c, _, _ in ours]
     assert list(ca50.samples) == pytest.approx([v for _, v, _ in ours])
     assert list(ca50.timestamps + start) == pytest.approx([t for _, _, t in ours], abs=1e-6)
 
 
 @pytest.mark.skipif(shutil.which("log2asc") is None, reason="can-utils' log2asc is not installed")
-def test_can_utils_log2asc_writes_its_header_once_for_a_simulated_time_log(codec: Codec, tmp_path: Path) -> None:
+def test_can_utils_log2asc_writes_its_header_once_for_a_simulated_time_log(codec: Codec, tmp_path) -> None:
     log = _write(tmp_path / "run.log", _engine_frames(codec, 20))  # 2.4 s of frames, 120 in the first second
     asc = tmp_path / "run.asc"
     subprocess.run(["log2asc", "-I", str(log.path), "-O", str(asc), "can0"], check=True, timeout=30)
