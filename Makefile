@@ -4,13 +4,31 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: run test test-host test-vcan lint paper bench figures model clean
+.PHONY: setup run test test-host test-vcan test-docker test-mf4 lint paper bench figures model clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[dev]'
 	touch $(STAMP)
+
+setup: $(STAMP)
+
+# MF4 logs need asammdf (the extra mf4), which python-can imports in every `import can` once installed
+# (about 1.5 s): the MF4 tests run in .venv-mf4, which adds asammdf on top of .venv (site.addsitedir).
+MF4_VENV := .venv-mf4
+MF4_STAMP := $(MF4_VENV)/.installed
+$(MF4_STAMP): $(STAMP)
+	$(PY) -m venv --clear $(MF4_VENV)
+	$(MF4_VENV)/bin/python -c 'import site, sys, sysconfig; \
+	    open(sysconfig.get_path("purelib") + "/_hil_overlay.pth", "w").write( \
+	    "import site; site.addsitedir(%r)\n" % sys.argv[1])' "$$($(PY) -c 'import sysconfig; print(sysconfig.get_path("purelib"))')"
+	$(MF4_VENV)/bin/python -m pip install --quiet 'asammdf>=7'
+	touch $(MF4_STAMP)
+
+test-mf4: $(MF4_STAMP)
+	HIL_REQUIRE_MF4=1 $(MF4_VENV)/bin/python -m pytest -q -p no:cacheprovider tests/transport/test_logfile.py \
+	    tests/bench/test_mf4.py
 
 run: $(STAMP)
 	$(VENV)/bin/hil run scenarios/case1.yaml --law adaptive --out out/case1-adaptive
@@ -45,7 +63,7 @@ lint: $(STAMP)
 
 test-host: $(STAMP)
 	$(VENV)/bin/ruff check .
-	$(PY) -m pytest -m "not vcan" -q
+	$(PY) -m pytest -m "not vcan and not docker" -q
 
 # The vcan suite runs on a real SocketCAN vcan0: natively when the kernel has vcan, else inside
 # user-mode Linux (qemu as fallback) booted by .ci/vcan/with-vcan. With CI=true it must run.
@@ -53,7 +71,14 @@ test-vcan: $(STAMP)
 	HIL_REQUIRE_VCAN=$${HIL_REQUIRE_VCAN:-$$([ "$$CI" = true ] && echo 1 || echo 0)} \
 	    .ci/vcan/with-vcan $(PY) -m pytest -m vcan -q -p no:cacheprovider tests/vcan
 
-test: test-host test-vcan
+# docker compose for real (tests/test_compose.py): .ci/docker/start-dockerd gets a Docker engine (apt-get
+# install docker.io docker-compose mmdebstrap when missing; host network only), .ci/docker/build-image the
+# image from a Debian base and wheels built here. With CI=true it must run.
+test-docker: $(STAMP)
+	HIL_REQUIRE_DOCKER=$${HIL_REQUIRE_DOCKER:-$$([ "$$CI" = true ] && echo 1 || echo 0)} \
+	    $(PY) -m pytest -m docker -q -p no:cacheprovider tests/test_compose.py
+
+test: test-host test-mf4 test-vcan test-docker
 
 clean:
-	rm -rf $(VENV) out build *.egg-info
+	rm -rf $(VENV) $(MF4_VENV) out build *.egg-info

@@ -17,10 +17,17 @@ from pathlib import Path
 
 from emulator.config import EngineFileError, load_engine_file
 from engines import names as engine_names
-from transport import BusConfigError, TransportError, add_bus_arguments, open_bus, resolve_config
+from transport import (
+    BusConfigError,
+    TransportError,
+    add_bus_arguments,
+    check_log_file,
+    open_bus,
+    resolve_config,
+)
 
 from .buslog import LogFileError
-from .nodes import LAW_NAMES
+from .nodes import LAW_NAMES, LOG_NAME
 from .run import RunError, format_table, run_scenario, score_log
 
 ENGINE_HELP = "a shipped engine (engines/: " + ", ".join(engine_names()) + ") or an engine file"
@@ -67,6 +74,7 @@ def _user_bus(args: argparse.Namespace) -> dict | None:
 
 
 def _do_run(args: argparse.Namespace) -> int:
+    log_name = _log_name(args.log)
     in_process = _in_process(args, args.in_process, "without --in-process")
     result = run_scenario(
         args.scenario,
@@ -81,11 +89,29 @@ def _do_run(args: argparse.Namespace) -> int:
         seed=args.seed,
         duration_s=args.duration,
         progress=sys.stderr,
+        log_name=log_name,
     )
     sys.stdout.write(format_table(result.metrics) + "\n")
     sys.stdout.write(f"log: {result.log}\nmetrics: {result.out_dir / 'metrics.json'}\n")
     sys.stdout.write("plots: " + ", ".join(str(p) for p in result.plots) + "\n")
     return 0
+
+
+def _log_name(name: str) -> str:
+    """``hil run --log NAME``: a file name (no directory) python-can can write here."""
+    if Path(name).name != name:
+        raise UsageError(f"--log: expected a file name in --out DIR (e.g. run.mf4), but got {name}")
+    try:
+        check_log_file(name)
+    except BusConfigError as exc:
+        raise UsageError(str(exc)) from None
+    return name
+
+
+def score_dir(log: Path) -> Path:
+    """``hil score``'s default output directory: beside the log, named after it (``out/bus.asc`` ->
+    ``out/bus/``), so that scoring a log leaves its directory as it was."""
+    return log.with_suffix("") if log.suffix else log.with_name(log.name + "-score")
 
 
 def _do_score(args: argparse.Namespace) -> int:
@@ -96,7 +122,7 @@ def _do_score(args: argparse.Namespace) -> int:
     meta = _read_run_meta(meta_path) if meta_path.is_file() else {}
     scenario = args.scenario or meta.get("scenario", log.stem)
     law = args.law or meta.get("law", "unknown")
-    out = Path(args.out) if args.out else log.parent
+    out = Path(args.out) if args.out else score_dir(log)
     from controller.model import ModelFileError, load_model
 
     model_file = args.model or meta.get("model")
@@ -237,9 +263,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     run = sub.add_parser("run", help="run a scenario: emulator + controller on one bus, record, score, plot")
     run.add_argument("scenario", help="scenario YAML")
-    run.add_argument("--law", choices=LAW_NAMES, required=True)
+    run.add_argument("--law", choices=LAW_NAMES, default="adaptive", help="control law (default: adaptive)")
     run.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
     run.add_argument("--out", required=True, metavar="DIR")
+    run.add_argument(
+        "--log", metavar="NAME", default=LOG_NAME,
+        help=f"the bus log's file name in DIR; its extension picks the format (default {LOG_NAME}; "
+        ".mf4 needs the extra mf4)",
+    )  # fmt: skip
     run.add_argument("--engine", metavar="NAME|FILE", help=ENGINE_HELP)
     run.add_argument("--model", metavar="FILE", help="controller model YAML")
     run.add_argument("--controller-config", metavar="FILE", help="controller configuration YAML")
@@ -255,7 +286,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     score = sub.add_parser("score", help="score a bus log (any python-can format) and draw the plots")
     score.add_argument("log")
-    score.add_argument("--out", metavar="DIR", help="default: the log's directory")
+    score.add_argument(
+        "--out", metavar="DIR", help="where metrics.json and the plots go (default: beside the log, named "
+        "after it: out/bus.asc -> out/bus/)",
+    )  # fmt: skip
     score.add_argument("--scenario", help="scenario name for the report (default: run.json or the file name)")
     score.add_argument("--law", help="law name for the report (default: run.json or 'unknown')")
     score.add_argument(

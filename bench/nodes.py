@@ -60,10 +60,11 @@ class RunSpec:
     seed: int | None = None
     duration_s: float | None = None
     extra_emulator_args: tuple[str, ...] = ()
+    log_name: str = LOG_NAME  #: the bus log's file name in ``out`` (its extension picks the format)
 
     @property
     def log(self) -> Path:
-        return self.out / LOG_NAME
+        return self.out / self.log_name
 
     def controller_argv(self, outputs: bool = True) -> list[str]:
         """``python -m controller`` arguments, without the bus and the status channel (and without

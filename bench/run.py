@@ -90,18 +90,20 @@ def run_scenario(
     progress: TextIO | None = None,
     extra_emulator_args: list[str] | None = None,
     in_process: bool = False,
+    log_name: str = LOG_NAME,
 ) -> RunResult:
     """Run one scenario end to end and score it (see the module docstring).
 
     :param duration_s: simulated seconds (default: the scenario's).
     :param in_process: both nodes in this process (lockstep only; ``bus`` must be ``None``).
+    :param log_name: the bus log's file name in ``out_dir`` (default ``bus.blf``; ``.mf4`` needs asammdf).
     :raises RunError: a node failed (its exit code) or an input was bad (exit code 2, before any
         process, bus or output directory).
     """
     out = Path(out_dir)
     spec = RunSpec(
         Path(scenario_path), law, out, mode, engine_file, model_file, controller_config, seed, duration_s,
-        tuple(extra_emulator_args or ()),
+        tuple(extra_emulator_args or ()), log_name,
     )  # fmt: skip
     _, ctrl = prepare_nodes(spec, outputs=False)  # every input checked by the nodes, before any process/bus
     try:
@@ -126,7 +128,7 @@ def run_scenario(
     runner = "in-process" if in_process else "processes"
     meta = {"scenario": name, "law": law, "engine": emulator_summary.get("engine"),
             "model": str(Path(ctrl.model.source).resolve()), "mode": mode, "runner": runner, "bus": bus_text,
-            "wall_time_s": round(wall, 3)}  # fmt: skip
+            "wall_time_s": round(wall, 3), "log": emulator_summary.get("log")}  # fmt: skip
     (out / "run.json").write_text(json.dumps(meta, indent=2) + "\n", encoding="utf-8")
     return RunResult(out, spec.log, metrics, plots, emulator_summary, controller_summary, wall)
 

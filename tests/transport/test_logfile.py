@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import importlib.util
+import os
 import shutil
 import subprocess
 import time
@@ -19,7 +20,11 @@ from transport import BusConfigError, check_log_file, open_log
 ROOT = Path(__file__).resolve().parents[2]
 DBC = ROOT / "dbc" / "maxxforce13.dbc"
 HAS_ASAMMDF = importlib.util.find_spec("asammdf") is not None
-needs_asammdf = pytest.mark.skipif(not HAS_ASAMMDF, reason="asammdf (the extra mf4) is not installed")
+#: ``make test-mf4`` (HIL_REQUIRE_MF4=1) runs these where asammdf is installed: there they must not skip
+needs_asammdf = pytest.mark.skipif(
+    not HAS_ASAMMDF and os.environ.get("HIL_REQUIRE_MF4") != "1",
+    reason="asammdf (the extra mf4) is not installed",
+)
 
 
 def _engine_frames(codec: Codec, n_cycles: int = 5) -> list[can.Message]:
@@ -50,7 +55,8 @@ def test_a_simulated_time_log_starts_at_the_wall_clock_and_keeps_the_simulated_s
     reader = can.ASCReader(log.path, relative_timestamp=False) if suffix == ".asc" else read_log(log.path)
     stamps = [m.timestamp for m in reader]  # (python-can reads ASC relative to its header's date by default)
     assert before - 1.0 <= stamps[0] <= time.time() + 1.0  # an ordinary date, not 1970
-    assert stamps[0] == pytest.approx(log.start_unix_s, abs=1e-3)  # BLF keeps its start in ms
+    # BLF keeps its start in ms; python-can's ASC header drops the leading zeros of the ms (.064 -> .64)
+    assert stamps[0] == pytest.approx(log.start_unix_s, abs=1.0 if suffix == ".asc" else 1e-3)
     spacing_s = [b - a for a, b in zip(stamps, stamps[1:], strict=False)]
     assert spacing_s == pytest.approx([0.02] * len(spacing_s), abs=2e-6)
 
