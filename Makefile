@@ -67,9 +67,12 @@ test-host: $(STAMP)
 
 # The vcan suite runs on a real SocketCAN vcan0: natively when the kernel has vcan, else inside
 # user-mode Linux (qemu as fallback) booted by .ci/vcan/with-vcan. With CI=true it must run.
+# Then the interactive-tools check once more with HIL_VCAN_TTY=1 (the command on a pseudo-terminal).
 test-vcan: $(STAMP)
 	HIL_REQUIRE_VCAN=$${HIL_REQUIRE_VCAN:-$$([ "$$CI" = true ] && echo 1 || echo 0)} \
 	    .ci/vcan/with-vcan $(PY) -m pytest -m vcan -q -p no:cacheprovider tests/vcan
+	HIL_VCAN_TTY=1 HIL_REQUIRE_VCAN=$${HIL_REQUIRE_VCAN:-$$([ "$$CI" = true ] && echo 1 || echo 0)} \
+	    .ci/vcan/with-vcan $(PY) -m pytest -m vcan -q -p no:cacheprovider tests/vcan/test_vcan_tty.py
 
 # docker compose for real (tests/test_compose.py): .ci/docker/start-dockerd gets a Docker engine (apt-get
 # install docker.io docker-compose mmdebstrap when missing; host network only), .ci/docker/build-image the

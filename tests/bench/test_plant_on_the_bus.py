@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bench.buslog import decode_frames, read_log
+from bench.buslog import decode_frames, read_log, relative_time
 from bench.run import run_scenario
 from bench.score import load_run
 
@@ -35,7 +35,7 @@ def case4_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 def _truth_page0(log: Path, t_from_s: float, t_to_s: float) -> dict[int, list[dict[str, float]]]:
     rows: dict[int, list[dict[str, float]]] = defaultdict(list)
-    for frame in decode_frames(read_log(log), names={"SIM_TRUTH"}):
+    for frame in decode_frames(relative_time(read_log(log)), names={"SIM_TRUTH"}):
         s = frame.signals
         if s["Page"] == 0 and t_from_s <= frame.timestamp <= t_to_s:
             rows[int(s["Cylinder"])].append(s)
@@ -71,7 +71,7 @@ def _half_time(samples: list[tuple[float, float]], t0_s: float) -> float:
 def test_case4_intake_o2_on_the_bus_lags_the_true_egr_step(case4_log: Path) -> None:
     o2: list[tuple[float, float]] = []
     egr: list[tuple[float, float]] = []
-    for frame in decode_frames(read_log(case4_log), names={"AIRPATH", "SIM_TRUTH"}):
+    for frame in decode_frames(relative_time(read_log(case4_log)), names={"AIRPATH", "SIM_TRUTH"}):
         if frame.name == "AIRPATH":
             o2.append((frame.timestamp, frame.signals["IntakeO2Fraction"]))
         elif frame.signals["Page"] == 0:
@@ -85,7 +85,9 @@ def test_case4_intake_o2_on_the_bus_lags_the_true_egr_step(case4_log: Path) -> N
 def test_peak_pressure_and_imep_stay_plausible_at_the_paper_points(case2_log: Path, case4_log: Path) -> None:
     for log in (case2_log, case4_log):
         fired = [
-            f.signals for f in decode_frames(read_log(log), names={"COMBUSTION_DETAIL"}) if f.timestamp > 1.0
+            f.signals
+            for f in decode_frames(relative_time(read_log(log)), names={"COMBUSTION_DETAIL"})
+            if f.timestamp > 1.0
         ]
         assert fired
         assert max(s["PMax"] for s in fired) < 200.0

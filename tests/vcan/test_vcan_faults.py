@@ -15,6 +15,7 @@ from pathlib import Path
 import can
 import pytest
 
+from bench.buslog import relative_time
 from bench.nodes import NodeProcess
 from dbc import Codec
 from dbc.e2e import counter_of, protect
@@ -32,10 +33,13 @@ needs_can_utils = pytest.mark.skipif(
 )
 
 
-def _frames(path: Path, codec: Codec, names: set[str]) -> list[tuple[float, bool, str, dict]]:
+def _frames(
+    path: Path, codec: Codec, names: set[str], relative: bool = False
+) -> list[tuple[float, bool, str, dict]]:
+    """(timestamp s, is_rx, name, signals) of the named messages (``relative``: s since the first frame)."""
     out = []
     with can.LogReader(str(path)) as reader:
-        for msg in reader:
+        for msg in relative_time(reader) if relative else reader:
             name = (
                 codec.name_of(msg.arbitration_id) if msg.is_extended_id and not msg.is_error_frame else None
             )
@@ -241,8 +245,8 @@ def test_interface_down_and_up_both_processes_survive_and_resume(tmp_path: Path)
     assert emulator_summary["transport"]["send_errors"] > 0
     assert not emulator_summary["stopped_early"]
     codec = Codec()
-    engine = _frames(elog, codec, {"COMBUSTION", "SOI_CMD"})
-    # the engine's log is in simulated time: frames continue to the end of the 3.5 s run
+    engine = _frames(elog, codec, {"COMBUSTION", "SOI_CMD"}, relative=True)
+    # the engine's log is in simulated time (from the wall clock's start): frames go on to the end of 3.5 s
     assert max(t for t, rx, n, _ in engine if n == "COMBUSTION" and not rx) > 3.0
     assert [t for t, rx, n, _ in engine if n == "SOI_CMD" and rx and t > 3.0]
     ctl = _frames(clog, codec, {"SOI_CMD", "COMBUSTION"})
