@@ -11,7 +11,9 @@ Two runners, one result (:class:`RunResult`, the same files in the output direct
   bus (:mod:`bench.inprocess`); deterministic, no processes, faster.
 
 The emulator records every frame of the run (its own and everything it receives) into
-``DIR/bus.blf`` (Vector BLF, read and written by python-can), stamped with simulated time.
+``DIR/bus.blf`` (Vector BLF; ``log_name`` picks another python-can format, ``.mf4`` with the extra
+``mf4``), simulated time from the wall-clock time the run began (:mod:`transport.logfile`; the start is
+in ``run.json``'s ``log``).
 """
 
 from __future__ import annotations
