@@ -1,10 +1,11 @@
 """The controller configuration file (``--config FILE``): every key optional, ranges next to the fields.
 
 ```yaml
-law: adaptive                 # adaptive | feedforward | pid
+law: adaptive                 # adaptive | feedforward | pid | hybrid
 soi_window_cad: [-12, 2]      # CAD aTDC
 soi_rate_cad_per_cycle: 2.0
 pid: {kp: 0.05, ki: 0.1, kd: 0.0}
+hybrid: {motion_share: 0.6, offset_walk_cad: 0.01}   # see controller.hybrid.HybridConfig
 firing_order: [1, 5, 3, 6, 2, 4]
 model_file: models/default.yaml   # relative to this file
 ```
@@ -16,6 +17,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from common.config import Invalid, check, load_file, param
+from controller.hybrid import HybridConfig
 from controller.limiter import SoiLimits
 from controller.modes import LawName
 from controller.pid import PidGains
@@ -49,6 +51,8 @@ class ControllerConfig:
         Mean residual gas fraction for Eqs. (16), (35), default 0.0642.
     pid : PidGains
         PID gains, default kp 0.05, ki 0.1, kd 0.0.
+    hybrid : HybridConfig
+        The hybrid law's observer and residual settings (:class:`controller.hybrid.HybridConfig`).
     ca50_ref_default_cad : float
         CA50 reference when none is commanded, CAD aTDC, default 8.0.
     ca50_timeout_cycles : int
@@ -73,6 +77,7 @@ class ControllerConfig:
     observer_gain: float = param(0.0, 2.0, lo_open=True, hi_open=True, default=0.3)
     x_r_mean: float = param(0.0, 1.0, "fraction", hi_open=True, default=0.0642)
     pid: PidGains = field(default_factory=PidGains)
+    hybrid: HybridConfig = field(default_factory=HybridConfig)
     ca50_ref_default_cad: float = param(unit="CAD", default=8.0)
     ca50_timeout_cycles: int = param(0, None, "cycles", default=3)
     sensor_timeout_s: float = param(0.0, None, "s", lo_open=True, default=0.5)

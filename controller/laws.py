@@ -58,6 +58,10 @@ class Measurements:
         O2 fractions (0..1) of ambient air, intake manifold and exhaust, for Eq. (1).
     phi : float
         Fuel equivalence ratio (-).
+    p_em_bar, t_em_K : float or None
+        Exhaust manifold pressure (bar absolute) and temperature (K), ``None`` when not received; only
+        the hybrid law's residual estimate (:mod:`controller.residual`) reads them, and they are not
+        part of :meth:`is_valid` (the paper's laws do not use them).
     """
 
     speed_rpm: float
@@ -67,6 +71,8 @@ class Measurements:
     x_o2_int: float
     x_o2_exh: float
     phi: float
+    p_em_bar: float | None = None
+    t_em_K: float | None = None
 
     @property
     def egr(self) -> float:

@@ -22,6 +22,7 @@ class Mode(IntEnum):
     FF_FALLBACK = 4
     FEEDFORWARD_FALLBACK = 4  #: the DBC's name ("FeedforwardFallback") of FF_FALLBACK
     HOLD = 5
+    HYBRID = 6  #: feedforward model plus the Kalman offset observer (controller.hybrid)
 
 
 class Fault(IntFlag):
@@ -42,3 +43,4 @@ class LawName(StrEnum):
     ADAPTIVE = "adaptive"
     FEEDFORWARD = "feedforward"
     PID = "pid"
+    HYBRID = "hybrid"

@@ -2,7 +2,9 @@
 runs the selected law per cylinder, and sends one SOI_CMD (and CTRL_STATUS) per cylinder per cycle.
 
 Inputs, and only these: EEC1, AIRPATH (or IC1 + AT1IG1 + EGF1 + LFE1 when AIRPATH is stale),
-COMBUSTION and BENCH_CMD. SIM_TRUTH is never decoded (it is counted and dropped unread).
+COMBUSTION and BENCH_CMD; EI (SPN 1209 exhaust pressure) with IC1 (SPN 106, SPN 173 exhaust
+temperature) for the hybrid law's residual estimate, when they are fresh. SIM_TRUTH is never
+decoded (it is counted and dropped unread).
 
 Timing is crank-synchronous: every valid COMBUSTION frame (cylinder ``c``, cycle ``k``) moves the
 controller's notion of engine position to that firing slot; each cylinder whose latest firing slot
@@ -44,7 +46,7 @@ from .supervisor import Ca50Input, ControllerConfig, CylinderCommand, CylinderCo
 AFR_STOICH = 14.57  #: stoichiometric air/fuel mass ratio of diesel
 DIESEL_DENSITY_KG_L = 0.832
 _O2_VOLUME_TO_MASS = 32.0 / 28.9
-INPUTS = frozenset({"EEC1", "AIRPATH", "IC1", "AT1IG1", "EGF1", "LFE1", "COMBUSTION", "BENCH_CMD"})
+INPUTS = frozenset({"EEC1", "AIRPATH", "IC1", "AT1IG1", "EGF1", "LFE1", "EI", "COMBUSTION", "BENCH_CMD"})
 FIRST_COMMANDED_CYCLE = 3
 ENGINE_SILENT_S = 1.0
 RESYNC_SLOTS = 6 * 50  #: a COMBUSTION frame further ahead than this must be confirmed by the next one
@@ -279,7 +281,20 @@ class ControllerNode:
                 phi=AFR_STOICH * fuel_kg_h / w_air,
             )
             used = {"EEC1": eec1, "IC1": ic1, "AT1IG1": at1, "EGF1": egf1, "LFE1": lfe1}
-        return meas, self._age_s(used, slot_s)
+        return self._with_exhaust(meas, slot_s), self._age_s(used, slot_s)
+
+    def _with_exhaust(self, meas: Measurements, slot_s: float) -> Measurements:
+        """``meas`` with the exhaust manifold pressure (EI SPN 1209 gauge + IC1 SPN 106) and temperature
+        (IC1 SPN 173) when both frames are fresh (each within its own allowance, as in :meth:`_age_s`);
+        they are optional inputs and never make the measurements stale."""
+        ei, ic1 = self._latest.get("EI"), self._latest.get("IC1")
+        timeout = self.config.sensor_timeout_s
+        if ei is None or ic1 is None or self._age_s({"EI": ei, "IC1": ic1}, slot_s) > timeout:
+            return meas
+        p_em_kpa = float(ei.signals["EngExhaustGasPress"]) + float(ic1.signals["EngAirInletPress"])
+        return dataclasses.replace(
+            meas, p_em_bar=p_em_kpa / 100.0, t_em_K=float(ic1.signals["EngExhaustGasTemp"]) + 273.15
+        )
 
     def _age_s(self, used: dict[str, _Latest], slot_s: float) -> float:
         """Age of the oldest input in engine time, each input judged against its own period: a

@@ -10,17 +10,20 @@ Mode logic of one cylinder, checked in this order every engine cycle:
 2. Sensor inputs stale or invalid (``meas is None``, ``sensors_age_s > sensor_timeout_s`` or
    non-finite, or :meth:`Measurements.is_valid` false) -> :attr:`Mode.HOLD`: hold the last commanded
    SOI unchanged and raise :attr:`Fault.SENSOR_STALE`.
-3. Closed-loop law (adaptive, pid) selected but the CA50 feedback of this cylinder unhealthy
+3. Closed-loop law (adaptive, pid, hybrid) selected but the CA50 feedback of this cylinder unhealthy
    (``fresh`` false, ``e2e_ok`` false, or no new sample for more than ``ca50_timeout_cycles``
    cycles, which includes "never received") -> :attr:`Mode.FF_FALLBACK`: Eq. (35) feedforward, with
-   :attr:`Fault.CA50_STALE` and/or :attr:`Fault.CA50_E2E`.
-4. Otherwise the selected law: ADAPTIVE, FEEDFORWARD or PID.
+   :attr:`Fault.CA50_STALE` and/or :attr:`Fault.CA50_E2E` (for the hybrid law: its own Eq. (35)
+   model with the last learned offset, open loop, see :mod:`controller.hybrid`).
+4. Otherwise the selected law: ADAPTIVE, FEEDFORWARD, PID or HYBRID.
 
 Whenever a law (re-)enters from another mode it is reset: the adaptive observer is re-initialised
 from the model, Eqs. (15)-(16), at the current measurements (its frozen estimates belong to an
 operating point that may be gone, and the model is the safe prior; the Appendix contraction then
 applies from the first fresh sample); the PID integrator is re-seeded bumplessly from the last
-commanded SOI. The limiter adds :attr:`Fault.SATURATED` / :attr:`Fault.RATE_LIMITED`. A law that
+commanded SOI; the hybrid law keeps its learned offset (it is relative to the model, not to an
+operating point) and forgets only its pending sample. The limiter adds :attr:`Fault.SATURATED` /
+:attr:`Fault.RATE_LIMITED`. A law that
 fails numerically (overflow etc. with a model far outside its range) yields a non-finite request,
 which the limiter turns into "hold last SOI" with :attr:`Fault.SATURATED`.
 """
@@ -32,6 +35,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from controller.config import ConfigError, ControllerConfig, load_controller_config
+from controller.hybrid import HybridLaw
 from controller.laws import AdaptiveLaw, Ca50Feedback, FeedforwardLaw, Law, Measurements
 from controller.limiter import SoiLimiter
 from controller.model import CYLINDERS, ControlModel
@@ -52,8 +56,9 @@ __all__ = [
 ]
 
 
-_LAW_MODE = {LawName.ADAPTIVE: Mode.ADAPTIVE, LawName.FEEDFORWARD: Mode.FEEDFORWARD, LawName.PID: Mode.PID}
-_CLOSED_LOOP = (LawName.ADAPTIVE, LawName.PID)
+_LAW_MODE = {LawName.ADAPTIVE: Mode.ADAPTIVE, LawName.FEEDFORWARD: Mode.FEEDFORWARD, LawName.PID: Mode.PID,
+             LawName.HYBRID: Mode.HYBRID}  # fmt: skip
+_CLOSED_LOOP = (LawName.ADAPTIVE, LawName.PID, LawName.HYBRID)
 
 
 # --------------------------------------------------------------------------------------------- runtime
@@ -93,7 +98,9 @@ class CylinderCommand:
     faults : Fault
         Fault bits.
     x1_hat, x2_hat : float or None
-        Adaptive observer estimates (``None`` if the adaptive law has none).
+        Observer estimates of the law that produced the command (adaptive: Eqs. 32-33; hybrid: the
+        model's x1 and x2 plus its offset in x2 units); otherwise the adaptive law's (``None`` if it
+        has none).
     """
 
     cylinder: int
@@ -126,9 +133,11 @@ class CylinderController:
         self.limiter = SoiLimiter(cfg.limits)
         self.adaptive = AdaptiveLaw(model, cylinder, observer_gain=cfg.observer_gain, x_r_mean=cfg.x_r_mean)
         self.feedforward = FeedforwardLaw(model, cylinder, x_r_mean=cfg.x_r_mean)
+        self.hybrid = HybridLaw(model, cylinder, cfg.hybrid, x_r_mean=cfg.x_r_mean)
         self.pid = PidLaw(cfg.pid, base_soi_cad=cfg.base_soi_cad, soi_min_cad=lo, soi_max_cad=hi)
         self._soi_cad = self.limiter.limits.clip(cfg.base_soi_cad)
         self._mode = Mode.NONE
+        self._law_name: LawName | None = None
         self._cycles_since_ca50: int | None = None  # None: never received
         self._last_ca50_cycle: int | None = None
 
@@ -142,11 +151,13 @@ class CylinderController:
         """Mode of the last command."""
         return self._mode
 
-    def _law(self, mode: Mode) -> Law:
+    def _law(self, mode: Mode, name: LawName) -> Law:
         if mode is Mode.ADAPTIVE:
             return self.adaptive
         if mode is Mode.PID:
             return self.pid
+        if mode is Mode.HYBRID or (mode is Mode.FF_FALLBACK and name is LawName.HYBRID):
+            return self.hybrid
         return self.feedforward
 
     def _ca50_faults(self, ca50: Ca50Input) -> Fault:
@@ -206,6 +217,7 @@ class CylinderController:
         ref = cfg.ca50_ref_default_cad if ca50_ref_cad is None else ca50_ref_cad
         ca50_faults = self._ca50_faults(ca50)
         name = None if law is None else LawName(law)
+        self._law_name = name
 
         if name is None:
             return self._finish(Mode.NONE, cfg.base_soi_cad, Fault.NONE)
@@ -224,7 +236,7 @@ class CylinderController:
         assert meas is not None
 
         mode = Mode.FF_FALLBACK if closed_loop and ca50_faults else _LAW_MODE[name]
-        law_obj = self._law(mode)
+        law_obj = self._law(mode, name)
         if mode != self._mode:
             law_obj.reset(self._soi_cad)
         feedback = ca50.feedback if not ca50_faults else None
@@ -245,13 +257,14 @@ class CylinderController:
         return self._record(mode, limited.soi_cad, faults)
 
     def _record(self, mode: Mode, soi_cad: float, faults: Fault) -> CylinderCommand:
+        observer: AdaptiveLaw | HybridLaw = self.hybrid if self._law_name is LawName.HYBRID else self.adaptive
         return CylinderCommand(
             cylinder=self.cylinder,
             soi_cad=soi_cad,
             mode=mode,
             faults=faults,
-            x1_hat=self.adaptive.x1_hat,
-            x2_hat=self.adaptive.x2_hat,
+            x1_hat=observer.x1_hat,
+            x2_hat=observer.x2_hat,
         )
 
 

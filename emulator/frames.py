@@ -19,6 +19,8 @@ _O2_MASS_TO_VOLUME = 28.9 / 32.0
 #: Maxxforce 13 reference torque for the percent-torque SPNs (about 1700 lb-ft), N m.
 REFERENCE_TORQUE_NM = 2300.0
 _DISPLACEMENT_M3 = 0.01242
+#: Air inlet (ambient) pressure sent as SPN 106, kPa absolute; SPN 1209 is sent relative to it.
+_AMBIENT_KPA = 101.1
 
 
 
@@ -124,7 +126,7 @@ def _ic1(s: Sensors, extra: dict[str, float]) -> dict[str, float]:
     return {
         "EngIntakeManifold1Press": max(0.0, s.boost_kpa_gauge),
         "EngIntakeManifold1Temp": s.t_im_K - 273.15,
-        "EngAirInletPress": 101.1,
+        "EngAirInletPress": _AMBIENT_KPA,
         "EngExhaustGasTemp": extra.get("t_em_K", 273.15) - 273.15,
     }
 
@@ -134,6 +136,10 @@ def _at1ig1(s: Sensors, extra: dict[str, float]) -> dict[str, float]:
         "Aftertreatment1IntakeNOx": 3012.75,  # no NOx model: the top of the range, documented as such
         "Aftrtrtmnt1IntakePercentOxygen": 100.0 * s.x_o2_em * _O2_MASS_TO_VOLUME,
     }
+
+
+def _ei(s: Sensors, extra: dict[str, float]) -> dict[str, float]:
+    return {"EngExhaustGasPress": s.p_em_sensor_kpa - _AMBIENT_KPA}  # SPN 1209 is gauge
 
 
 def _egf1(s: Sensors, extra: dict[str, float]) -> dict[str, float]:
@@ -179,6 +185,7 @@ _CYCLIC: dict[str, Callable[[Sensors, dict[str, float]], dict[str, float]]] = {
     "EEC1": _eec1,
     "IC1": _ic1,
     "AT1IG1": _at1ig1,
+    "EI": _ei,
     "EGF1": _egf1,
     "LFE1": _lfe1,
     "AIRPATH": _airpath,

@@ -121,6 +121,8 @@ sensors:                        # ECU sensor dynamics (plant-physics-v2.md senso
   o2_im_transport_m3: 0.003     # estimate: rail to the sensor boss + protection-tube exchange: 20-45 ms at 0.14-0.07 m3/s
   o2_em_t63_s: 0.15             # estimate: wideband (UEGO) cell response t63 0.1-0.2 s
   o2_em_transport_m3: 0.010     # estimate: turbine + downpipe to the sensor (~8 L) + tube exchange: 15-40 ms
+  pem_tau_s: 0.05               # estimate: exhaust-pressure sensor behind a cooling tube/snubber, with the ECU's
+                                # filter against the blowdown pulses (20-100 ms); read as SPN 1209 (EI)
 
 airpath_control:                # VGT / EGR-valve PI loops around the static W-E feedforward (see README)
   boost_kp: 1.0                 # decoupled PI: loops act on target offsets mapped by the inverse static Jacobian

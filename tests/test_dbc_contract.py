@@ -16,6 +16,7 @@ REQUIRED = {
     "AT1IG1": "ENGINE",
     "EGF1": "ENGINE",
     "LFE1": "ENGINE",
+    "EI": "ENGINE",
     "AIRPATH": "ENGINE",
     "COMBUSTION": "ENGINE",
     "SOI_CMD": "CONTROLLER",
@@ -58,6 +59,7 @@ def test_node_addresses_are_engine_0_bench_f9(codec: Codec) -> None:
         ("AT1IG1", 61454, 6),
         ("EGF1", 61450, 6),
         ("LFE1", 65266, 6),
+        ("EI", 65170, 6),
         ("SOI_CMD", 0xEF00, 3),
     ],
 )
@@ -98,6 +100,7 @@ def test_eec1_engine_speed_reads_700_rpm_from_bytes_e0_15(codec: Codec) -> None:
         ("EGF1", "EngEGR1MassFlowRate", 0, 16, 0.05, 0),
         ("EGF1", "EngIntakeAirMassFlowRate", 16, 16, 0.05, 0),
         ("LFE1", "EngFuelRate", 0, 16, 0.05, 0),
+        ("EI", "EngExhaustGasPress", 8, 16, 0.0078125, -250),
     ],
 )
 def test_standard_signals_use_the_sae_layout(
@@ -115,7 +118,9 @@ def test_standard_signals_use_the_sae_layout(
 
 def test_cyclic_messages_carry_gen_msg_cycle_time(codec: Codec) -> None:
     cyclic = {n: s.cycle_time_s for n, s in codec.specs.items() if s.cycle_time_s}
-    assert set(cyclic) == {"EEC1", "IC1", "AT1IG1", "EGF1", "LFE1", "AIRPATH", "ENGINE_STATUS", "BENCH_CMD"}
+    assert set(cyclic) == {
+        "EEC1", "IC1", "AT1IG1", "EGF1", "LFE1", "EI", "AIRPATH", "ENGINE_STATUS", "BENCH_CMD"
+    }  # fmt: skip
     assert cyclic["EEC1"] == 0.020 and cyclic["IC1"] == 0.5
 
 
@@ -174,6 +179,7 @@ def test_the_controllers_mode_enum_is_the_dbcs_value_table(codec: Codec) -> None
         "PID": table["PID"],
         "FF_FALLBACK": table["FeedforwardFallback"],
         "HOLD": table["Hold"],
+        "HYBRID": table["Hybrid"],
     }
     assert codec.choices("CTRL_STATUS", "Mode") == codec.choices("SOI_CMD", "Mode")
 

@@ -84,7 +84,7 @@ class AirPath:
     (fraction of fuelled cylinders), ``boost_Pa``, ``egr_target`` (-), ``T_target`` (K). For open-loop
     studies set ``vgt_open_loop_pct`` / ``egr_open_loop_pct`` (actuator commands, %) and ``fuel_mg`` (fuel per
     cycle per cylinder, mg) instead of None. ``substep_hooks`` are called after every substep as
-    ``f(h, p_im, T_im, W_c, W_egr, W_ei, W_t, T_em, X_Oim, X_Oem, x_mz, T_cac, T_egr)`` (SI units).
+    ``f(h, p_im, T_im, W_c, W_egr, W_ei, W_t, T_em, X_Oim, X_Oem, x_mz, T_cac, T_egr, p_em)`` (SI units).
     """
 
     def __init__(self, p: AirPathParams, ct: ChargeTemp, ctl: AirPathControl, n_cyl: int,
@@ -427,7 +427,7 @@ class AirPath:
             if p_im < 0.5 * p_amb:
                 p_im = 0.5 * p_amb
             for f in hooks:
-                f(h, p_im, T_im, W_c, W_egr, W_ei, W_t, T_em, X_Oim, X_Oem, x_mz, T_cac, T_egr)
+                f(h, p_im, T_im, W_c, W_egr, W_ei, W_t, T_em, X_Oim, X_Oem, x_mz, T_cac, T_egr, p_em)
         if not math.isfinite(p_im + p_em + w_t + X_Oim + X_Oem + T_im + T1 + x_r + I_p + I_x + x_mz + T_core):
             raise PlantStateError("air-path state became non-finite")
         cn.i_boost_Pa, cn.i_egr = I_p, I_x

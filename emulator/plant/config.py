@@ -216,6 +216,8 @@ class SensorParams:
     o2_em_t63_s: float = param(0.0, 5.0, "s", lo_open=True)  #: exhaust UEGO response time (63 %), s
     #: plug volume from the exhaust manifold to the exhaust UEGO cell, m3
     o2_em_transport_m3: float = param(0.0, 0.1, "m3")
+    #: exhaust manifold pressure sensor (SPN 1209): element + snubber + ECU filter time constant, s
+    pem_tau_s: float = param(0.0, 1.0, "s", lo_open=True)
 
     def validate(self) -> None:
         """The thermocouple's time-constant limits are in order."""

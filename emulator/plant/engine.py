@@ -78,8 +78,8 @@ class Sensors:
     Sensor dynamics (``emulator/plant/sensors.py``): p_im_kpa / boost_kpa_gauge from the lagged MAP, t_im_K
     from the manifold thermocouple, x_o2_im / x_o2_em from the UEGOs (transport delay + t63), w_air_kg_h from
     the hot-film MAF, phi the ECU's oxygen-based estimate from the commanded fuel, the lagged MAF and the
-    UEGO readings. The other fields are true values (speed, EGR flow, fuel, x_r estimate, p_em, turbo,
-    actuators, egr_frac, lambda_o).
+    UEGO readings, p_em_sensor_kpa from the lagged exhaust-pressure sensor. The other fields are true
+    values (speed, EGR flow, fuel, x_r estimate, p_em, turbo, actuators, egr_frac, lambda_o).
     """
 
     speed_rpm: float
@@ -100,6 +100,7 @@ class Sensors:
     u_egr_pct: float
     egr_frac: float  #: true mean EGR fraction
     lambda_o: float
+    p_em_sensor_kpa: float  #: exhaust manifold pressure sensor reading (absolute), kPa
 
 
 @dataclass(frozen=True)
@@ -290,6 +291,7 @@ class Engine:
             u_egr_pct=o.u_egr_pct,
             egr_frac=a.x_egr,
             lambda_o=o.lambda_o,
+            p_em_sensor_kpa=sn.pem_Pa * 1e-3,
         )
 
     # ---- gas exchange, walls, combustion ----

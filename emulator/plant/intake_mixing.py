@@ -82,8 +82,10 @@ class IntakeMixing:
         return _amplitudes(self._k, Q, W_c, W_egr, T_air, T_egr)
 
     def step(self, h: float, p_im: float, T_im: float, W_c: float, W_egr: float, W_ei: float, W_t: float,
-             T_em: float, X_Oim: float, X_Oem: float, x_mz: float, T_cac: float, T_egr: float) -> None:
-        """Air-path substep observer: advance the transport history by ``h`` seconds (SI arguments)."""
+             T_em: float, X_Oim: float, X_Oem: float, x_mz: float, T_cac: float, T_egr: float,
+             p_em: float | None = None) -> None:
+        """Air-path substep observer: advance the transport history by ``h`` seconds (SI arguments;
+        ``p_em`` is part of the hooks' common signature and not used here)."""
         Q = W_ei * self.R_a * T_im / p_im
         self.Q = Q
         V = self.V + Q * h

@@ -14,6 +14,8 @@ substep (factor 1 - exp(-h/tau)), some behind a flow-dependent plug-flow transpo
   o2_im_t63_s (0.1-0.2 s).
 - Exhaust UEGO (after the turbine): X_O,em through o2_em_transport_m3 at the turbine volume flow
   W_t R_e T_em / p_amb, then o2_em_t63_s.
+- Exhaust manifold pressure (SPN 1209): first-order lag pem_tau_s on the mean manifold pressure p_em
+  (sensing element behind a snubber/cooling tube and the ECU's filter against the blowdown pulses).
 
 Transport delay lines: cumulative volume V(t) = integral of Q dt; the sensor reads the history at
 V(t) - V_s (linear interpolation), i.e. a delay V_s / Q in steady flow.
@@ -52,7 +54,7 @@ class SensorModels:
     """
 
     __slots__ = ("s", "p", "map_sensor_Pa", "map_Pa", "maf_kg_s", "tim_K", "o2_im", "o2_em", "tim_tau_s",
-                 "Q_im", "Q_em", "_di", "_de", "_h", "_a")
+                 "Q_im", "Q_em", "pem_Pa", "_di", "_de", "_h", "_a")
 
     def __init__(self, s: SensorParams, p: AirPathParams, h: float) -> None:
         self.s, self.p = s, p
@@ -62,6 +64,7 @@ class SensorModels:
         self.tim_K = p.T_amb  #: intake thermocouple reading, K
         self.o2_im = p.X_Oc  #: intake UEGO reading (O2 mass fraction), -
         self.o2_em = p.X_Oc  #: exhaust UEGO reading (O2 mass fraction), -
+        self.pem_Pa = p.p_amb  #: exhaust manifold pressure sensor reading, Pa
         self.tim_tau_s = s.tim_tau_ref_s  #: last thermocouple time constant, s
         self.Q_im = 0.0  #: last intake volume flow at the sensor, m3/s
         self.Q_em = 0.0  #: last exhaust volume flow at the sensor, m3/s
@@ -75,7 +78,7 @@ class SensorModels:
         self._h = h
         p = self.p
         self._a = (*(1.0 - math.exp(-h / tau) for tau in (s.map_tau_s, s.map_ecu_filter_s, s.maf_tau_s,
-                                                           s.o2_im_t63_s, s.o2_em_t63_s)),
+                                                           s.o2_im_t63_s, s.o2_em_t63_s, s.pem_tau_s)),
                    s.tim_tau_ref_s, s.tim_ref_flow_kg_s, s.tim_flow_exp, s.tim_tau_min_s, s.tim_tau_max_s,
                    p.R_a, p.R_e / p.p_amb, s.o2_im_transport_m3, s.o2_em_transport_m3)
 
@@ -100,15 +103,20 @@ class SensorModels:
         return out
 
     def step(self, h: float, p_im: float, T_im: float, W_c: float, W_egr: float, W_ei: float, W_t: float,
-             T_em: float, X_Oim: float, X_Oem: float, x_mz: float, T_cac: float, T_egr: float) -> None:
-        """Air-path substep observer: advance every sensor by ``h`` seconds with the true values (SI)."""
+             T_em: float, X_Oim: float, X_Oem: float, x_mz: float, T_cac: float, T_egr: float,
+             p_em: float | None = None) -> None:
+        """Air-path substep observer: advance every sensor by ``h`` seconds with the true values (SI);
+        without ``p_em`` the exhaust pressure reading holds."""
         if h != self._h:
             self._set_h(h)
-        a_map, a_ecu, a_maf, a_oi, a_oe, tc_ref, tc_W, tc_exp, tc_lo, tc_hi, R_a, kQe, v_i, v_e = self._a
+        (a_map, a_ecu, a_maf, a_oi, a_oe, a_pem,
+         tc_ref, tc_W, tc_exp, tc_lo, tc_hi, R_a, kQe, v_i, v_e) = self._a
         m = self.map_sensor_Pa + (p_im - self.map_sensor_Pa) * a_map
         self.map_sensor_Pa = m
         self.map_Pa += (m - self.map_Pa) * a_ecu
         self.maf_kg_s += (W_c - self.maf_kg_s) * a_maf
+        if p_em is not None:
+            self.pem_Pa += (p_em - self.pem_Pa) * a_pem
         tau = tc_ref * (tc_W / W_ei) ** tc_exp if W_ei > 1e-6 else tc_hi
         tau = tc_lo if tau < tc_lo else (tc_hi if tau > tc_hi else tau)
         self.tim_tau_s = tau

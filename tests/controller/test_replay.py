@@ -22,7 +22,8 @@ from emulator.scenario import parse_scenario
 
 CONTROLLER_FRAMES = {"SOI_CMD", "CTRL_STATUS"}
 DURATION_S = 1.5
-LAW_MODE = {LawName.ADAPTIVE: Mode.ADAPTIVE, LawName.FEEDFORWARD: Mode.FEEDFORWARD, LawName.PID: Mode.PID}
+LAW_MODE = {LawName.ADAPTIVE: Mode.ADAPTIVE, LawName.FEEDFORWARD: Mode.FEEDFORWARD, LawName.PID: Mode.PID,
+            LawName.HYBRID: Mode.HYBRID}  # fmt: skip
 
 
 class MemoryBus:

@@ -1,0 +1,340 @@
+"""The hybrid law: the paper's feedforward model plus a per-cylinder Kalman observer of its CA50 error.
+
+The paper's conclusion: feedforward (Eq. 35) moves SOI at once with the measured conditions but keeps
+the model's error; the adaptive law (Eqs. 20, 32-33) removes the error but re-learns its states after
+every change of operating point. The hybrid law keeps both parts:
+
+**Model.** The CA50 the model predicts for SOI ``u`` at the measured conditions ``c`` (Eqs. 13-18,
+with P_SOI, T_SOI at ``u`` itself) and the residual fraction of :mod:`controller.residual`::
+
+    f(u, c) = u + alpha(c) x1(u, c) + beta(c) x2(c, X_r(c))
+
+**Offset.** The plant is taken as ``CA50 = f(u, c) + d + v`` with a per-cylinder offset ``d`` (CAD) and
+measurement noise ``v``. ``d`` is additive in CA50 — *relative to the model at the current
+conditions* — because (a) CA50 responds to SOI with unit gain in the model (dCA50/dSOI = 1 + a
+small P_SOI/T_SOI term), so an offset in CA50 is exactly an offset in the SOI the model asks for and
+the observer is a linear scalar filter with a known measurement gain of 1; (b) it makes no claim about
+*which* term of the model is wrong: the calibrated model's residuals on this plant correlate with
+speed (a burn that takes a time, not an angle) and with injection timing, not with one state, so an
+offset in x1 (ignition delay, scaled by alpha = N phi^-c12) or in x2 would extrapolate the error
+with a factor that the residuals do not show (between Case 4's two points alpha changes by +19 %
+while the feedforward error changes sign). Everything the model does know about the conditions
+(speed, phi, EGR, P_IVC, T_IVC, X_r) moves SOI at once through ``f``; ``d`` carries only what it does
+not know, so a change of operating point keeps the estimate instead of re-learning it.
+
+**Control** (Eq. 35 with the learned offset): ``u`` solves ``f(u, c) = CA50_ref - d``, by fixed-point
+iteration of Eq. (35) from the previous SOI (``iterations`` steps; 1 step is the paper's one-cycle
+approximation of V_SOI).
+
+**Observer** (scalar Kalman filter on the random walk ``d_k+1 = d_k + w_k``), per fresh CA50 sample
+``y`` of the cycle fired with the applied SOI ``u_a`` at the conditions ``c_a`` of its command::
+
+    innovation  nu = y - f(u_a, c_a) - d,      S = P + R
+    gain        K = P / S,   d += K nu,   P = (1 - K) P
+    time update P += Q_k,    Q_k = q0 + (kappa |du_ff|)^2
+
+- ``q0 = offset_walk_cad^2``: the offset's drift at a fixed operating point (small: quiet steady state).
+- ``kappa |du_ff|``: the operating point's own motion. ``du_ff`` is the change, since the last command, of
+  the model's SOI for the reference (the feedforward command without ``d``); the model error can move
+  with it by a share ``kappa`` (``motion_share``). The gain is therefore large during and right after
+  any change of conditions or reference and falls back as soon as they stop moving — known at once,
+  with no detection delay and no false alarms from CA50 noise.
+- ``R``: measurement-noise variance from the *differences* of consecutive innovations,
+  ``R += lambda (clip(((nu_k - nu_k-1)^2 - Q) / 2) - R)`` with ``lambda = 1 / noise_memory_cycles``:
+  white noise gives E[(v_k - v_k-1)^2] / 2 = R, the random walk adds its own step variance Q (taken
+  off), and an offset that drifts smoothly during a transient makes the innovations correlated (same
+  sign, similar size) and hardly enters, so the drift does not pass for noise and lower the gain when
+  it is needed most. Each sample is clipped to ``[noise_std_min^2, 9 R]``
+  so that one jump of the offset does not either.
+- Jumps the conditions do not explain (a worn injector at start, a model error that changes at fixed
+  measurements): when the sum of the last ``jump_window`` innovations exceeds ``jump_threshold``
+  standard deviations of that sum, ``P`` is raised to the square of their mean (covariance matching),
+  so the next gain is large.
+- ``P`` starts at ``initial_std_cad^2`` (about the model's held-out CA50 error): the first sample
+  corrects most of the model's error at once.
+
+With constant conditions, constant ``d`` and no noise, the tracking error contracts by ``(1 - K_k)``
+per sample. Under saturation or rate limiting the innovation uses the *applied* SOI ``u_a`` (the
+engine's report), so the limiter never winds the offset up.
+
+**Fallback.** The supervisor runs this law open-loop while CA50 is stale (Mode FF_FALLBACK): the
+command keeps the last learned offset (it is relative to the model, so still the best estimate at new
+conditions) and ``P`` keeps growing with ``Q_k``; :meth:`HybridLaw.reset` forgets only the pending
+sample, not the offset.
+
+The CTRL_STATUS states are reported in the adaptive law's coordinates: ``x1_hat`` the model's x1 at
+the command, ``x2_hat = x2 + d / beta``, so that ``CA50 = u + alpha x1_hat + beta x2_hat`` holds.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+from common.config import check, param
+
+from .geometry import PAPER_GEOMETRY, EngineGeometry
+from .laws import Ca50Feedback, FeedbackOnce, Measurements
+from .model import X_R_MEAN, ControlModel, ModelStates, model_states
+from .residual import EVC_CAD, RESIDUAL_TEMPERATURE_RATIO, residual_fraction
+
+__all__ = ["HybridConfig", "HybridLaw"]
+
+
+@dataclass(frozen=True)
+class HybridConfig:
+    """The hybrid law's observer and model settings (the controller file's ``hybrid:`` mapping).
+
+    Parameters
+    ----------
+    initial_std_cad : float
+        Prior standard deviation of the model's CA50 error, CAD (default 1.5: the calibrated model's
+        held-out error std is 1.0-1.2 CAD, its max 2.5-4 CAD).
+    offset_walk_cad : float
+        Drift of the offset per cycle at a fixed operating point, CAD (default 0.01: wall temperatures
+        and deposits move CA50 by hundredths of a CAD per cycle at most).
+    motion_share : float
+        Share of the model's own SOI move per cycle by which its error may move, -, ``kappa`` (default
+        0.6: over the default model's 288-point calibration sweep the std of its CA50 error, 1.0 CAD,
+        is 0.57 of the std of the SOI it asks for CA50 = 8 CAD, 1.8 CAD).
+    noise_std_min_cad : float
+        Floor of the measurement-noise estimate, CAD (default 0.05: the 0.01 CAD resolution of
+        COMBUSTION.CA50 and the analyser's deterministic cycle-to-cycle spread).
+    noise_std_init_cad : float
+        Start value of the noise estimate, CAD (default 0.05, the floor: the first samples meet a large
+        ``P`` anyway, and a noisy analyser raises ``R`` by up to 40 % per cycle, see ``noise_memory_cycles``).
+    noise_memory_cycles : float
+        Memory of the noise estimate, cycles (default 10, 0.8 s at 1500 rpm: after a transient has
+        pumped ``R`` up, it is back within 1/e in 10 cycles; 10 samples give R within about +-45 %).
+    jump_window : int
+        Innovations summed by the jump test (default 3).
+    jump_threshold : float
+        Jump test threshold in standard deviations of that sum (default 4: one false alarm in about
+        16 000 samples of Gaussian noise).
+    iterations : int
+        Fixed-point steps of Eq. (35) for V_SOI (default 3; 1 = the paper's one-step approximation).
+    dynamic_residual : bool
+        Use the residual estimate of :mod:`controller.residual` when exhaust pressure and temperature
+        are received (default true); else, and without them, X_r = ``x_r_mean``.
+    residual_temperature_ratio : float
+        T_r / T_em of the residual estimate (default 1.2).
+    evc_cad : float
+        Exhaust valve closing, CAD after the gas-exchange TDC (default 29, paper Table 1).
+    """
+
+    initial_std_cad: float = param(0.0, None, "CAD", lo_open=True, default=1.5)
+    offset_walk_cad: float = param(0.0, None, "CAD", lo_open=True, default=0.01)
+    motion_share: float = param(0.0, 2.0, default=0.6)
+    noise_std_min_cad: float = param(0.0, None, "CAD", lo_open=True, default=0.05)
+    noise_std_init_cad: float = param(0.0, None, "CAD", lo_open=True, default=0.05)
+    noise_memory_cycles: float = param(1.0, None, "cycles", default=10.0)
+    jump_window: int = param(1, 50, "cycles", default=3)
+    jump_threshold: float = param(0.0, None, lo_open=True, default=4.0)
+    iterations: int = param(1, 10, default=3)
+    dynamic_residual: bool = True
+    residual_temperature_ratio: float = param(0.5, 3.0, default=RESIDUAL_TEMPERATURE_RATIO)
+    evc_cad: float = param(0.0, 90.0, "CAD", default=EVC_CAD)
+
+    def __post_init__(self) -> None:
+        check(self)
+
+
+@dataclass(frozen=True)
+class _Conditions:
+    """What a command was computed at: the measurements and the residual fraction used."""
+
+    meas: Measurements
+    x_r: float
+
+
+class HybridLaw:
+    """Feedforward model (Eq. 35) plus a Kalman observer of its CA50 offset (see module docstring).
+
+    Parameters
+    ----------
+    model : ControlModel
+        Coefficients.
+    cylinder : int
+        1..6.
+    config : HybridConfig
+        Observer and residual settings.
+    x_r_mean : float
+        Residual fraction when no dynamic estimate is available (paper 0.0642).
+    geometry : EngineGeometry
+        Cylinder geometry (V_IVC, V_SOI, V_EVC).
+    """
+
+    def __init__(
+        self,
+        model: ControlModel,
+        cylinder: int,
+        config: HybridConfig | None = None,
+        *,
+        x_r_mean: float = X_R_MEAN,
+        geometry: EngineGeometry = PAPER_GEOMETRY,
+    ) -> None:
+        model.cylinder(cylinder)
+        self.model = model
+        self.cylinder = cylinder
+        self.config = config if config is not None else HybridConfig()
+        self.x_r_mean = x_r_mean
+        self.geometry = geometry
+        cfg = self.config
+        self._d = 0.0
+        self._p = cfg.initial_std_cad**2
+        self._r = cfg.noise_std_init_cad**2
+        self._u_ff_prev: float | None = None
+        self._pending: _Conditions | None = None
+        self._nu_prev: float | None = None
+        self._q = cfg.offset_walk_cad**2  #: process noise of the last time update, CAD^2
+        self._window: deque[tuple[float, float]] = deque(maxlen=cfg.jump_window)
+        self._once = FeedbackOnce()
+        self._states: ModelStates | None = None
+        self.last_gain: float | None = None  #: Kalman gain of the last measurement update
+
+    # -- state -----------------------------------------------------------------------------------
+    @property
+    def offset_cad(self) -> float:
+        """Learned CA50 offset d (measured minus model), CAD."""
+        return self._d
+
+    @property
+    def offset_variance(self) -> float:
+        """Variance P of the offset estimate, CAD^2."""
+        return self._p
+
+    @property
+    def noise_variance(self) -> float:
+        """Measurement-noise variance estimate R, CAD^2."""
+        return self._r
+
+    @property
+    def x1_hat(self) -> float | None:
+        """The model's x1 at the last command (Eq. 15), ``None`` before the first command."""
+        return None if self._states is None else self._states.x1
+
+    @property
+    def x2_hat(self) -> float | None:
+        """x2 of the last command plus the offset in x2 units, ``x2 + d / beta`` (``None`` before one)."""
+        s = self._states
+        return None if s is None else s.x2 + self._d / s.beta
+
+    def reset(self, soi_cad: float | None = None) -> None:
+        """Forget the pending sample and the jump window; keep the offset and its variance.
+
+        Called by the supervisor when the law (re-)enters from another mode: the offset is relative to
+        the model, so it is still the best estimate at whatever conditions the engine is at now.
+
+        Parameters
+        ----------
+        soi_cad : float, optional
+            Unused (interface compatibility).
+        """
+        self._pending = None
+        self._nu_prev = None
+        self._window.clear()
+        self._once.clear()
+
+    # -- model -----------------------------------------------------------------------------------
+    def residual(self, meas: Measurements) -> float:
+        """X_r for ``meas``: the dynamic estimate when enabled and the exhaust signals are present, else
+        the mean."""
+        cfg = self.config
+        if not cfg.dynamic_residual or meas.p_em_bar is None or meas.t_em_K is None:
+            return self.x_r_mean
+        s = self._states_at(meas, -5.0, self.x_r_mean)  # P_IVC, T_IVC do not depend on SOI or X_r
+        try:
+            return residual_fraction(
+                p_em_bar=meas.p_em_bar, t_em_K=meas.t_em_K, p_ivc_bar=s.p_ivc_bar, t_ivc_K=s.t_ivc_K,
+                geometry=self.geometry, evc_cad=cfg.evc_cad, temperature_ratio=cfg.residual_temperature_ratio,
+            )  # fmt: skip
+        except ValueError:
+            return self.x_r_mean
+
+    def _states_at(self, meas: Measurements, soi_cad: float, x_r: float) -> ModelStates:
+        return model_states(
+            self.model, self.cylinder, soi_cad, speed_rpm=meas.speed_rpm, p_im_bar=meas.p_im_bar,
+            t_im_K=meas.t_im_K, egr=meas.egr, phi=meas.phi, x_r=x_r, geometry=self.geometry,
+        )  # fmt: skip
+
+    def predict(self, soi_cad: float, meas: Measurements, x_r: float) -> float:
+        """The model's CA50 ``f(u, c)`` (CAD aTDC) for SOI ``soi_cad`` at ``meas`` and ``x_r`` (no offset)."""
+        s = self._states_at(meas, soi_cad, x_r)
+        return soi_cad + s.alpha * s.x1 + s.beta * s.x2
+
+    def _solve(self, target_cad: float, soi_start_cad: float, meas: Measurements, x_r: float) -> float:
+        """SOI with ``f(SOI) = target`` by fixed-point iteration of Eq. (35) from ``soi_start_cad``."""
+        u = soi_start_cad
+        for _ in range(self.config.iterations):
+            s = self._states_at(meas, u, x_r)
+            self._states = s
+            u = target_cad - s.alpha * s.x1 - s.beta * s.x2
+        return u
+
+    # -- observer --------------------------------------------------------------------------------
+    def _update(self, feedback: Ca50Feedback, now: _Conditions) -> None:
+        """Measurement update with one fresh CA50 sample (module docstring, Observer); the sample is
+        compared with the model at the conditions of its command, or at ``now`` when this law did not
+        command that cycle (the first command, or after another mode)."""
+        cond = self._pending if self._pending is not None else now
+        cfg = self.config
+        nu = feedback.ca50_cad - self.predict(feedback.soi_cad, cond.meas, cond.x_r) - self._d
+        if not math.isfinite(nu):
+            return
+        p_prior = self._p
+        self._window.append((nu, p_prior + self._r))
+        total = sum(v for v, _ in self._window)
+        total_var = sum(s for _, s in self._window)
+        if total * total > cfg.jump_threshold**2 * total_var:
+            mean = total / len(self._window)
+            self._p = max(self._p, mean * mean)
+            self._window.clear()
+        s = self._p + self._r
+        k = self._p / s
+        self._d += k * nu
+        self._p = (1.0 - k) * self._p
+        self.last_gain = k
+        if self._nu_prev is not None:
+            step = nu - self._nu_prev
+            sample = min(max(0.5 * (step * step - self._q), cfg.noise_std_min_cad**2), 9.0 * self._r)
+            self._r += (sample - self._r) / cfg.noise_memory_cycles
+        self._nu_prev = nu
+
+    def command(
+        self,
+        meas: Measurements,
+        ca50_ref_cad: float,
+        soi_prev_cad: float,
+        feedback: Ca50Feedback | None = None,
+    ) -> float:
+        """One cycle: measurement update with ``feedback``, time update, SOI for the reference.
+
+        Parameters
+        ----------
+        meas : Measurements
+            Current measurements.
+        ca50_ref_cad : float
+            CA50 reference, CAD aTDC.
+        soi_prev_cad : float
+            Previous applied SOI of this cylinder, CAD aTDC (start of the Eq. (35) iteration).
+        feedback : Ca50Feedback, optional
+            Last CA50 sample and the SOI applied in that cycle; ``None`` = no new sample (open loop).
+
+        Returns
+        -------
+        float
+            Unlimited SOI request in CAD aTDC.
+        """
+        x_r = self.residual(meas)
+        if self._once.fresh(feedback):
+            assert feedback is not None
+            self._update(feedback, _Conditions(meas, x_r))
+        u = self._solve(ca50_ref_cad - self._d, soi_prev_cad, meas, x_r)
+        u_ff = u + self._d  # the model's SOI for the reference alone (to first order in d)
+        motion = 0.0 if self._u_ff_prev is None else abs(u_ff - self._u_ff_prev)
+        self._u_ff_prev = u_ff
+        self._q = self.config.offset_walk_cad**2 + (self.config.motion_share * motion) ** 2
+        self._p += self._q
+        self._pending = _Conditions(meas, x_r)
+        return u
