@@ -9,29 +9,41 @@ with P_SOI, T_SOI at ``u`` itself) and the residual fraction of :mod:`controller
 
     f(u, c) = u + alpha(c) x1(u, c) + beta(c) x2(c, X_r(c))
 
-**Offset.** The plant is taken as ``CA50 = f(u, c) + d + v`` with a per-cylinder offset ``d`` (CAD) and
-measurement noise ``v``. ``d`` is additive in CA50 — *relative to the model at the current
-conditions* — because (a) CA50 responds to SOI with unit gain in the model (dCA50/dSOI = 1 + a
-small P_SOI/T_SOI term), so an offset in CA50 is exactly an offset in the SOI the model asks for and
-the observer is a linear scalar filter with a known measurement gain of 1; (b) it makes no claim about
-*which* term of the model is wrong: the calibrated model's residuals on this plant correlate with
-speed (a burn that takes a time, not an angle) and with injection timing, not with one state, so an
-offset in x1 (ignition delay, scaled by alpha = N phi^-c12) or in x2 would extrapolate the error
-with a factor that the residuals do not show (between Case 4's two points alpha changes by +19 %
-while the feedforward error changes sign). Everything the model does know about the conditions
-(speed, phi, EGR, P_IVC, T_IVC, X_r) moves SOI at once through ``f``; ``d`` carries only what it does
-not know, so a change of operating point keeps the estimate instead of re-learning it.
+**Offset.** ``d`` (CAD, per cylinder) is the model's CA50 error *relative to the model at the current
+conditions*: how much later than the reference the engine burns at the SOI the model asks for,
+``d = y(u_ff) - CA50_ref`` with ``f(u_ff, c) = CA50_ref`` (Eq. 35 solved at the current conditions).
+It is removed by moving SOI one-for-one, ``u = u_ff - d``. Why this form:
 
-**Control** (Eq. 35 with the learned offset): ``u`` solves ``f(u, c) = CA50_ref - d``, by fixed-point
-iteration of Eq. (35) from the previous SOI (``iterations`` steps; 1 step is the paper's one-cycle
-approximation of V_SOI).
+- *An additive offset in CA50, not in x1 or x2.* The calibrated model's residuals on this plant
+  correlate with speed (a burn that takes a time, not an angle) and with injection timing, not with
+  one state; an offset in x1 (ignition delay, scaled by alpha = N phi^-c12) or in x2 (scaled by
+  beta) would extrapolate the error to a new point by a factor the residuals do not show (between
+  Case 4's two points alpha grows by 19 % while the feedforward error changes sign). Everything the
+  model does know about the conditions (speed, phi, EGR, P_IVC, T_IVC, X_r) moves SOI at once through
+  ``u_ff``; ``d`` carries only what it does not know, so a change of operating point keeps the
+  estimate instead of re-learning it.
+- *Applied one-for-one in SOI.* The engine's dCA50/dSOI is 1.02-1.04 at the paper's points (the burn
+  follows the injection), while the model's, 1 + d(alpha x1)/dSOI through P_SOI and T_SOI, is
+  0.61-0.99 (0.61 at Case 4's 50 % EGR point). Correcting through the model (solving
+  ``f(u) = CA50_ref - d``) would move SOI by ``d / 0.61`` there and make every correction overshoot by
+  two thirds; with the unit gain of u in Eq. (14) the correction is what the engine needs.
+
+**Control:** ``u_ff`` solves ``f(u_ff, c) = CA50_ref``: one Eq. (35) step from the previous SOI (the
+paper's one-cycle approximation of V_SOI), then secant steps to the fixed point (``iterations`` model
+evaluations in all); the command is ``u = u_ff - d``.
 
 **Observer** (scalar Kalman filter on the random walk ``d_k+1 = d_k + w_k``), per fresh CA50 sample
-``y`` of the cycle fired with the applied SOI ``u_a`` at the conditions ``c_a`` of its command::
+``y`` of the cycle fired with the applied SOI ``u_a``, whose command had the feedforward SOI ``u_ff,a``
+and the reference ``r_a``::
 
-    innovation  nu = y - f(u_a, c_a) - d,      S = P + R
+    sample      d_s = u_ff,a - u_a + (y - r_a)       (the engine's offset, unit SOI gain)
+    innovation  nu = d_s - d,      S = P + R
     gain        K = P / S,   d += K nu,   P = (1 - K) P
     time update P += Q_k,    Q_k = q0 + (kappa |du_ff|)^2
+
+Without limiting ``u_a = u_ff,a - d`` and ``nu`` is the CA50 error ``y - r_a``; under saturation or rate
+limiting the sample uses the *applied* SOI (the engine's report), so the limiter never winds the
+offset up.
 
 - ``q0 = offset_walk_cad^2``: the offset's drift at a fixed operating point (small: quiet steady state).
 - ``kappa |du_ff|``: the operating point's own motion. ``du_ff`` is the change, since the last command, of
@@ -53,9 +65,8 @@ approximation of V_SOI).
 - ``P`` starts at ``initial_std_cad^2`` (about the model's held-out CA50 error): the first sample
   corrects most of the model's error at once.
 
-With constant conditions, constant ``d`` and no noise, the tracking error contracts by ``(1 - K_k)``
-per sample. Under saturation or rate limiting the innovation uses the *applied* SOI ``u_a`` (the
-engine's report), so the limiter never winds the offset up.
+With constant conditions, an engine of unit SOI gain and no noise, the tracking error contracts by
+``(1 - K_k)`` per sample (by ``(1 - g K_k)`` for an engine gain g; stable for 0 < g K < 2).
 
 **Fallback.** The supervisor runs this law open-loop while CA50 is stale (Mode FF_FALLBACK): the
 command keeps the last learned offset (it is relative to the model, so still the best estimate at new
@@ -63,7 +74,7 @@ conditions) and ``P`` keeps growing with ``Q_k``; :meth:`HybridLaw.reset` forget
 sample, not the offset.
 
 The CTRL_STATUS states are reported in the adaptive law's coordinates: ``x1_hat`` the model's x1 at
-the command, ``x2_hat = x2 + d / beta``, so that ``CA50 = u + alpha x1_hat + beta x2_hat`` holds.
+``u_ff``, ``x2_hat = x2 + d / beta``, so that ``CA50_ref = u + alpha x1_hat + beta x2_hat``.
 """
 
 from __future__ import annotations
@@ -113,7 +124,8 @@ class HybridConfig:
         Jump test threshold in standard deviations of that sum (default 4: one false alarm in about
         16 000 samples of Gaussian noise).
     iterations : int
-        Fixed-point steps of Eq. (35) for V_SOI (default 3; 1 = the paper's one-step approximation).
+        Model evaluations to solve Eq. (35) for V_SOI (default 3: the Eq. (35) step, then two secant
+        steps, within 0.01 CAD after a 4 CAD SOI move; 1 = the paper's one-step approximation).
     dynamic_residual : bool
         Use the residual estimate of :mod:`controller.residual` when exhaust pressure and temperature
         are received (default true); else, and without them, X_r = ``x_r_mean``.
@@ -141,11 +153,11 @@ class HybridConfig:
 
 
 @dataclass(frozen=True)
-class _Conditions:
-    """What a command was computed at: the measurements and the residual fraction used."""
+class _Command:
+    """What a command was computed with: the model's feedforward SOI and the reference (CAD aTDC)."""
 
-    meas: Measurements
-    x_r: float
+    soi_ff_cad: float
+    ca50_ref_cad: float
 
 
 class HybridLaw:
@@ -185,7 +197,7 @@ class HybridLaw:
         self._p = cfg.initial_std_cad**2
         self._r = cfg.noise_std_init_cad**2
         self._u_ff_prev: float | None = None
-        self._pending: _Conditions | None = None
+        self._pending: _Command | None = None
         self._nu_prev: float | None = None
         self._q = cfg.offset_walk_cad**2  #: process noise of the last time update, CAD^2
         self._window: deque[tuple[float, float]] = deque(maxlen=cfg.jump_window)
@@ -196,7 +208,7 @@ class HybridLaw:
     # -- state -----------------------------------------------------------------------------------
     @property
     def offset_cad(self) -> float:
-        """Learned CA50 offset d (measured minus model), CAD."""
+        """Learned offset d: the engine's CA50 minus the reference at the model's feedforward SOI, CAD."""
         return self._d
 
     @property
@@ -264,22 +276,34 @@ class HybridLaw:
         return soi_cad + s.alpha * s.x1 + s.beta * s.x2
 
     def _solve(self, target_cad: float, soi_start_cad: float, meas: Measurements, x_r: float) -> float:
-        """SOI with ``f(SOI) = target`` by fixed-point iteration of Eq. (35) from ``soi_start_cad``."""
+        """SOI with ``f(SOI) = target``: the Eq. (35) step from ``soi_start_cad`` (a unit-slope Newton
+        step, exactly the paper's one-step approximation), then secant steps on ``f`` (``f`` bends by
+        about 0.2 CAD per CAD through P_SOI and T_SOI, so plain Eq. (35) iteration converges only by
+        that factor per step; the secant converges superlinearly). ``iterations`` model evaluations."""
+        u_prev, f_prev = soi_start_cad, None
         u = soi_start_cad
         for _ in range(self.config.iterations):
             s = self._states_at(meas, u, x_r)
             self._states = s
-            u = target_cad - s.alpha * s.x1 - s.beta * s.x2
+            f = u + s.alpha * s.x1 + s.beta * s.x2
+            slope = 1.0 if f_prev is None or u == u_prev else (f - f_prev) / (u - u_prev)
+            if not slope > 0.1:  # the model's dCA50/dSOI is near 1; a flat or inverted secant is noise
+                slope = 1.0
+            u_prev, f_prev = u, f
+            u = u - (f - target_cad) / slope
+            if abs(u - u_prev) < 1e-6:
+                break
         return u
 
     # -- observer --------------------------------------------------------------------------------
-    def _update(self, feedback: Ca50Feedback, now: _Conditions) -> None:
+    def _update(self, feedback: Ca50Feedback, now: _Command) -> None:
         """Measurement update with one fresh CA50 sample (module docstring, Observer); the sample is
-        compared with the model at the conditions of its command, or at ``now`` when this law did not
-        command that cycle (the first command, or after another mode)."""
-        cond = self._pending if self._pending is not None else now
+        compared with the feedforward SOI and reference of its command, or with ``now`` when this law
+        did not command that cycle (the first command, or after another mode)."""
+        cmd = self._pending if self._pending is not None else now
         cfg = self.config
-        nu = feedback.ca50_cad - self.predict(feedback.soi_cad, cond.meas, cond.x_r) - self._d
+        d_sample = cmd.soi_ff_cad - feedback.soi_cad + (feedback.ca50_cad - cmd.ca50_ref_cad)
+        nu = d_sample - self._d
         if not math.isfinite(nu):
             return
         p_prior = self._p
@@ -327,14 +351,15 @@ class HybridLaw:
             Unlimited SOI request in CAD aTDC.
         """
         x_r = self.residual(meas)
+        u_ff = self._solve(ca50_ref_cad, soi_prev_cad + self._d, meas, x_r)
+        now = _Command(u_ff, ca50_ref_cad)
         if self._once.fresh(feedback):
             assert feedback is not None
-            self._update(feedback, _Conditions(meas, x_r))
-        u = self._solve(ca50_ref_cad - self._d, soi_prev_cad, meas, x_r)
-        u_ff = u + self._d  # the model's SOI for the reference alone (to first order in d)
+            self._update(feedback, now)
+        u = u_ff - self._d
         motion = 0.0 if self._u_ff_prev is None else abs(u_ff - self._u_ff_prev)
         self._u_ff_prev = u_ff
         self._q = self.config.offset_walk_cad**2 + (self.config.motion_share * motion) ** 2
         self._p += self._q
-        self._pending = _Conditions(meas, x_r)
+        self._pending = now
         return u

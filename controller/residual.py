@@ -28,14 +28,16 @@ import math
 
 from .geometry import PAPER_GEOMETRY, EngineGeometry, cylinder_volume_m3
 
-__all__ = ["EVC_CAD", "RESIDUAL_TEMPERATURE_RATIO", "residual_fraction"]
+__all__ = ["EVC_CAD", "RESIDUAL_TEMPERATURE_RATIO", "X_R_RANGE", "residual_fraction"]
 
 #: Exhaust valve closing, CAD after the gas-exchange TDC (paper Table 1: 389 CAD aTDC firing).
 EVC_CAD: float = 29.0
 #: Residual gas temperature at EVC over the exhaust manifold temperature, T_r / T_em (-), estimate.
 RESIDUAL_TEMPERATURE_RATIO: float = 1.2
-#: Largest residual fraction the estimate returns (a guard against a stuck or absurd pressure).
-X_R_MAX: float = 0.3
+#: Range the estimate is held in: the paper's X_r over all its GT-ISE simulations (0.0344-0.0909, text
+#: after Eq. (35)). Outside it the signals are not those of a fired, warm engine: at start-up IC1
+#: still carries the cold exhaust temperature (one frame per 500 ms), which alone would read X_r 0.15.
+X_R_RANGE: tuple[float, float] = (0.0344, 0.0909)
 
 
 def residual_fraction(
@@ -48,7 +50,7 @@ def residual_fraction(
     evc_cad: float = EVC_CAD,
     temperature_ratio: float = RESIDUAL_TEMPERATURE_RATIO,
 ) -> float:
-    """Residual gas fraction X_r (Eq. (8), 0..``X_R_MAX``) from the ideal-gas masses at EVC and IVC.
+    """Residual gas fraction X_r (Eq. (8), held in ``X_R_RANGE``) from the ideal-gas masses at EVC and IVC.
 
     Parameters
     ----------
@@ -85,4 +87,5 @@ def residual_fraction(
     m_ivc = p_ivc_bar * cylinder_volume_m3(geometry.ivc_cad, geometry) / t_ivc_K
     if not m_r < m_ivc:
         raise ValueError(f"Expected the residual mass below the trapped mass, but got {m_r:g} >= {m_ivc:g}")
-    return min(m_r / (m_ivc - m_r), X_R_MAX)
+    lo, hi = X_R_RANGE
+    return min(max(m_r / (m_ivc - m_r), lo), hi)
