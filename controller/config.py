@@ -5,7 +5,7 @@ law: adaptive                 # adaptive | feedforward | pid | hybrid
 soi_window_cad: [-12, 2]      # CAD aTDC
 soi_rate_cad_per_cycle: 2.0
 pid: {kp: 0.05, ki: 0.1, kd: 0.0}
-hybrid: {motion_share: 0.6, offset_walk_cad: 0.01}   # see controller.hybrid.HybridConfig
+hybrid: {motion_share: 0.6, offset_walk_cad: 0.05}   # see controller.hybrid.HybridConfig
 firing_order: [1, 5, 3, 6, 2, 4]
 model_file: models/default.yaml   # relative to this file
 ```

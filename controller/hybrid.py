@@ -45,7 +45,7 @@ Without limiting ``u_a = u_ff,a - d`` and ``nu`` is the CA50 error ``y - r_a``; 
 limiting the sample uses the *applied* SOI (the engine's report), so the limiter never winds the
 offset up.
 
-- ``q0 = offset_walk_cad^2``: the offset's drift at a fixed operating point (small: quiet steady state).
+- ``q0 = offset_walk_cad^2``: the offset's drift at a settled operating point (small: quiet steady state).
 - ``kappa |du_ff|``: the operating point's own motion. ``du_ff`` is the change, since the last command, of
   the model's SOI for the reference (the feedforward command without ``d``); the model error can move
   with it by a share ``kappa`` (``motion_share``). The gain is therefore large during and right after
@@ -103,8 +103,11 @@ class HybridConfig:
         Prior standard deviation of the model's CA50 error, CAD (default 1.5: the calibrated model's
         held-out error std is 1.0-1.2 CAD, its max 2.5-4 CAD).
     offset_walk_cad : float
-        Drift of the offset per cycle at a fixed operating point, CAD (default 0.01: wall temperatures
-        and deposits move CA50 by hundredths of a CAD per cycle at most).
+        Drift of the offset per cycle at a settled operating point, CAD (default 0.05: for seconds
+        after a change the slow signals keep moving the model's inputs while the fast ones have
+        settled — the intake thermocouple lags by 1-5 s, IC1's exhaust temperature comes every 500 ms,
+        the walls warm over tens of cycles — which moves the offset by a few hundredths of a CAD per
+        cycle; with 0.5 CAD CA50 noise it still gives a steady-state gain of about 0.1).
     motion_share : float
         Share of the model's own SOI move per cycle by which its error may move, -, ``kappa`` (default
         0.6: over the default model's 288-point calibration sweep the std of its CA50 error, 1.0 CAD,
@@ -136,7 +139,7 @@ class HybridConfig:
     """
 
     initial_std_cad: float = param(0.0, None, "CAD", lo_open=True, default=1.5)
-    offset_walk_cad: float = param(0.0, None, "CAD", lo_open=True, default=0.01)
+    offset_walk_cad: float = param(0.0, None, "CAD", lo_open=True, default=0.05)
     motion_share: float = param(0.0, 2.0, default=0.6)
     noise_std_min_cad: float = param(0.0, None, "CAD", lo_open=True, default=0.05)
     noise_std_init_cad: float = param(0.0, None, "CAD", lo_open=True, default=0.05)

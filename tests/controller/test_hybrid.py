@@ -60,6 +60,12 @@ def run_cycles(law, m: Measurements, n: int, *, ref_cad: float = 8.0, soi_cad: f
     return errors, gains, sois
 
 
+def step(controller: CylinderController, m: Measurements, feedback, ref_cad: float):
+    """One cycle of the supervisor with the hybrid law, fresh sensors and the last CA50 sample."""
+    ca50 = Ca50Input(feedback)
+    return controller.step(LawName.HYBRID, m, sensors_age_s=0.0, ca50=ca50, ca50_ref_cad=ref_cad)
+
+
 def test_the_first_command_is_the_feedforward_law_of_eq_35_iterated_to_its_fixed_point(model) -> None:
     m = meas_at(**CASE2)
     hybrid = HybridLaw(model, 1, HybridConfig(iterations=10, dynamic_residual=False))
@@ -71,7 +77,8 @@ def test_the_first_command_is_the_feedforward_law_of_eq_35_iterated_to_its_fixed
 
 def model_soi_cad(model: ControlModel, cylinder: int, m: Measurements, ref_cad: float = 8.0) -> float:
     """The model's own SOI for ``ref_cad`` at ``m`` (Eq. (35) solved to its fixed point, no offset)."""
-    return HybridLaw(model, cylinder, HybridConfig(iterations=10, dynamic_residual=False)).command(m, ref_cad, -6.0)
+    law = HybridLaw(model, cylinder, HybridConfig(iterations=10, dynamic_residual=False))
+    return law.command(m, ref_cad, -6.0)
 
 
 def test_tracking_error_contracts_by_one_minus_the_kalman_gain_per_cycle(model) -> None:
@@ -99,14 +106,15 @@ def test_a_step_of_operating_point_keeps_the_learned_offset_while_the_adaptive_l
     results = {}
     for name, law in (("hybrid", hybrid), ("adaptive", adaptive)):
         _, _, sois = run_cycles(law, meas_at(**CASE2), 40, plant=engine)
-        errors, _, _ = run_cycles(law, meas_at(**CASE4_OP2), 3, plant=engine, soi_cad=sois[-1], start_cycle=41)
+        errors, _, _ = run_cycles(law, meas_at(**CASE4_OP2), 3, plant=engine, soi_cad=sois[-1],
+                                  start_cycle=41)  # fmt: skip
         results[name] = errors
     assert hybrid.offset_cad == pytest.approx(1.2, abs=0.01)
     assert abs(results["hybrid"][0]) < 0.02
     assert abs(results["adaptive"][0]) > 0.5
 
 
-def test_on_the_synthetic_engine_a_step_of_operating_point_costs_less_than_the_feedforward_error(model) -> None:
+def test_on_the_synthetic_engine_a_step_of_operating_point_costs_less_than_feedforward(model) -> None:
     """The synthetic engine's error relative to the model changes between the points; the hybrid law
     starts the new point with the old offset, so its first error is the *change* of the model error,
     smaller than the feedforward law's whole error there, and it is within 0.1 CAD in 3 cycles."""
@@ -125,7 +133,14 @@ def test_the_gain_falls_in_steady_state_with_a_noisy_analyser_and_rises_after_a_
     _, gains, sois = run_cycles(law, m, 150, noise_cad=0.5, seed=1)
     soi = sois[-1]
     assert gains[1] > 0.9  # the first sample: the prior (the model error) dominates
-    assert max(gains[-20:]) < 0.1  # steady state: quiet
+    # steady state: the Riccati gain of the random walk q0 in noise R, K = P / (P + R) with
+    # P = (q0 + sqrt(q0^2 + 4 q0 R)) / 2 (0.095 for q0 = 0.05^2, R = 0.5^2), below the paper's 0.3
+    q0, r = law.config.offset_walk_cad**2, 0.25
+    p = (q0 + math.sqrt(q0 * q0 + 4.0 * q0 * r)) / 2.0
+    k_riccati = p / (p + r)
+    late = gains[-30:]
+    assert 0.6 * k_riccati < sum(late) / len(late) < 1.6 * k_riccati
+    assert max(late) < 0.3
     assert law.noise_variance == pytest.approx(0.25, rel=0.5)
 
     def worn(soi: float, mm: Measurements) -> float:  # an injector fault: +2 CAD at unchanged conditions
@@ -163,38 +178,38 @@ def test_a_saturated_request_does_not_wind_the_offset_up(model) -> None:
     m = meas_at(**CASE2)
     feedback = None
     for k in range(30):
-        cmd = controller.step(LawName.HYBRID, m, sensors_age_s=0.0, ca50=Ca50Input(feedback), ca50_ref_cad=8.0)
+        cmd = step(controller, m, feedback, 8.0)
         assert -12.0 <= cmd.soi_cad <= 2.0
         feedback = Ca50Feedback(engine(cmd.soi_cad, m), cmd.soi_cad, k + 3)
     assert cmd.soi_cad == -12.0 and Fault.SATURATED in cmd.faults
     true_offset = engine(model_soi_cad(model, 6, m), m) - 8.0
     assert controller.hybrid.offset_cad == pytest.approx(true_offset, abs=0.05)
     for k in range(30, 40):  # a later reference is reachable: at most the rate limit's cycles away
-        cmd = controller.step(LawName.HYBRID, m, sensors_age_s=0.0, ca50=Ca50Input(feedback), ca50_ref_cad=13.0)
+        cmd = step(controller, m, feedback, 13.0)
         feedback = Ca50Feedback(engine(cmd.soi_cad, m), cmd.soi_cad, k + 3)
     assert feedback.ca50_cad == pytest.approx(13.0, abs=0.05)
 
 
-def test_stale_ca50_runs_the_hybrid_model_open_loop_with_its_offset_and_keeps_it_for_the_return(model) -> None:
+def test_stale_ca50_runs_the_hybrid_model_open_loop_with_its_offset_and_keeps_it(model) -> None:
     controller = CylinderController(1, model, ControllerConfig())
     m = meas_at(**CASE2)
     feedback = None
     for k in range(40):
-        cmd = controller.step(LawName.HYBRID, m, sensors_age_s=0.0, ca50=Ca50Input(feedback), ca50_ref_cad=8.0)
+        cmd = step(controller, m, feedback, 8.0)
         feedback = Ca50Feedback(synthetic_ca50_cad(cmd.soi_cad, m), cmd.soi_cad, k + 3)
-    cmd = controller.step(LawName.HYBRID, m, sensors_age_s=0.0, ca50=Ca50Input(feedback), ca50_ref_cad=8.0)
+    cmd = step(controller, m, feedback, 8.0)
     assert cmd.mode is Mode.HYBRID
     learned = controller.hybrid.offset_cad
     m2 = meas_at(**CASE4_OP2)
     for _ in range(5):  # the analyser stops; the engine moves to another point
-        cmd = controller.step(LawName.HYBRID, m2, sensors_age_s=0.0, ca50=Ca50Input(feedback), ca50_ref_cad=8.0)
+        cmd = step(controller, m2, feedback, 8.0)
     assert cmd.mode is Mode.FF_FALLBACK and Fault.CA50_STALE in cmd.faults
     assert controller.hybrid.offset_cad == learned
     assert cmd.soi_cad == pytest.approx(model_soi_cad(model, 1, m2) - learned, abs=0.02)  # model + offset
     paper_ff = FeedforwardLaw(model, 1).command(m2, 8.0, cmd.soi_cad)
     assert abs(cmd.soi_cad - paper_ff) > 0.5 * abs(learned)
     back = Ca50Feedback(synthetic_ca50_cad(cmd.soi_cad, m2), cmd.soi_cad, 100)
-    cmd = controller.step(LawName.HYBRID, m2, sensors_age_s=0.0, ca50=Ca50Input(back), ca50_ref_cad=8.0)
+    cmd = step(controller, m2, back, 8.0)
     assert cmd.mode is Mode.HYBRID
     assert controller.hybrid.offset_cad != 0.0
 

@@ -314,3 +314,20 @@ def test_the_exit_line_names_a_firing_order_mismatch_and_only_then() -> None:
     node, _ = make_node()
     feed(node, engine_stream(node.codec, 10))
     assert "FIRING" not in format_summary(node.summary(1.0))
+
+
+def test_exhaust_pressure_and_temperature_reach_the_measurements_only_while_ei_and_ic1_are_fresh() -> None:
+    node, _ = make_node(LawName.HYBRID)
+    feed(node, engine_stream(node.codec, 3))
+    meas, _ = node.measurements()
+    assert meas is not None and meas.p_em_bar is None and meas.t_em_K is None  # no EI yet
+    ei = node.codec.encode("EI", {"EngExhaustGasPress": 150.0})
+    node.on_frame(ei)
+    meas, _ = node.measurements()
+    assert meas is not None
+    # SPN 1209 is gauge: + SPN 106 (101 kPa reads 100 at its 2 kPa resolution); SPN 173 in degC
+    assert meas.p_em_bar == pytest.approx((150.0 + 100.0) / 100.0)
+    assert meas.t_em_K == pytest.approx(400.0 + 273.15)
+    feed(node, engine_stream(node.codec, 12, keep=lambda n, c, k: n != "EI"))  # EI stops: 12 cycles, 1.2 s
+    meas, age_s = node.measurements()
+    assert meas is not None and meas.p_em_bar is None and age_s <= node.config.sensor_timeout_s

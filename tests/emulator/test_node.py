@@ -214,3 +214,20 @@ def test_in_lockstep_a_controller_that_goes_silent_costs_one_full_wait_not_one_p
     assert run.summary["lockstep_wait_s"] == pytest.approx(
         full + (misses_to_base_map - 1) * SILENT_WAIT_S, rel=0.05
     )
+
+
+def test_the_ei_frame_carries_the_lagged_exhaust_pressure_as_spn_1209_gauge(codec) -> None:
+    from emulator.frames import FrameBuilder
+    from emulator.plant import Engine, Targets, load_engine_config
+
+    engine = Engine(load_engine_config())
+    engine.set_targets(Targets(speed_rpm=1200, boost_bar=2.0, phi=0.7, egr=0.25))
+    for cylinder in range(1, 7):
+        engine.combust(cylinder, -5.0, True)
+    engine.advance(3.0)
+    sensors = engine.sensors()
+    values = FrameBuilder(codec).cyclic("EI", sensors, {})
+    decoded = codec.decode(codec.encode("EI", values)).signals
+    gauge_kpa = sensors.p_em_sensor_kpa - 101.1  # SPN 106 air inlet pressure of IC1
+    assert decoded["EngExhaustGasPress"] == pytest.approx(gauge_kpa, abs=0.0078125)
+    assert 0.0 < gauge_kpa < codec.maximum("EI", "EngExhaustGasPress")

@@ -196,3 +196,17 @@ def test_fresh_engine_reads_ambient_before_the_first_advance():
     s = eng.sensors()
     assert s.p_im_kpa == pytest.approx(eng.cfg.airpath.p_amb * 1e-3)
     assert s.x_o2_im == s.x_o2_em == pytest.approx(eng.cfg.airpath.X_Oc)
+
+
+def test_exhaust_pressure_reading_reaches_63_pct_of_a_step_at_its_time_constant(sm, cfg):
+    _settle(sm, {**_true(cfg), "p_em": 2.0e5}, 0.5)
+    t63 = _t_cross(sm, {**_true(cfg), "p_em": 3.0e5}, "pem_Pa", 2.0e5, 3.0e5, 1.0 - math.exp(-1.0), 0.5)
+    assert t63 == pytest.approx(cfg.sensors.pem_tau_s, abs=2 * H)
+
+
+def test_exhaust_pressure_reading_trails_the_manifold_while_the_boost_rises_kpa():
+    eng = settled_engine(1200, 1.5, 0.7, 0.25, t_s=8.0)
+    assert eng.sensors().p_em_sensor_kpa == pytest.approx(eng.air.p_em * 1e-3, rel=1e-3)  # settled
+    eng.set_targets(Targets(speed_rpm=1200, boost_bar=2.5, phi=0.7, egr=0.25))
+    eng.advance(0.5)
+    assert eng.sensors().p_em_sensor_kpa < eng.air.p_em * 1e-3
