@@ -56,8 +56,8 @@ offset up.
   white noise gives E[(v_k - v_k-1)^2] / 2 = R, the random walk adds its own step variance Q (taken
   off), and an offset that drifts smoothly during a transient makes the innovations correlated (same
   sign, similar size) and hardly enters, so the drift does not pass for noise and lower the gain when
-  it is needed most. Each sample is clipped to ``[noise_std_min^2, 9 R]``
-  so that one jump of the offset does not either.
+  it is needed most. Each sample is clipped to ``[noise_std_min^2, 9 R]``, and a sample the jump test
+  flags (and the difference across it) is left out, so that a jump of the offset does not either.
 - Jumps the conditions do not explain (a worn injector at start, a model error that changes at fixed
   measurements): when the sum of the last ``jump_window`` innovations exceeds ``jump_threshold``
   standard deviations of that sum, ``P`` is raised to the square of their mean (covariance matching),
@@ -313,7 +313,8 @@ class HybridLaw:
         self._window.append((nu, p_prior + self._r))
         total = sum(v for v, _ in self._window)
         total_var = sum(s for _, s in self._window)
-        if total * total > cfg.jump_threshold**2 * total_var:
+        jump = total * total > cfg.jump_threshold**2 * total_var
+        if jump:
             mean = total / len(self._window)
             self._p = max(self._p, mean * mean)
             self._window.clear()
@@ -322,11 +323,11 @@ class HybridLaw:
         self._d += k * nu
         self._p = (1.0 - k) * self._p
         self.last_gain = k
-        if self._nu_prev is not None:
+        if self._nu_prev is not None and not jump:
             step = nu - self._nu_prev
             sample = min(max(0.5 * (step * step - self._q), cfg.noise_std_min_cad**2), 9.0 * self._r)
             self._r += (sample - self._r) / cfg.noise_memory_cycles
-        self._nu_prev = nu
+        self._nu_prev = None if jump else nu
 
     def command(
         self,

@@ -240,3 +240,20 @@ def test_the_dynamic_residual_is_used_only_with_exhaust_pressure_and_temperature
     assert 0.03 < hot < 0.1 and not math.isclose(hot, law.x_r_mean)
     off = HybridLaw(model, 1, HybridConfig(dynamic_residual=False))
     assert off.residual(dataclasses.replace(m, p_em_bar=2.6, t_em_K=870.0)) == off.x_r_mean
+
+
+def test_a_jump_of_the_offset_does_not_pass_for_analyser_noise(model) -> None:
+    """A clean analyser and a 5 CAD step of the engine at fixed conditions: the jump test raises the
+    gain, the noise estimate stays at its floor (the jump sample and the difference across it are left
+    out), so the error is gone within 3 cycles."""
+    law = HybridLaw(model, 1)
+    m = meas_at(**CASE2)
+    soi = run_cycles(law, m, 40)[2][-1]
+
+    def stepped(u: float, mm: Measurements) -> float:
+        return synthetic_ca50_cad(u, mm, bias_cad=5.0)
+
+    errors, _, _ = run_cycles(law, m, 6, plant=stepped, soi_cad=soi, start_cycle=41)
+    assert errors[0] == pytest.approx(5.0, abs=0.05)
+    assert max(abs(e) for e in errors[3:]) < 0.05
+    assert law.noise_variance < 1.5 * law.config.noise_std_min_cad**2
