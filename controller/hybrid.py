@@ -117,7 +117,7 @@ class HybridConfig:
         COMBUSTION.CA50 and the analyser's deterministic cycle-to-cycle spread).
     noise_std_init_cad : float
         Start value of the noise estimate, CAD (default 0.05, the floor: the first samples meet a large
-        ``P`` anyway, and a noisy analyser raises ``R`` by up to 40 % per cycle, see ``noise_memory_cycles``).
+        ``P`` anyway, and a noisy analyser raises ``R`` by up to 80 % per cycle, see ``noise_memory_cycles``).
     noise_memory_cycles : float
         Memory of the noise estimate, cycles (default 10, 0.8 s at 1500 rpm: after a transient has
         pumped ``R`` up, it is back within 1/e in 10 cycles; 10 samples give R within about +-45 %).

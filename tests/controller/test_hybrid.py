@@ -257,3 +257,17 @@ def test_a_jump_of_the_offset_does_not_pass_for_analyser_noise(model) -> None:
     assert errors[0] == pytest.approx(5.0, abs=0.05)
     assert max(abs(e) for e in errors[3:]) < 0.05
     assert law.noise_variance < 1.5 * law.config.noise_std_min_cad**2
+
+
+def test_the_controller_file_sets_the_hybrid_law_and_checks_its_ranges(tmp_path) -> None:
+    from controller.config import ConfigError, load_controller_config
+
+    good = tmp_path / "c.yaml"
+    good.write_text("law: hybrid\nhybrid: {motion_share: 0.7, dynamic_residual: false}\n", encoding="utf-8")
+    config = load_controller_config(good)
+    assert config.law is LawName.HYBRID
+    assert config.hybrid.motion_share == 0.7 and config.hybrid.dynamic_residual is False
+    bad = tmp_path / "b.yaml"
+    bad.write_text("hybrid: {motion_share: 5}\n", encoding="utf-8")
+    with pytest.raises(ConfigError, match=r"hybrid\.motion_share: expected 0\.\.2, got 5$"):
+        load_controller_config(bad)
