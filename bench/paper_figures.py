@@ -177,10 +177,17 @@ CASE_SETTINGS: dict[str, dict[str, tuple[float, float]]] = {
 
 #: The paper's targets per law: cycles to +-1 CAD after activation and after each change, and the
 #: bound on |steady-state error| (CAD). PID has no target (reported only).
+#: The hybrid law's targets are this project's goals for it (issue 14), not the paper's: +-1 CAD in
+#: <= 5 cycles and +-0.5 CAD in <= 10 after activation and every change, steady state within +-0.1
+#: CAD (and, across laws, a peak after each change below the feedforward law's: :data:`PEAK_BELOW`).
 TARGETS: dict[str, dict[str, float]] = {
     "adaptive": {"settle_cycles_max": 10, "ss_err_abs_max": 0.1},
     "feedforward": {"settle_cycles_max": 10, "ss_err_abs_max": 1.3},
+    "hybrid": {"settle_cycles_max": 5, "settle_cycles_0p5_max": 10, "ss_err_abs_max": 0.1},
 }
+#: (law, reference law): the law's peak |error| after every change (phases >= 1) must be below the
+#: reference law's in the same case.
+PEAK_BELOW: tuple[tuple[str, str], ...] = (("hybrid", "feedforward"),)
 
 #: Table 12: whole-run std of the CA50 error per cylinder (CAD), adaptive law, Case 2 first
 #: operating point: (without CA50 measurement noise, with 0.5 CAD noise).

@@ -18,6 +18,7 @@ from typing import Any
 
 from .metrics import PAPER_BAND_CAD, TIGHT_BANDS_CAD, settle_key
 from .paper_figures import (
+    PEAK_BELOW,
     TABLE12_ERR_STD,
     TABLE12_NOISE_CAD,
     TARGETS,
@@ -59,9 +60,10 @@ def targets_met(doc: dict[str, Any]) -> dict[str, bool]:
     """Target verdicts of one metrics document, by its law.
 
     adaptive: ``settle`` (every phase's max settle cycles not null and <= 10) and ``ss_error``
-    (every phase's band within +-0.1 CAD); feedforward: the same with +-1.3 CAD; pid and unknown
-    laws: ``{}`` (no target). A phase without a steady-state band fails ``ss_error``; a document
-    without phases fails both.
+    (every phase's band within +-0.1 CAD); feedforward: the same with +-1.3 CAD; hybrid: +-1 CAD in
+    <= 5 cycles, ``settle_0p5`` (+-0.5 CAD in <= 10 cycles) and +-0.1 CAD; pid and unknown laws:
+    ``{}`` (no target). A phase without a steady-state band fails ``ss_error``; a document without
+    phases fails every verdict.
     """
     target = TARGETS.get(law_key(str(doc.get("law", ""))))
     if target is None:
@@ -78,7 +80,34 @@ def targets_met(doc: dict[str, Any]) -> dict[str, bool]:
         and p["ss_err_max"] <= bound + 1e-9
         for p in phases
     )
-    return {"settle": settle, "ss_error": ss}
+    verdicts = {"settle": settle, "ss_error": ss}
+    if "settle_cycles_0p5_max" in target:
+        limit_0p5 = target["settle_cycles_0p5_max"]
+        verdicts["settle_0p5"] = bool(phases) and all(
+            p.get("settle_cycles_0p5_max") is not None and p["settle_cycles_0p5_max"] <= limit_0p5
+            for p in phases
+        )
+    return verdicts
+
+
+def peak_verdicts(docs: list[dict[str, Any]]) -> list[tuple[str, str, str, int, float, float, bool]]:
+    """For each (law, reference) of :data:`PEAK_BELOW` and each case both ran: (case, law, reference,
+    phase, law's peak, reference's peak, law's peak below the reference's) for every phase >= 1 (after
+    a change), from the phase summaries' ``peak_err_max`` (CAD)."""
+    by_key = {(str(d.get("scenario", "")), law_key(str(d.get("law", "")))): d for d in docs}
+    out = []
+    for law, ref in PEAK_BELOW:
+        for (case, name), doc in sorted(by_key.items(), key=lambda kv: kv[0]):
+            other = by_key.get((case, ref))
+            if name != law or other is None:
+                continue
+            ref_peaks = {p["phase"]: p.get("peak_err_max") for p in _phases(other)}
+            for p in _phases(doc):
+                ours, theirs = p.get("peak_err_max"), ref_peaks.get(p["phase"])
+                if p["phase"] < 1 or ours is None or theirs is None:
+                    continue
+                out.append((case, law, ref, int(p["phase"]), float(ours), float(theirs), ours < theirs))
+    return out
 
 
 def _paper_ss(fig: Any) -> str:
@@ -111,12 +140,23 @@ def _target_lines(doc: dict[str, Any]) -> list[str]:
         or "no phases"
     )
     word = {True: "met", False: "NOT met"}
-    return [
+    lines = [
         f"{head} within ±1 CAD in <= {target['settle_cycles_max']:g} cycles after activation and after each "
         f"change: {word[verdicts['settle']]} (max settle cycles {settles})",
-        f"{head} steady-state error within ±{target['ss_err_abs_max']:g} CAD: {word[verdicts['ss_error']]} "
-        f"(band {bands})",
     ]
+    if "settle_0p5" in verdicts:
+        settles_0p5 = ", ".join(
+            f"phase {p['phase']}: {settle_cell(p, 'settle_cycles_0p5_max')}" for p in phases
+        ) or "no phases"
+        lines.append(
+            f"{head} within ±0.5 CAD in <= {target['settle_cycles_0p5_max']:g} cycles after activation and "
+            f"after each change: {word[verdicts['settle_0p5']]} (max settle cycles {settles_0p5})"
+        )
+    lines.append(
+        f"{head} steady-state error within ±{target['ss_err_abs_max']:g} CAD: {word[verdicts['ss_error']]} "
+        f"(band {bands})"
+    )
+    return lines
 
 
 def _paper_peak(fig: PhaseFigures | None) -> str:
@@ -220,6 +260,12 @@ def paper_report(docs: list[dict[str, Any]]) -> str:
     lines += ["", "Targets:", ""]
     for doc in sorted(docs, key=_order):
         lines += _target_lines(doc)
+    for case, law, ref, phase, ours, theirs, below in peak_verdicts(docs):
+        verdict = "met" if below else "NOT met"
+        lines.append(
+            f"- {case} / {law}: peak |error| after the change of phase {phase} below {ref}'s: {verdict} "
+            f"({ours:.2f} vs {theirs:.2f} CAD)"
+        )
     lines.append("")
     lines += _table12(docs)
     return "\n".join(lines).rstrip() + "\n"

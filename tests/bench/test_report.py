@@ -122,11 +122,11 @@ def test_the_table_carries_every_score_v2_column_next_to_the_papers_figure() -> 
 
 
 def test_a_law_the_paper_does_not_have_gets_empty_paper_columns() -> None:
-    md = paper_report([_doc("case4", "hybrid", [(2, 0.0, 0.01, 0.3)])])
-    row = next(line for line in md.splitlines() if line.startswith("| Case 4 | hybrid"))
+    md = paper_report([_doc("case4", "pid", [(2, 0.0, 0.01, 0.3)])])
+    row = next(line for line in md.splitlines() if line.startswith("| Case 4 | pid"))
     cells = row.strip("|").split(" | ")
     assert cells[4].strip() == "—" and cells[8] == "—" and cells[-1].strip() == "—"
-    assert "case4 / hybrid: no target for this law (reported only)" in md
+    assert "case4 / pid: no target for this law (reported only)" in md
 
 
 def test_write_paper(tmp_path: Path) -> None:
@@ -137,3 +137,37 @@ def test_write_paper(tmp_path: Path) -> None:
     assert loaded[0]["scenario"] == "case3"
     assert md_path.read_text().startswith("# HIL results vs. the paper")
     assert "-0.08..0.03" in md_path.read_text()  # the paper's Case 3 adaptive phase 0 band
+
+
+def _with(doc: dict, **fields: list) -> dict:
+    """``doc`` with per-phase summary fields set (one value per phase)."""
+    for name, values in fields.items():
+        for phase, value in zip(doc["summary"]["phases"], values, strict=True):
+            phase[name] = value
+    return doc
+
+
+def test_hybrid_needs_one_cad_in_5_cycles_and_half_cad_in_10() -> None:
+    phases = [(5, -0.05, 0.05, 0.5), (1, -0.1, 0.1, 0.4)]
+    ok = _with(_doc("case4", "hybrid", phases), settle_cycles_0p5_max=[10, 3])
+    assert targets_met(ok) == {"settle": True, "ss_error": True, "settle_0p5": True}
+    slow_1 = _with(_doc("case4", "hybrid", [(6, -0.05, 0.05, 0.5)]), settle_cycles_0p5_max=[6])
+    assert targets_met(slow_1)["settle"] is False
+    slow_half = _with(_doc("case4", "hybrid", [(2, -0.05, 0.05, 0.5)]), settle_cycles_0p5_max=[11])
+    assert targets_met(slow_half)["settle_0p5"] is False
+    never_half = _with(_doc("case4", "hybrid", [(2, -0.05, 0.05, 0.5)]), settle_cycles_0p5_max=[None])
+    assert targets_met(never_half)["settle_0p5"] is False
+
+
+def test_hybrid_peak_after_a_change_is_compared_with_feedforward_in_the_same_case() -> None:
+    from bench.report import peak_verdicts
+
+    hy = _with(_doc("case4", "hybrid", [(1, 0, 0, 0), (1, 0, 0, 0)]), peak_err_max=[3.0, 0.48])
+    ff = _with(_doc("case4", "feedforward", [(1, 0, 0, 0), (1, 0, 0, 0)]), peak_err_max=[0.1, 4.31])
+    other = _with(_doc("case2", "feedforward", [(1, 0, 0, 0), (1, 0, 0, 0)]), peak_err_max=[0.0, 0.0])
+    # phase 0 (activation) is not a change; case2 has no hybrid run
+    assert peak_verdicts([hy, ff, other]) == [("case4", "hybrid", "feedforward", 1, 0.48, 4.31, True)]
+    worse = _with(_doc("case4", "hybrid", [(1, 0, 0, 0), (1, 0, 0, 0)]), peak_err_max=[0.0, 5.0])
+    assert peak_verdicts([worse, ff])[0][-1] is False
+    report = paper_report([worse, ff])
+    assert "peak |error| after the change of phase 1 below feedforward's: NOT met" in report
