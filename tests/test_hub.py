@@ -164,3 +164,56 @@ def _settle() -> None:
     import time
 
     time.sleep(0.05)
+
+
+def _raw_client(port: int):
+    """A raw TCP client through the handshake, as python-can's socketcand client does it."""
+    import socket
+
+    sock = socket.create_connection(("127.0.0.1", port), timeout=2.0)
+    assert sock.recv(64) == b"< hi >"
+    sock.sendall(b"< open hil0 >")
+    assert sock.recv(64) == b"< ok >"
+    sock.sendall(b"< rawmode >")
+    assert sock.recv(64) == b"< ok >"
+    return sock
+
+
+@pytest.mark.parametrize(
+    "can_id",
+    [b"-1F", b"+1F", b"0x1", b"1_F", b"-0000001", b"+0000001", b" 1F", b"800", b"FFF", b"20000000",
+     b"FFFFFFFF", b"12", b"1234", b"123456789", b"\xef\xbc\x91\xef\xbc\x92\xef\xbc\x93"],
+)  # fmt: skip
+def test_an_id_that_is_not_3_or_8_hex_digits_in_the_can_range_is_answered_with_an_error(
+    hub, hub_config: dict, can_id: bytes
+) -> None:
+    with open_bus(hub_config) as listener, _raw_client(hub.port) as raw:
+        raw.sendall(b"< send " + can_id + b" 1 01 >")
+        assert raw.recv(64) == b"< error bad frame >"
+        raw.sendall(b"< send 7FF 1 AB >")  # the hub is still up and forwarding
+        msg = listener.recv(2.0)
+        assert msg is not None and (msg.arbitration_id, bytes(msg.data)) == (0x7FF, b"\xab")
+        assert listener.recv(0.2) is None
+
+
+@pytest.mark.parametrize(
+    "length, data",
+    [(b"-1", b"01"), (b"+1", b"01"), (b"0x1", b"01"), (b"01", b"01"), (b"9", b"1 2 3 4 5 6 7 8 9"),
+     (b"1", b"-1"), (b"1", b"+1"), (b"1", b"0x1"), (b"1", b"100"), (b"1", b"1_0")],
+)  # fmt: skip
+def test_a_length_or_data_byte_that_is_not_plain_hex_in_range_is_answered_with_an_error(
+    hub, hub_config: dict, length: bytes, data: bytes
+) -> None:
+    with open_bus(hub_config) as listener, _raw_client(hub.port) as raw:
+        raw.sendall(b"< send 123 " + length + b" " + data + b" >")
+        assert raw.recv(64) == b"< error bad frame >"
+        assert listener.recv(0.2) is None
+
+
+@pytest.mark.parametrize("can_id, expected", [(b"000", 0), (b"7ff", 0x7FF), (b"1FFFFFFF", 0x1FFFFFFF),
+                                              (b"00000000", 0)])  # fmt: skip
+def test_ids_at_the_edges_of_both_formats_are_forwarded(hub, hub_config: dict, can_id: bytes, expected: int) -> None:
+    with open_bus(hub_config) as listener, _raw_client(hub.port) as raw:
+        raw.sendall(b"< send " + can_id + b" 0 >")
+        msg = listener.recv(2.0)
+        assert msg is not None and (msg.arbitration_id, msg.is_extended_id) == (expected, len(can_id) == 8)

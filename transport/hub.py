@@ -32,6 +32,7 @@ DEFAULT_CHANNEL = "hil0"
 MAX_OUTBUF = 2 << 20
 #: Longest command accepted without its closing '>' (bytes); longer input is discarded.
 MAX_COMMAND = 256
+_HEX_DIGITS = b"0123456789abcdefABCDEF"
 
 
 @dataclass
@@ -235,22 +236,12 @@ class Hub:
             self._queue(client, b"< error unexpected command >")
 
     def _forward(self, sender: _Client, command: list[bytes]) -> None:
-        try:
-            can_id = command[1]
-            int(can_id, 16)
-            dlc = int(command[2], 16)
-            data = [int(b, 16) for b in command[3:]]
-            if not (
-                len(can_id) in (3, 8)
-                and 0 <= dlc <= 8
-                and len(data) == dlc
-                and all(0 <= b <= 255 for b in data)
-            ):
-                raise ValueError(can_id)
-        except ValueError:
+        frame_fields = parse_send(command)
+        if frame_fields is None:
             self._queue(sender, b"< error bad frame >")
             return
-        payload = b"".join(b"%02X" % b for b in data)
+        can_id, data = frame_fields
+        payload = data.hex().upper().encode("ascii")
         now = time.time()
         frame = b"< frame %s %d.%06d %s >" % (can_id.upper(), int(now), int((now % 1) * 1e6), payload)
         self.frames_forwarded += 1
@@ -283,6 +274,36 @@ class Hub:
             self._selector.modify(client.sock, events, "client")
         except (KeyError, ValueError):
             pass
+
+
+def _hex(token: bytes, digits: tuple[int, ...], maximum: int) -> int | None:
+    """A token of exactly ``digits`` hex digits (no sign, prefix or underscore) worth at most ``maximum``."""
+    if len(token) not in digits or token.strip(_HEX_DIGITS):
+        return None
+    value = int(token, 16)
+    return value if value <= maximum else None
+
+
+def parse_send(command: list[bytes]) -> tuple[bytes, bytes] | None:
+    """``send ID DLC B0 .. Bn`` -> (ID as sent, payload), or ``None`` when it is not a frame a CAN bus
+    carries: ID 3 hex digits <= 0x7FF (11-bit) or 8 hex digits <= 0x1FFFFFFF (29-bit), DLC one hex
+    digit 0..8, exactly DLC data bytes of one or two hex digits each (python-can sends ``f"{x:x}"``)."""
+    if len(command) < 3 or command[0] != b"send":
+        return None
+    can_id = command[1]
+    limit = 0x7FF if len(can_id) == 3 else 0x1FFFFFFF
+    if _hex(can_id, (3, 8), limit) is None:
+        return None
+    dlc = _hex(command[2], (1,), 8)
+    if dlc is None or len(command) - 3 != dlc:
+        return None
+    data = bytearray()
+    for token in command[3:]:
+        byte = _hex(token, (1, 2), 0xFF)
+        if byte is None:
+            return None
+        data.append(byte)
+    return can_id, bytes(data)
 
 
 def _port(text: str) -> int:
