@@ -8,7 +8,10 @@ payload bytes 1..n-1 followed by the message's one-byte data ID (DBC attribute `
 This is exactly ``cantools.autosar.end_to_end.compute_profile2_crc(payload, data_id)``; the table
 implementation here gives the same result about ten times faster (a test pins the equality).
 
-Receiver rules (:class:`E2EReceiver`), in the spirit of opendbc's parser:
+Receiver rules (:class:`E2EReceiver`), in the spirit of opendbc's parser, per *stream*: one J1939
+parameter group (PGN, and for PDU1 the destination) from one source address, exactly what the codec
+matches a message by, so that the priority bits (or bits above the 29) cannot open a fresh stream
+for a replayed frame:
 
 - a wrong CRC rejects the frame (``crc``);
 - a counter equal to the last accepted one rejects the frame (``counter_repeat``: stale or replay);
@@ -25,6 +28,16 @@ from __future__ import annotations
 
 from collections import Counter
 from dataclasses import dataclass, field
+
+from .j1939 import PG_MASK
+
+#: The identifier bits that name an E2E stream: parameter group (R, DP, PF, PS) and source address.
+STREAM_MASK = PG_MASK | 0xFF
+
+
+def stream_key(can_id: int) -> int:
+    """The E2E stream of a CAN identifier: its parameter group and source address, no priority."""
+    return can_id & STREAM_MASK
 
 
 def _crc8h2f_table() -> tuple[int, ...]:
@@ -73,7 +86,8 @@ class _StreamState:
 
 @dataclass
 class E2EReceiver:
-    """Checks CRC and alive counter of protected frames, per CAN identifier, and counts rejections.
+    """Checks CRC and alive counter of protected frames, per stream (:func:`stream_key`: PGN and
+    source address), and counts rejections.
 
     :param max_delta: largest accepted counter step (1 means no frame may be lost; 3 tolerates two
         lost frames in a row, AUTOSAR's ``MaxDeltaCounter``).
@@ -87,7 +101,7 @@ class E2EReceiver:
 
     def check(self, can_id: int, payload: bytes | bytearray, data_id: int) -> str | None:
         """Return ``None`` when the frame is accepted, else the rejection reason (also counted)."""
-        state = self._streams.setdefault(can_id, _StreamState())
+        state = self._streams.setdefault(stream_key(can_id), _StreamState())
         reason = self._verdict(state, payload, data_id)
         if reason is None:
             if state.fault_score >= self.max_bad:
@@ -115,8 +129,9 @@ class E2EReceiver:
         return None
 
     def reset(self, can_id: int | None = None) -> None:
-        """Forget the counter history of one identifier (or all), e.g. after a bus-off recovery."""
+        """Forget the counter history of one identifier's stream (or all), e.g. after a bus-off
+        recovery or when the sender restarted."""
         if can_id is None:
             self._streams.clear()
         else:
-            self._streams.pop(can_id, None)
+            self._streams.pop(stream_key(can_id), None)

@@ -79,9 +79,31 @@ def test_after_repeated_faults_good_frames_are_held_invalid_until_recovered(send
     assert rx.rejections == {"counter_jump": 3, "hysteresis": 1}
 
 
-def test_streams_are_tracked_per_can_id(sender: Codec) -> None:
+def test_streams_are_tracked_per_source_address(sender: Codec) -> None:
     rx = E2EReceiver()
     spec = sender.spec("COMBUSTION")
     payload = _frame(sender, counter=4)
     assert rx.check(spec.frame_id, payload, spec.e2e_data_id) is None
     assert rx.check(spec.frame_id + 1, payload, spec.e2e_data_id) is None
+
+
+@pytest.mark.parametrize("priority", [0, 1, 2, 4, 5, 6, 7])
+def test_a_replayed_frame_with_other_priority_bits_is_still_a_repeat(sender: Codec, priority: int) -> None:
+    """Messages are matched by PGN and source address, so their E2E state is kept per the same:
+    the priority bits (and bits above the 29) do not open a fresh stream."""
+    rx = E2EReceiver()
+    spec = sender.spec("SOI_CMD")
+    msg = sender.encode("SOI_CMD", {"Cylinder": 1, "Cycle": 5, "SOI": -4.0, "Mode": 1}, source_address=0x27)
+    payload = bytes(msg.data)
+    assert rx.check(msg.arbitration_id, payload, spec.e2e_data_id) is None
+    replay_id = (msg.arbitration_id & ~(0x7 << 26)) | (priority << 26)
+    assert rx.check(replay_id, payload, spec.e2e_data_id) == "counter_repeat"
+
+
+def test_the_same_pgn_from_another_source_address_is_another_stream(sender: Codec) -> None:
+    rx = E2EReceiver()
+    spec = sender.spec("SOI_CMD")
+    msg = sender.encode("SOI_CMD", {"Cylinder": 1, "Cycle": 5, "SOI": -4.0, "Mode": 1}, source_address=0x27)
+    payload = bytes(msg.data)
+    assert rx.check(msg.arbitration_id, payload, spec.e2e_data_id) is None
+    assert rx.check((msg.arbitration_id & ~0xFF) | 0x28, payload, spec.e2e_data_id) is None
