@@ -131,6 +131,7 @@ def test_a_frame_sent_just_before_the_sender_leaves_is_still_delivered() -> None
                 _settle()
                 hub._read(client)
                 assert sock.recv(64) == b"< ok >"
+            hub._release(client)  # settled in: frames for it go out from now on
         listener, talker, leaver = socks
         clients = dict(zip(("listener", "talker", "leaver"), hub._clients.values(), strict=True))
 
@@ -212,7 +213,9 @@ def test_a_length_or_data_byte_that_is_not_plain_hex_in_range_is_answered_with_a
 
 @pytest.mark.parametrize("can_id, expected", [(b"000", 0), (b"7ff", 0x7FF), (b"1FFFFFFF", 0x1FFFFFFF),
                                               (b"00000000", 0)])  # fmt: skip
-def test_ids_at_the_edges_of_both_formats_are_forwarded(hub, hub_config: dict, can_id: bytes, expected: int) -> None:
+def test_ids_at_the_edges_of_both_formats_are_forwarded(
+    hub, hub_config: dict, can_id: bytes, expected: int
+) -> None:
     with open_bus(hub_config) as listener, _raw_client(hub.port) as raw:
         raw.sendall(b"< send " + can_id + b" 0 >")
         msg = listener.recv(2.0)

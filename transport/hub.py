@@ -15,6 +15,7 @@ Run it on its own with ``can-hub`` (or ``python -m transport.hub``), or embed it
 from __future__ import annotations
 
 import argparse
+import errno
 import ipaddress
 import os
 import selectors
@@ -32,7 +33,16 @@ DEFAULT_CHANNEL = "hil0"
 MAX_OUTBUF = 2 << 20
 #: Longest command accepted without its closing '>' (bytes); longer input is discarded.
 MAX_COMMAND = 256
+#: accept() errors that mean "out of descriptors or memory": the pending connection is refused.
+_RESOURCE_ERRNOS = frozenset({errno.EMFILE, errno.ENFILE, errno.ENOBUFS, errno.ENOMEM})
+#: How long the hub stops accepting when it cannot even refuse a connection (s).
+ACCEPT_PAUSE_S = 0.1
 _HEX_DIGITS = b"0123456789abcdefABCDEF"
+
+
+#: After its ``rawmode`` reply a client gets no frame for this long (s), unless it sends a command
+#: first: python-can's client reads that reply with one ``recv`` and fails on anything after it.
+JOIN_SETTLE_S = 0.1
 
 
 @dataclass
@@ -42,6 +52,8 @@ class _Client:
     channel: str = ""
     inbuf: bytearray = field(default_factory=bytearray)
     outbuf: bytearray = field(default_factory=bytearray)
+    held: bytearray = field(default_factory=bytearray)  #: frames for it while it settles in
+    settle_until: float = 0.0  #: monotonic time until which frames for it are held (0: none held)
 
 
 class Hub:
@@ -64,7 +76,12 @@ class Hub:
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
         self._wake_r, self._wake_w = socket.socketpair()
+        self._spare_fd: int | None = None  #: a descriptor held back to refuse connections when out of them
+        self._accept_paused_until = 0.0
+        self._settling: dict[socket.socket, float] = {}  #: clients whose frames are held, until when
         self.frames_forwarded = 0
+        self.connections_refused = 0  #: connections closed at once for want of descriptors
+        self.client_errors = 0  #: per-client socket errors survived (the client was dropped)
         self.port = port
 
     # -- life cycle ------------------------------------------------------------------------------
@@ -92,6 +109,14 @@ class Hub:
         self.port = server.getsockname()[1]
         self._selector.register(server, selectors.EVENT_READ, "accept")
         self._selector.register(self._wake_r, selectors.EVENT_READ, "wake")
+        self._reserve_fd()
+
+    def _reserve_fd(self) -> None:
+        if self._spare_fd is None:
+            try:
+                self._spare_fd = os.open(os.devnull, os.O_RDONLY)
+            except OSError:
+                self._spare_fd = None
 
     def stop(self) -> None:
         """Stop serving and close every socket (idempotent)."""
@@ -114,7 +139,9 @@ class Hub:
     def serve_forever(self) -> None:
         try:
             while not self._stop.is_set():
-                for key, events in self._selector.select(timeout=0.5):
+                self._resume_accepting()
+                self._release_settled()
+                for key, events in self._selector.select(timeout=self._select_timeout()):
                     if key.data == "accept":
                         self._accept()
                     elif key.data == "wake":
@@ -123,10 +150,14 @@ class Hub:
                         client = self._clients.get(key.fileobj)  # type: ignore[arg-type]
                         if client is None:
                             continue
-                        if events & selectors.EVENT_READ:
-                            self._read(client)
-                        if events & selectors.EVENT_WRITE and client.sock in self._clients:
-                            self._flush(client)
+                        try:
+                            if events & selectors.EVENT_READ:
+                                self._read(client)
+                            if events & selectors.EVENT_WRITE and client.sock in self._clients:
+                                self._flush(client)
+                        except OSError:  # whatever one client's socket does, the others keep their bus
+                            self.client_errors += 1
+                            self._drop(client)
                     self._handle_departed()
         finally:
             self._close_all()
@@ -144,19 +175,86 @@ class Hub:
         self._selector.close()
         self._wake_r.close()
         self._wake_w.close()
+        if self._spare_fd is not None:
+            os.close(self._spare_fd)
+            self._spare_fd = None
+
+    def _select_timeout(self) -> float:
+        now = time.monotonic()
+        wake = [t for t in (self._accept_paused_until, *self._settling.values()) if t]
+        return max(0.0, min([0.5, *(t - now for t in wake)]))
+
+    def _release_settled(self) -> None:
+        """Frames held for clients that have settled in go out now (in order, nothing dropped)."""
+        now = time.monotonic()
+        for sock in [s for s, t in self._settling.items() if t <= now]:
+            client = self._clients.get(sock)
+            self._release(client) if client is not None else self._settling.pop(sock, None)
+
+    def _release(self, client: _Client) -> None:
+        if client.outbuf:  # the rawmode reply has not gone out whole yet: wait for it
+            client.settle_until = self._settling[client.sock] = time.monotonic() + 0.001
+            return
+        self._settling.pop(client.sock, None)
+        client.settle_until = 0.0
+        held, client.held = client.held, bytearray()
+        if held:
+            self._queue(client, bytes(held))
 
     def _accept(self) -> None:
         assert self._server is not None
         try:
             sock, _ = self._server.accept()
-        except BlockingIOError:
+        except (BlockingIOError, InterruptedError):
             return
-        sock.setblocking(False)
-        sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-        client = _Client(sock)
+        except OSError as exc:
+            if exc.errno in _RESOURCE_ERRNOS:
+                self._refuse_one()
+            return  # ECONNABORTED and the like: that connection is gone, the hub is not
+        try:
+            sock.setblocking(False)
+            sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+            client = _Client(sock)
+            self._selector.register(sock, selectors.EVENT_READ, "client")
+        except (OSError, ValueError):  # reset before it was set up, or no memory for the selector
+            self.client_errors += 1
+            sock.close()
+            return
         self._clients[sock] = client
-        self._selector.register(sock, selectors.EVENT_READ, "client")
         self._queue(client, b"< hi >")
+
+    def _refuse_one(self) -> None:
+        """Out of descriptors: free the spare one, accept the pending connection and close it at once
+        (the client sees the end of the stream, not a hang), then take the spare back. Without a
+        spare, stop accepting for :data:`ACCEPT_PAUSE_S` so the loop does not spin on it."""
+        assert self._server is not None
+        if self._spare_fd is not None:
+            os.close(self._spare_fd)
+            self._spare_fd = None
+            try:
+                sock, _ = self._server.accept()
+                sock.close()
+                self.connections_refused += 1
+            except OSError:
+                pass
+            self._reserve_fd()
+        if self._spare_fd is None:
+            self._pause_accepting()
+
+    def _pause_accepting(self) -> None:
+        assert self._server is not None
+        try:
+            self._selector.unregister(self._server)
+        except (KeyError, ValueError):
+            return
+        self._accept_paused_until = time.monotonic() + ACCEPT_PAUSE_S
+
+    def _resume_accepting(self) -> None:
+        if self._accept_paused_until and time.monotonic() >= self._accept_paused_until:
+            self._accept_paused_until = 0.0
+            self._reserve_fd()
+            if self._server is not None:
+                self._selector.register(self._server, selectors.EVENT_READ, "accept")
 
     def _drop(self, client: _Client, *, deliver_pending: bool = True) -> None:
         """Close a client. What it sent before it went is still delivered (``deliver_pending``): a
@@ -167,6 +265,7 @@ class Hub:
         in the same order."""
         if self._clients.pop(client.sock, None) is None:
             return  # dropped already
+        self._settling.pop(client.sock, None)
         try:
             self._selector.unregister(client.sock)
         except (KeyError, ValueError):
@@ -230,7 +329,10 @@ class Hub:
         elif client.state == "rawmode" and verb == b"rawmode":
             client.state = "raw"
             self._queue(client, b"< ok >")
+            client.settle_until = self._settling[client.sock] = time.monotonic() + JOIN_SETTLE_S
         elif client.state == "raw" and verb == b"send" and len(command) >= 3:
+            if client.settle_until:  # it has read its reply: it sends only once it has
+                self._release(client)
             self._forward(client, command)
         else:
             self._queue(client, b"< error unexpected command >")
@@ -247,7 +349,13 @@ class Hub:
         self.frames_forwarded += 1
         for client in list(self._clients.values()):
             if client is not sender and client.state == "raw" and client.channel == sender.channel:
-                self._queue(client, frame)
+                if client.settle_until:
+                    if len(client.held) + len(frame) > MAX_OUTBUF:
+                        self._drop(client)
+                    else:
+                        client.held += frame
+                else:
+                    self._queue(client, frame)
 
     def _queue(self, client: _Client, data: bytes) -> None:
         if client.sock not in self._clients:
@@ -274,6 +382,9 @@ class Hub:
             self._selector.modify(client.sock, events, "client")
         except (KeyError, ValueError):
             pass
+        except OSError:  # e.g. no memory for the selector: this client goes, not the hub
+            self.client_errors += 1
+            self._drop(client)
 
 
 def _hex(token: bytes, digits: tuple[int, ...], maximum: int) -> int | None:
