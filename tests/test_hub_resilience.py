@@ -158,3 +158,51 @@ def test_a_client_that_resets_its_connection_mid_stream_costs_the_others_nothing
         while (msg := listener.recv(1.0)) is not None:
             seen.append(msg.arbitration_id)
         assert (seen.count(0x100), seen.count(0x7FF), seen.count(0x123)) == (20, 1, 20)
+
+
+RUNS = 3  #: players in a row
+PLAYER = """
+import sys, time, can
+config = dict(interface="socketcand", channel="hil0", host="127.0.0.1", port=int(sys.argv[1]))
+with can.Bus(**config) as bus:  # python-can's defaults, as can.player uses them (no TCP_NODELAY)
+    time.sleep(0.15)  # the others' frames pile up unread in it
+    for i in range(40):
+        bus.send(can.Message(arbitration_id=int(sys.argv[2]), is_extended_id=False, data=bytes([i])))
+        time.sleep(0.0002)  # paced, as a replayed log (fast)
+"""
+
+
+def test_every_frame_a_client_sent_before_it_closed_is_forwarded_while_other_traffic_flows() -> None:
+    """``can.player`` into the hub: it sends and shuts down with the others' frames unread (its
+    kernel then resets the connection and drops what it still holds back, so the hub must take
+    every frame at once). The hub runs as its own process, as ``can-hub`` does."""
+    import threading
+
+    proc, port = _hub_process()
+    hub_config = _config(port)
+    stop = threading.Event()
+
+    def talk() -> None:
+        with open_bus(hub_config) as talker:
+            while not stop.is_set():
+                talker.send(can.Message(arbitration_id=0x18FF1000, data=b"\x01"))
+                time.sleep(0.0005)
+
+    with open_bus(hub_config) as listener:
+        thread = threading.Thread(target=talk, daemon=True)
+        thread.start()
+        try:
+            for run in range(RUNS):
+                subprocess.run([sys.executable, "-c", PLAYER, str(port), str(0x200 + run)], check=True,
+                               timeout=30)  # fmt: skip
+        finally:
+            stop.set()
+            thread.join(5)
+            proc.terminate()
+        got: dict[int, list[int]] = {}
+        while (msg := listener.recv(0.5)) is not None:
+            if not msg.is_extended_id:
+                got.setdefault(msg.arbitration_id, []).append(msg.data[0])
+    proc.wait(10)
+    assert {k: len(v) for k, v in got.items()} == {0x200 + run: 40 for run in range(RUNS)}
+    assert got == {0x200 + run: list(range(40)) for run in range(RUNS)}

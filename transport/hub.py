@@ -38,6 +38,7 @@ _RESOURCE_ERRNOS = frozenset({errno.EMFILE, errno.ENFILE, errno.ENOBUFS, errno.E
 #: How long the hub stops accepting when it cannot even refuse a connection (s).
 ACCEPT_PAUSE_S = 0.1
 _HEX_DIGITS = b"0123456789abcdefABCDEF"
+_QUICKACK: int | None = getattr(socket, "TCP_QUICKACK", None)  #: Linux only
 
 
 #: After its ``rawmode`` reply a client gets no frame for this long (s), unless it sends a command
@@ -299,6 +300,15 @@ class Hub:
             return
         except OSError:
             data = b""
+        if data and _QUICKACK is not None:
+            # Acknowledge at once, not after the delayed-ACK timer (up to 40 ms): a client without
+            # TCP_NODELAY (python-can's default, e.g. ``can.player``) holds its next frames back
+            # until then (Nagle), and if it closes meanwhile with frames of ours unread, its kernel
+            # resets the connection and discards those frames before they reach us.
+            try:
+                client.sock.setsockopt(socket.IPPROTO_TCP, _QUICKACK, 1)
+            except OSError:
+                pass
         if not data:
             self._drop(client)
             return
