@@ -27,6 +27,8 @@ from .hub import DEFAULT_CHANNEL, DEFAULT_HOST, DEFAULT_PORT
 
 #: Environment variable with the hub's port, used when no interface is configured at all.
 HUB_PORT_ENV = "HIL_HUB_PORT"
+#: How long a timed receive pauses after an interface failed in place, s (no busy loop).
+DOWN_PAUSE_S = 0.05
 
 
 class TransportError(Exception):
@@ -175,31 +177,83 @@ def vcan_available(channel: str = "vcan0") -> bool:
     return True
 
 
+def can_carry(msg: can.Message) -> bool:
+    """Whether a CAN bus can carry this frame: an 11-bit id 0..0x7FF or a 29-bit id 0..0x1FFFFFFF,
+    at most 8 data bytes (64 for CAN FD). Anything else (a negative id parsed from a malformed
+    socketcand line, say) is no frame, and no logger or decoder is asked to take it."""
+    limit = 0x1FFFFFFF if msg.is_extended_id else 0x7FF
+    max_len = 64 if msg.is_fd else 8
+    return 0 <= msg.arbitration_id <= limit and 0 <= msg.dlc <= max_len and len(msg.data) <= max_len
+
+
+def _stream_socket(bus: can.BusABC) -> socket.socket | None:
+    """The TCP socket under a socketcand client (python-can keeps it private and reports the end of
+    the stream as an empty receive, i.e. ``None``, instead of raising)."""
+    for value in vars(bus).values():
+        if isinstance(value, socket.socket) and value.type == socket.SOCK_STREAM:
+            return value
+    return None
+
+
+def _stream_ended(sock: socket.socket) -> bool:
+    """True when the peer closed or reset the connection (peeked: nothing is consumed)."""
+    try:
+        return sock.recv(1, socket.MSG_PEEK | socket.MSG_DONTWAIT) == b""
+    except (BlockingIOError, InterruptedError):
+        return False
+    except OSError:
+        return True
+
+
 class ResilientBus:
     """A bus that survives its interface going down and coming back.
 
     ``send`` and ``recv`` never raise for transport faults: a failed send is counted and the frame
-    dropped (as a CAN controller in bus-off drops it), a broken connection is re-opened at most every
-    ``retry_s`` seconds. Counters: :attr:`send_errors`, :attr:`recv_errors`, :attr:`reopens`.
+    dropped (as a CAN controller in bus-off drops it); a broken connection (an error, or for
+    socketcand the end of the TCP stream, which python-can's client reports as "no frame") is
+    re-opened after ``retry_s`` seconds, the wait doubling up to ``max_retry_s`` while it stays down
+    and reset once it is back. Waits are never spun on. Counters: :attr:`send_errors`,
+    :attr:`recv_errors`, :attr:`reopens`, :attr:`frames_malformed` (received frames no CAN bus can
+    carry, dropped: see :func:`can_carry`).
 
     :param config: python-can configuration (see :func:`resolve_config`).
     :param clock: monotonic clock in seconds (injected for tests).
     """
 
-    def __init__(self, config: dict[str, Any], *, retry_s: float = 0.5, clock: Any = time.monotonic) -> None:
+    def __init__(
+        self,
+        config: dict[str, Any],
+        *,
+        retry_s: float = 0.1,
+        max_retry_s: float = 1.0,
+        clock: Any = time.monotonic,
+    ) -> None:
         self.config = dict(config)
         self.retry_s = retry_s
+        self.max_retry_s = max_retry_s
         self._clock = clock
         self.send_errors = 0
         self.recv_errors = 0
         self.reopens = 0
+        self.frames_malformed = 0
         self.last_error = ""
-        self._bus: can.BusABC | None = open_bus(self.config)
+        self._backoff_s = retry_s
+        self._bus: can.BusABC | None = None
+        self._stream: socket.socket | None = None
+        self._attach(open_bus(self.config))
         self._next_try = 0.0
 
     @property
     def is_open(self) -> bool:
         return self._bus is not None
+
+    def _attach(self, bus: can.BusABC) -> None:
+        self._bus = bus
+        self._stream = _stream_socket(bus) if self.config.get("interface") == "socketcand" else None
+
+    def _open(self) -> can.BusABC:
+        """One attempt to open the bus (no waiting: the caller's schedule goes on)."""
+        return open_bus(self.config, connect_timeout_s=0.0)
 
     def _fail(self, exc: BaseException) -> None:
         self.last_error = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
@@ -210,17 +264,30 @@ class ResilientBus:
             except Exception:  # noqa: BLE001 - already broken
                 pass
             self._bus = None
-            self._next_try = self._clock() + self.retry_s
+            self._stream = None
+            self._next_try = self._clock() + self._backoff_s
 
     def _ensure(self) -> can.BusABC | None:
         if self._bus is None and self._clock() >= self._next_try:
             try:
-                self._bus = open_bus(self.config, connect_timeout_s=0.2)
+                self._attach(self._open())
                 self.reopens += 1
+                self._backoff_s = self.retry_s
             except TransportError as exc:
                 self.last_error = str(exc)
-                self._next_try = self._clock() + self.retry_s
+                self._backoff_s = min(self.max_retry_s, 2.0 * self._backoff_s)
+                self._next_try = self._clock() + self._backoff_s
         return self._bus
+
+    def _wait_down(self, timeout: float | None) -> None:
+        """While the transport is down, a blocking or timed receive waits (until the next attempt
+        at most) instead of returning at once into a busy loop."""
+        if timeout is None or timeout > 0:
+            if self._bus is None:  # closed: until the next attempt to reopen it
+                pause = max(0.001, self._next_try - self._clock())
+            else:  # an interface that fails in place (socketcan while the link is down)
+                pause = DOWN_PAUSE_S
+            time.sleep(pause if timeout is None else min(timeout, pause))
 
     def send(self, msg: can.Message) -> bool:
         """Send a frame; ``False`` (and counted) when the transport refused it."""
@@ -240,17 +307,25 @@ class ResilientBus:
         """Receive one frame or ``None`` after ``timeout`` seconds (also while the transport is down)."""
         bus = self._ensure()
         if bus is None:
-            if timeout is None or timeout > 0:  # blocking or timed: wait instead of spinning
-                time.sleep(self.retry_s if timeout is None else min(timeout, self.retry_s))
+            self._wait_down(timeout)
             return None
         try:
-            return bus.recv(timeout)
+            msg = bus.recv(timeout)
         except (can.CanError, OSError) as exc:
             self.recv_errors += 1
             self._fail(exc)
-            if timeout:
-                time.sleep(min(timeout, 0.05))  # a downed interface must not become a busy loop
+            self._wait_down(timeout)
             return None
+        if msg is None:
+            if self._stream is not None and _stream_ended(self._stream):
+                self.recv_errors += 1
+                self._fail(EOFError(f"end of stream from {describe(self.config)}"))
+                self._wait_down(timeout)
+            return None
+        if not can_carry(msg):
+            self.frames_malformed += 1
+            return None
+        return msg
 
     def shutdown(self) -> None:
         """Close the bus (idempotent)."""
@@ -259,6 +334,7 @@ class ResilientBus:
                 self._bus.shutdown()
             finally:
                 self._bus = None
+                self._stream = None
 
     def __enter__(self) -> ResilientBus:
         return self
