@@ -11,6 +11,13 @@ Normally that is cylinder ``c`` for cycle ``k+1``; if ``c``'s own frame was lost
 of another cylinder triggers it (with feedforward, since its CA50 is missing). Commands start with
 cycle 3 (cycle 1 is unfuelled and cycle 2 runs the engine's base map, as in the paper).
 
+An engine restart (a new engine process, or the engine's ECU rebooted) is noticed by its cycle
+counter going back: a COMBUSTION frame at least a cycle behind the engine position, confirmed by the
+next frame one slot or a few after it, or a single such frame after the engine was silent for
+:data:`ENGINE_SILENT_S` (then the E2E history of the old run is forgotten first, so that the new
+run's first frame is not rejected as a counter jump). The controller then starts over as for a new
+engine: position, laws, E2E state and the firing-order check; cycle 3 is commanded again.
+
 Ages are measured in engine time (firing slots times the slot duration at the measured speed), so
 realtime and lockstep runs behave the same. Equivalence ratio: the AIRPATH signal; when AIRPATH
 is stale, phi = (A/F)_s * fuel mass flow (LFE1) / fresh air flow (EGF1), and intake O2 follows
@@ -68,6 +75,7 @@ class ControllerStats:
     faults: Counter[str] = field(default_factory=Counter)
     processing_s: list[float] = field(default_factory=list)
     engine_silent_events: int = 0
+    engine_restarts: int = 0
     send_failures: int = 0
     reference_stale_commands: int = 0
 
@@ -101,23 +109,41 @@ class ControllerNode:
         self.firing_order = config.firing_order
         self._n = len(self.firing_order)
         self._position = {c: i for i, c in enumerate(self.firing_order)}
-        self.firing_check = FiringOrderCheck(self.firing_order)
-        self.cylinders = {c: CylinderController(c, model, config) for c in self.firing_order}
+        self.model = model
         self.stats = ControllerStats()
         self._cycle_modulo = codec.modulo("COMBUSTION", "Cycle")
-        self._e2e = E2EReceiver()
         self._latest: dict[str, _Latest] = {}
-        self._slot = -1
-        self._feedback: dict[int, Ca50Feedback] = {}
-        self._e2e_bad: dict[int, bool] = {c: False for c in self.firing_order}
-        self._bad_since_valid = 0  #: COMBUSTION frames rejected since the last valid one
-        self._resync_slot: int | None = None  #: an unconfirmed far jump ahead of the engine position
-        self._commanded_cycle: dict[int, int] = {c: FIRST_COMMANDED_CYCLE - 1 for c in self.firing_order}
         self._ref: float | None = None
         self._ref_slot = -1
         self._last_combustion_wall: float | None = None
         self._silent = False
         self.last_commands: dict[int, CylinderCommand] = {}
+        self._start_engine()
+
+    def _start_engine(self) -> None:
+        """The state that belongs to one run of the engine: set at start and after a restart."""
+        self.firing_check = FiringOrderCheck(self.firing_order)
+        self.cylinders = {c: CylinderController(c, self.model, self.config) for c in self.firing_order}
+        self._e2e = E2EReceiver()
+        self._slot = -1
+        self._feedback: dict[int, Ca50Feedback] = {}
+        self._e2e_bad: dict[int, bool] = {c: False for c in self.firing_order}
+        self._bad_since_valid = 0  #: COMBUSTION frames rejected since the last valid one
+        self._resync_slot: int | None = None  #: an unconfirmed far jump ahead of the engine position
+        self._restart_slot: int | None = None  #: an unconfirmed jump back (a restarted engine?)
+        self._commanded_cycle: dict[int, int] = {c: FIRST_COMMANDED_CYCLE - 1 for c in self.firing_order}
+
+    def _engine_restarted(self, keep_e2e: bool) -> None:
+        """Start over for a restarted engine; what was received from it lately keeps its age."""
+        e2e, old_slot = self._e2e, self._slot
+        self._start_engine()
+        if keep_e2e:  # the new run's streams are in sync already (its frames passed the check)
+            self._e2e = e2e
+        for entry in self._latest.values():
+            entry.slot -= old_slot + 1  # relative to the new run's position (-1 before its first frame)
+        self._ref_slot -= old_slot + 1
+        self.stats.engine_restarts += 1
+        log.warning("controller: engine restart detected (cycle counter went back); starting over")
 
     # -- loop ------------------------------------------------------------------------------------
     def run(self) -> dict[str, Any]:
@@ -156,6 +182,8 @@ class ControllerNode:
             self.stats.ignored[name or "foreign"] += 1
             return
         spec = self.codec.spec(name)
+        if name == "COMBUSTION" and self._engine_was_silent():
+            self._e2e.reset()  # a restarted engine's counters start anew: its first frames must pass
         if spec.is_protected:
             reason = self._e2e.check(msg.arbitration_id, bytes(msg.data), spec.e2e_data_id)  # type: ignore[arg-type]
             if reason is not None:
@@ -179,6 +207,10 @@ class ControllerNode:
         else:
             self._latest[name] = _Latest(signals, self._slot)
 
+    def _engine_was_silent(self) -> bool:
+        last = self._last_combustion_wall
+        return last is not None and self.clock() - last > ENGINE_SILENT_S
+
     def _expected_next_cylinder(self) -> int:
         """The cylinder a rejected COMBUSTION frame most likely belonged to: the next firing slot
         after the last valid frame and the frames rejected since."""
@@ -190,16 +222,25 @@ class ControllerNode:
         if cylinder not in self._position:
             self.stats.ignored["COMBUSTION.cylinder"] += 1
             return
+        was_silent = self._engine_was_silent()
         self._last_combustion_wall = self.clock()
         self._silent = False
         cycle = self._unwrap(int(signals["Cycle"]), cylinder)
         slot = self.firing_check.slot(cylinder, cycle)
+        if slot <= self._slot - self._n:
+            # A cycle or more behind: a replayed or delayed frame, or a restarted engine. A restart
+            # is confirmed by a silence before it or by the next frame following on from it.
+            pending, self._restart_slot = self._restart_slot, slot
+            if not (was_silent or (pending is not None and 0 < slot - pending <= self._n)):
+                self.stats.ignored["COMBUSTION.old"] += 1
+                return
+            self._engine_restarted(keep_e2e=True)
+            cycle = self._unwrap(int(signals["Cycle"]), cylinder)
+            slot = self.firing_check.slot(cylinder, cycle)
+        self._restart_slot = None
         if self.firing_check.observe(cylinder, cycle):
             observed = self.firing_check.observed_order()
             log.error("controller: fault FIRING_ORDER: %s", mismatch_text(self.firing_order, observed))
-        if slot <= self._slot - self._n:
-            self.stats.ignored["COMBUSTION.old"] += 1
-            return
         if self._slot >= 0 and slot > self._slot + RESYNC_SLOTS:
             # Far ahead: a long outage, or a forged frame that passed CRC and counter by chance
             # (1 in ~1400 random payloads); one such frame must not move the engine position
@@ -375,6 +416,7 @@ class ControllerNode:
             "fault_bits_raised": dict(sorted(stats.faults.items())),
             "processing_ms": percentiles_ms(stats.processing_s),
             "engine_silent_events": stats.engine_silent_events,
+            "engine_restarts": stats.engine_restarts,
             "engine_silent_now": self._silent,
             "send_failures": stats.send_failures,
             "reference_stale_commands": stats.reference_stale_commands,
