@@ -119,6 +119,7 @@ def finish(summary: dict[str, Any], bus: Any) -> dict[str, Any]:
         "send_errors": bus.send_errors,
         "recv_errors": bus.recv_errors,
         "reopens": bus.reopens,
+        "frames_malformed": getattr(bus, "frames_malformed", 0),
     }
     return summary
 

@@ -13,9 +13,10 @@ cycle 3 (cycle 1 is unfuelled and cycle 2 runs the engine's base map, as in the 
 
 An engine restart (a new engine process, or the engine's ECU rebooted) is noticed by its cycle
 counter going back: a COMBUSTION frame at least a cycle behind the engine position, confirmed by the
-next frame one slot or a few after it, or a single such frame after the engine was silent for
-:data:`ENGINE_SILENT_S` (then the E2E history of the old run is forgotten first, so that the new
-run's first frame is not rejected as a counter jump). The controller then starts over as for a new
+next frame one slot or a few after it, or a single such frame after no COMBUSTION frame at all
+came for :data:`ENGINE_SILENT_S` (then the E2E history of the old run is forgotten first, so that
+the new run's first frame is not rejected as a counter jump; a stream that keeps coming with a
+stuck counter is not silent and stays rejected). The controller then starts over as for a new
 engine: position, laws, E2E state and the firing-order check; cycle 3 is commanded again.
 
 Ages are measured in engine time (firing slots times the slot duration at the measured speed), so
@@ -115,7 +116,9 @@ class ControllerNode:
         self._latest: dict[str, _Latest] = {}
         self._ref: float | None = None
         self._ref_slot = -1
-        self._last_combustion_wall: float | None = None
+        self._last_combustion_wall: float | None = None  #: the last valid COMBUSTION frame (clock s)
+        self._last_combustion_rx: float | None = None  #: the last COMBUSTION frame, valid or not
+        self._after_silence = False  #: no COMBUSTION frame for ENGINE_SILENT_S before the next valid one
         self._silent = False
         self.last_commands: dict[int, CylinderCommand] = {}
         self._start_engine()
@@ -182,8 +185,11 @@ class ControllerNode:
             self.stats.ignored[name or "foreign"] += 1
             return
         spec = self.codec.spec(name)
-        if name == "COMBUSTION" and self._engine_was_silent():
-            self._e2e.reset()  # a restarted engine's counters start anew: its first frames must pass
+        if name == "COMBUSTION":
+            last, self._last_combustion_rx = self._last_combustion_rx, t0
+            if last is not None and t0 - last > ENGINE_SILENT_S:  # no COMBUSTION frame at all for so long
+                self._e2e.reset()  # a restarted engine's counters start anew: its first frames must pass
+                self._after_silence = True
         if spec.is_protected:
             reason = self._e2e.check(msg.arbitration_id, bytes(msg.data), spec.e2e_data_id)  # type: ignore[arg-type]
             if reason is not None:
@@ -207,10 +213,6 @@ class ControllerNode:
         else:
             self._latest[name] = _Latest(signals, self._slot)
 
-    def _engine_was_silent(self) -> bool:
-        last = self._last_combustion_wall
-        return last is not None and self.clock() - last > ENGINE_SILENT_S
-
     def _expected_next_cylinder(self) -> int:
         """The cylinder a rejected COMBUSTION frame most likely belonged to: the next firing slot
         after the last valid frame and the frames rejected since."""
@@ -222,7 +224,7 @@ class ControllerNode:
         if cylinder not in self._position:
             self.stats.ignored["COMBUSTION.cylinder"] += 1
             return
-        was_silent = self._engine_was_silent()
+        was_silent, self._after_silence = self._after_silence, False
         self._last_combustion_wall = self.clock()
         self._silent = False
         cycle = self._unwrap(int(signals["Cycle"]), cylinder)

@@ -12,6 +12,11 @@ Events are the DBC cycle times of the cyclic messages (absolute deadlines, no dr
 1 ms per message) and, per firing slot, the SOI latch, the combustion at TDC and the COMBUSTION
 report at EVO (:mod:`emulator.crank`). The crank angle advances with the imposed engine speed.
 
+The receive path is bounded per scheduler tick, so a bus flood cannot delay the schedule: frames
+are read until the next event's wall-clock deadline and then at most :data:`RX_DRAIN_MAX` more;
+of the frames that are not ours, at most :data:`FOREIGN_LOG_PER_TICK` per tick are logged and
+counted as ``foreign_frames``, the rest are shed (read, counted as ``frames_shed``, not logged).
+
 Why not the kernel broadcast manager: every cyclic frame's content changes from period to period
 (plant values, counters) and lockstep needs simulated time, so one user-space deadline scheduler
 serves both modes; realtime lateness is measured and reported instead.
@@ -43,6 +48,8 @@ from .scenario import Scenario
 
 TX_BATCH = 64  #: lockstep: frames queued before a flush (a wait for a command always flushes first)
 SILENT_WAIT_S = 0.05  #: lockstep: the wait for a command while the controller counts as silent, s
+RX_DRAIN_MAX = 8  #: frames read at most once an event is due (the rest waits for the next tick)
+FOREIGN_LOG_PER_TICK = 32  #: foreign frames handled (logged) per scheduler tick; more are shed
 
 
 class SimMode(enum.IntEnum):
@@ -63,6 +70,7 @@ class NodeStats:
     sent: Counter[str] = field(default_factory=Counter)
     received: Counter[str] = field(default_factory=Counter)
     foreign_frames: int = 0
+    frames_shed: int = 0
     missed_commands: Counter[int] = field(default_factory=Counter)
     lateness_cyclic_s: list[float] = field(default_factory=list)
     lateness_combustion_s: list[float] = field(default_factory=list)
@@ -130,6 +138,7 @@ class EngineNode:
         self._txq: list[tuple[str, can.Message, tuple[int, int] | None]] = []
         self._controller_silent = False
         self._run_state = 0
+        self._foreign_this_tick = 0
         periods = {name: codec.spec(name).cycle_time_s for name in CYCLIC_MESSAGES}
         for name, period in periods.items():
             if not period:
@@ -155,6 +164,7 @@ class EngineNode:
             self._wait_until(t_next)
             if self.stop.is_set():
                 break
+            self._foreign_this_tick = 0
             self._advance_to(t_next, deg_per_s)
             if self.faults is not None:
                 for delayed_name, delayed in self.faults.due(self.t):
@@ -188,6 +198,7 @@ class EngineNode:
             "frames_sent": dict(sorted(stats.sent.items())),
             "frames_received": dict(sorted(stats.received.items())),
             "foreign_frames": stats.foreign_frames,
+            "frames_shed": stats.frames_shed,
             "commands_accepted": self.intake.accepted,
             "commands_rejected": dict(sorted(self.intake.rejections.items())),
             "command_adjustments": dict(sorted(self.intake.adjustments.items())),
@@ -204,6 +215,7 @@ class EngineNode:
                 "send_errors": self.bus.send_errors,
                 "recv_errors": self.bus.recv_errors,
                 "reopens": self.bus.reopens,
+                "frames_malformed": getattr(self.bus, "frames_malformed", 0),
                 "last_error": self.bus.last_error,
             },
         }
@@ -228,8 +240,12 @@ class EngineNode:
             if msg is not None:
                 self._on_frame(msg)
 
-    def _drain(self) -> None:
-        while (msg := self.bus.recv(0.0)) is not None:
+    def _drain(self, limit: int = RX_DRAIN_MAX) -> None:
+        """Handle the frames already received, at most ``limit`` of them (a flood never ends)."""
+        for _ in range(limit):
+            msg = self.bus.recv(0.0)
+            if msg is None:
+                return
             self._on_frame(msg)
 
     def _advance_to(self, t_next: float, deg_per_s: float) -> None:
@@ -414,15 +430,20 @@ class EngineNode:
     # -- frames in -------------------------------------------------------------------------------
     def _on_frame(self, msg: can.Message) -> None:
         wall = self.clock()
-        msg.timestamp = self.t
-        msg.is_rx = True
-        if self.listener is not None:
-            self.listener.on_message_received(msg)
         name = (
             self.codec.name_of(msg.arbitration_id) if msg.is_extended_id and not msg.is_error_frame else None
         )
         if name is None:
+            if self._foreign_this_tick >= FOREIGN_LOG_PER_TICK:
+                self.stats.frames_shed += 1  # a flood: this tick's share of foreign traffic is used up
+                return
+            self._foreign_this_tick += 1
             self.stats.foreign_frames += 1
+        msg.timestamp = self.t
+        msg.is_rx = True
+        if self.listener is not None:
+            self.listener.on_message_received(msg)
+        if name is None:
             return
         if self.faults is not None:  # faults on frames the engine receives (e.g. SOI_CMD lost)
             msg = self.faults.frame(name, msg, self.t)
