@@ -1,4 +1,4 @@
-"""``hil``: the bench command line (run, score, paper, studies, compare, bench, sweep, calibrate, hub).
+"""``hil``: the bench command line (run, score, paper, studies, compare, bench, sweep, calibrate, soak, hub).
 
 ``hil run`` starts the two nodes as processes on a bus unless ``--in-process``; ``hil paper`` and
 ``hil studies`` run lockstep in process unless ``--processes`` (runs only for their numbers).
@@ -222,6 +222,19 @@ def _do_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _do_soak(args: argparse.Namespace) -> int:
+    from .soak import Soak, format_report
+
+    if not args.minutes > 0:
+        raise UsageError(f"--minutes: expected > 0, but got {args.minutes:g}")
+    if not args.period > 0:
+        raise UsageError(f"--period: expected > 0 s, but got {args.period:g}")
+    report = Soak(args.minutes, Path(args.out), period_s=args.period, law=args.law, seed=args.seed,
+                  progress=sys.stderr).run()  # fmt: skip
+    sys.stdout.write(format_report(report) + "\n")
+    return 0
+
+
 def _do_hub(args: argparse.Namespace) -> int:
     from transport import hub
 
@@ -313,6 +326,14 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--out", required=True, metavar="FILE.json")
     bench.add_argument("--engine", metavar="NAME|FILE", help=ENGINE_HELP)
     bench.set_defaults(func=_do_bench)
+
+    soak = sub.add_parser("soak", help="a realtime session with periodic faults: losses and recovery cycles")
+    soak.add_argument("--minutes", type=float, required=True, metavar="N")
+    soak.add_argument("--out", default="out/soak", metavar="DIR", help="logs, summaries and soak.json")
+    soak.add_argument("--period", type=float, default=15.0, metavar="S", help="wall seconds between faults")
+    soak.add_argument("--law", choices=LAW_NAMES, default="adaptive")
+    soak.add_argument("--seed", type=int, default=0, help="seed of the flood's random frames")
+    soak.set_defaults(func=_do_soak)
 
     hub = sub.add_parser("hub", help="serve the embedded CAN hub (socketcand rawmode on 127.0.0.1)")
     hub.add_argument("--port", help="TCP port (default: $HIL_HUB_PORT or 29536)")

@@ -224,8 +224,8 @@ class ResilientBus:
         self,
         config: dict[str, Any],
         *,
-        retry_s: float = 0.1,
-        max_retry_s: float = 1.0,
+        retry_s: float = 0.05,
+        max_retry_s: float = 0.2,
         clock: Any = time.monotonic,
     ) -> None:
         self.config = dict(config)

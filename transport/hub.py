@@ -43,7 +43,7 @@ _QUICKACK: int | None = getattr(socket, "TCP_QUICKACK", None)  #: Linux only
 
 #: After its ``rawmode`` reply a client gets no frame for this long (s), unless it sends a command
 #: first: python-can's client reads that reply with one ``recv`` and fails on anything after it.
-JOIN_SETTLE_S = 0.1
+JOIN_SETTLE_S = 0.05
 
 
 @dataclass
