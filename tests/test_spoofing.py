@@ -1,7 +1,11 @@
 """Spoofed SOI commands and killed processes, over the embedded hub with the real processes.
 
 * A third participant sends well-formed SOI_CMD frames with a wrong source address, a replayed real
-  frame, a stale (repeated) counter and a bad CRC: none is applied, all are counted by reason.
+  frame, a stale (repeated) counter and a bad CRC: none is applied, all are counted by reason. Every
+  forged frame is acknowledged before the next: a witness on the bus must have received it (the hub
+  forwards each frame to every client at once, so the engine has it too), which makes the counts
+  exact; the test runs :data:`SPOOF_REPEATS` times in a row, against one long-running controller
+  (that also sees 20 engine restarts).
 * The controller killed mid-run: the engine falls back to its base map within its timeout and the
   lockstep run completes. The emulator killed: the controller reports the silent engine and stops
   commanding.
@@ -14,9 +18,11 @@ from __future__ import annotations
 import json
 import threading
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import can
+import pytest
 import yaml
 
 from bench.nodes import NodeProcess
@@ -25,12 +31,16 @@ from dbc import Codec
 from dbc.e2e import counter_of, profile2_crc, protect
 from emulator.config import load_engine_file
 from emulator.frames import BASE_MAP_TIMEOUT, COMMANDED, HELD_LAST_VALID
+from transport import open_bus
+from transport.hub import Hub
 
 REPO = Path(__file__).resolve().parents[1]
 SCENARIO = str(REPO / "scenarios" / "case1.yaml")
 SPOOF_SOI = 4.75  #: inside the engine's window (-20, 5), outside the controller's (-12, 2)
 WRONG_SA = 0x33
 DURATION_S = 5.0  #: the realtime run of the spoofing test; the spoofer is done after about 3 s
+SPOOF_REPEATS = 20  #: the spoofing test runs this many times in a row (it must pass every time)
+ACK_TIMEOUT_S = 2.0  #: how long the spoofer waits for the witness to see its forged frame
 
 
 def _stderr(node: NodeProcess) -> str:
@@ -86,7 +96,21 @@ class Spoofer(threading.Thread):
 
     def _run(self) -> None:
         history: list[tuple[float, can.Message]] = []
-        with can.Bus(**self.hub_config) as bus:
+        with open_bus(self.hub_config) as bus, open_bus(self.hub_config) as witness:
+
+            def send_acknowledged(spoof: can.Message) -> None:
+                """Send, then wait until the witness has the frame: the hub forwarded it to everyone."""
+                while witness.recv(0.0) is not None:  # what came before (e.g. the replayed frame's original)
+                    pass
+                bus.send(spoof)
+                deadline = time.monotonic() + ACK_TIMEOUT_S
+                while time.monotonic() < deadline:
+                    got = witness.recv(0.05)
+                    if got is not None and (got.arbitration_id, bytes(got.data)) == (
+                        spoof.arbitration_id, bytes(spoof.data),
+                    ):  # fmt: skip
+                        return
+                raise AssertionError(f"forged frame 0x{spoof.arbitration_id:X} not forwarded")
 
             def watch(until: float) -> None:
                 while time.monotonic() < until:
@@ -124,39 +148,50 @@ class Spoofer(threading.Thread):
                     else:  # the next counter, but a wrong CRC
                         spoof = self._forge(latest, (counter_of(latest.data) + 1) % 16, good_crc=False)
                         assert profile2_crc(spoof.data, self.spec.e2e_data_id) != spoof.data[0]
-                    bus.send(spoof)
+                    send_acknowledged(spoof)
                     self.sent[kind] += 1
 
 
-def test_spoofed_soi_commands_are_never_applied_and_are_counted_by_reason(
-    hub_config: dict, tmp_path: Path
-) -> None:
-    log, summary = tmp_path / "engine.log", tmp_path / "engine.json"
-    controller = NodeProcess("controller", bus_args(hub_config))
-    try:
-        controller.wait_for("ready")
-        spoofer = Spoofer(hub_config)  # it starts forging once it has seen the real command stream
-        spoofer.start()
-        sim_t: list[float] = []  # the engine's progress reports (simulated s)
-        emulator = NodeProcess(
-            "emulator",
-            ["--scenario", SCENARIO, "--mode", "realtime", "--duration", str(DURATION_S)]
-            + ["--log", str(log), "--summary", str(summary), *bus_args(hub_config)],
-            on_progress=lambda t_s, _: sim_t.append(t_s),
-        )
+@pytest.fixture(scope="module")
+def spoof_bus() -> Iterator[dict]:
+    """One hub and one controller for every repetition of the spoofing test (a long-running
+    controller that sees each new engine run as an engine restart)."""
+    with Hub(port=0) as hub:
+        config = {"interface": "socketcand", "channel": "hil0", "host": "127.0.0.1", "port": hub.port}
+        controller = NodeProcess("controller", bus_args(config))
         try:
-            emulator.wait_for("ready")
-            spoofer.join(30)
-            # every forged frame went out while the engine was still reading the bus
-            assert emulator.alive() and sim_t[-1] < DURATION_S, f"the run ended first: {sim_t}"
-            emulator.wait_for("done", timeout_s=90)
+            controller.wait_for("ready")
+            yield config
         finally:
-            code = emulator.stop()
-        assert code == 0, _stderr(emulator)
-        assert spoofer.error is None, spoofer.error
-        assert not spoofer.is_alive()
+            controller.stop()
+
+
+@pytest.mark.parametrize("repeat", range(SPOOF_REPEATS))
+def test_spoofed_soi_commands_are_never_applied_and_are_counted_by_reason(
+    spoof_bus: dict, tmp_path: Path, repeat: int
+) -> None:
+    hub_config = spoof_bus
+    log, summary = tmp_path / "engine.log", tmp_path / "engine.json"
+    spoofer = Spoofer(hub_config)  # it starts forging once it has seen the real command stream
+    spoofer.start()
+    sim_t: list[float] = []  # the engine's progress reports (simulated s)
+    emulator = NodeProcess(
+        "emulator",
+        ["--scenario", SCENARIO, "--mode", "realtime", "--duration", str(DURATION_S)]
+        + ["--log", str(log), "--summary", str(summary), *bus_args(hub_config)],
+        on_progress=lambda t_s, _: sim_t.append(t_s),
+    )
+    try:
+        emulator.wait_for("ready")
+        spoofer.join(30)
+        # every forged frame went out while the engine was still reading the bus
+        assert emulator.alive() and sim_t[-1] < DURATION_S, f"the run ended first: {sim_t}"
+        emulator.wait_for("done", timeout_s=90)
     finally:
-        controller.stop()
+        code = emulator.stop()
+    assert code == 0, _stderr(emulator)
+    assert spoofer.error is None, spoofer.error
+    assert not spoofer.is_alive()
     sent = spoofer.sent
     assert all(n == 3 for n in sent.values()), sent
     result = json.loads(summary.read_text())
