@@ -12,10 +12,14 @@ Events are the DBC cycle times of the cyclic messages (absolute deadlines, no dr
 1 ms per message) and, per firing slot, the SOI latch, the combustion at TDC and the COMBUSTION
 report at EVO (:mod:`emulator.crank`). The crank angle advances with the imposed engine speed.
 
-The receive path is bounded per scheduler tick, so a bus flood cannot delay the schedule: frames
-are read until the next event's wall-clock deadline and then at most :data:`RX_DRAIN_MAX` more;
-of the frames that are not ours, at most :data:`FOREIGN_LOG_PER_TICK` per tick are logged and
-counted as ``foreign_frames``, the rest are shed (read, counted as ``frames_shed``, not logged).
+The receive path is bounded per scheduler tick, so a bus flood cannot delay the schedule. In
+realtime, frames are read until the next event's wall-clock deadline, but no frame is started
+that would not be done by then (the node keeps a running estimate of what one costs and sleeps
+out the rest); only a tick that had no time to read at all reads up to :data:`RX_LATE_MAX`
+frames after its deadline, so that a node that runs late still takes its commands. In lockstep
+every latch reads at most :data:`RX_DRAIN_MAX` frames before it waits for its command. Of the
+frames that are not ours, at most :data:`FOREIGN_LOG_PER_TICK` per tick are logged and counted as
+``foreign_frames``, the rest are shed (read, counted as ``frames_shed``, not logged).
 
 Why not the kernel broadcast manager: every cyclic frame's content changes from period to period
 (plant values, counters) and lockstep needs simulated time, so one user-space deadline scheduler
@@ -24,6 +28,7 @@ serves both modes; realtime lateness is measured and reported instead.
 
 from __future__ import annotations
 
+import copy
 import enum
 import threading
 import time
@@ -48,7 +53,10 @@ from .scenario import Scenario
 
 TX_BATCH = 64  #: lockstep: frames queued before a flush (a wait for a command always flushes first)
 SILENT_WAIT_S = 0.05  #: lockstep: the wait for a command while the controller counts as silent, s
-RX_DRAIN_MAX = 8  #: frames read at most once an event is due (the rest waits for the next tick)
+RX_DRAIN_MAX = 8  #: lockstep: frames read at most at a latch before it waits for its command
+RX_LATE_MAX = 2  #: realtime: frames read after the deadline by a tick that had no time to read
+RX_COST_GAIN = 0.05  #: weight of a new sample in the running estimate of one received frame's cost
+RX_GUARD_MAX_S = 0.002  #: the most a tick stops reading before its deadline, s
 FOREIGN_LOG_PER_TICK = 32  #: foreign frames handled (logged) per scheduler tick; more are shed
 
 
@@ -139,6 +147,7 @@ class EngineNode:
         self._controller_silent = False
         self._run_state = 0
         self._foreign_this_tick = 0
+        self._rx_cost_s = 0.0  #: running estimate of the wall time one received frame costs (realtime)
         periods = {name: codec.spec(name).cycle_time_s for name in CYCLIC_MESSAGES}
         for name, period in periods.items():
             if not period:
@@ -149,8 +158,10 @@ class EngineNode:
     # -- public ---------------------------------------------------------------------------------
     def run(self) -> dict[str, Any]:
         """Run until the scenario's duration, or until :attr:`stop` is set; returns the summary."""
-        self._wall0 = self.clock()
         self._apply_targets(0.0)
+        if self.mode is SimMode.REALTIME:
+            self._warm_up()
+        self._wall0 = self.clock()
         last_progress = -1.0
         while not self.stop.is_set():
             speed_rpm = self._targets["speed_rpm"]
@@ -185,6 +196,14 @@ class EngineNode:
         self._flush()
         self._drain()
         return self.summary()
+
+    def _warm_up(self) -> None:
+        """Realtime: run the plant's first calls (compiled kernels loaded on first use: up to a few
+        hundred ms) on a copy, before the wall clock starts, so they do not open the run late."""
+        warm = copy.deepcopy(self.engine)
+        warm.advance(0.01)
+        for cylinder in self._cylinders[:2]:
+            warm.combust(cylinder, self._base_soi(), True)
 
     def summary(self) -> dict[str, Any]:
         wall = self.clock() - self._wall0
@@ -227,18 +246,41 @@ class EngineNode:
     def _wait_until(self, t_sim: float) -> None:
         if self.mode is SimMode.LOCKSTEP:
             return  # lockstep reads the bus at each latch (the only place a received frame matters)
-        self._receive_until(self._wall_deadline(t_sim))
-        self._drain()
+        if self._receive_until(self._wall_deadline(t_sim), keep_time=True) == 0:
+            self._drain(RX_LATE_MAX)  # late already: still take what came, but only a little
 
-    def _receive_until(self, deadline_wall: float, done: Callable[[], bool] = lambda: False) -> None:
-        """Handle received frames until the wall-clock deadline, ``done()`` or a stop request."""
+    def _receive_until(
+        self, deadline_wall: float, done: Callable[[], bool] = lambda: False, *, keep_time: bool = False
+    ) -> int:
+        """Handle received frames until the wall-clock deadline, ``done()`` or a stop request;
+        returns how many. ``keep_time``: start no frame that would not be done by the deadline
+        (sleep out the rest instead)."""
+        handled = 0
         while not done() and not self.stop.is_set():
-            remaining = deadline_wall - self.clock()
+            start = self.clock()
+            remaining = deadline_wall - start
             if remaining <= 0:
+                break
+            if keep_time and handled and remaining < min(1.5 * self._rx_cost_s, RX_GUARD_MAX_S):
+                self._wait_out(deadline_wall)
                 break
             msg = self.bus.recv(min(remaining, 0.05))
             if msg is not None:
                 self._on_frame(msg)
+                handled += 1
+                if keep_time:
+                    cost = self.clock() - start  # a frame waiting in the socket: read and handle
+                    if cost < 0.5 * remaining:
+                        self._rx_cost_s += RX_COST_GAIN * (cost - self._rx_cost_s)
+        return handled
+
+    def _wait_out(self, deadline_wall: float) -> None:
+        """Spin until the deadline (at most :data:`RX_GUARD_MAX_S`: a sleep this short overshoots by
+        milliseconds on a coarse timer); a clock that does not move (a test's) ends it at once."""
+        last, still = self.clock(), 0
+        while (now := self.clock()) < deadline_wall and still < 100:
+            still = still + 1 if now == last else 0
+            last = now
 
     def _drain(self, limit: int = RX_DRAIN_MAX) -> None:
         """Handle the frames already received, at most ``limit`` of them (a flood never ends)."""
