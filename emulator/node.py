@@ -12,14 +12,10 @@ Events are the DBC cycle times of the cyclic messages (absolute deadlines, no dr
 1 ms per message) and, per firing slot, the SOI latch, the combustion at TDC and the COMBUSTION
 report at EVO (:mod:`emulator.crank`). The crank angle advances with the imposed engine speed.
 
-The receive path is bounded per scheduler tick, so a bus flood cannot delay the schedule. In
-realtime, frames are read until the next event's wall-clock deadline, but no frame is started
-that would not be done by then (the node keeps a running estimate of what one costs and sleeps
-out the rest); only a tick that had no time to read at all reads up to :data:`RX_LATE_MAX`
-frames after its deadline, so that a node that runs late still takes its commands. In lockstep
-every latch reads at most :data:`RX_DRAIN_MAX` frames before it waits for its command. Of the
-frames that are not ours, at most :data:`FOREIGN_LOG_PER_TICK` per tick are logged and counted as
-``foreign_frames``, the rest are shed (read, counted as ``frames_shed``, not logged).
+The receive path is bounded per scheduler tick, so a flood cannot delay the schedule: realtime
+reads until the event's deadline but starts no frame it could not finish by then (a running cost
+estimate); a tick with no time to read at all reads :data:`RX_LATE_MAX` frames late. Foreign
+frames beyond :data:`FOREIGN_LOG_PER_TICK` a tick are shed (counted ``frames_shed``, not logged).
 
 Why not the kernel broadcast manager: every cyclic frame's content changes from period to period
 (plant values, counters) and lockstep needs simulated time, so one user-space deadline scheduler
@@ -252,9 +248,8 @@ class EngineNode:
     def _receive_until(
         self, deadline_wall: float, done: Callable[[], bool] = lambda: False, *, keep_time: bool = False
     ) -> int:
-        """Handle received frames until the wall-clock deadline, ``done()`` or a stop request;
-        returns how many. ``keep_time``: start no frame that would not be done by the deadline
-        (sleep out the rest instead)."""
+        """Handle received frames until the wall-clock deadline, ``done()`` or a stop request; returns
+        how many. ``keep_time``: start no frame that would not be done by the deadline."""
         handled = 0
         while not done() and not self.stop.is_set():
             start = self.clock()
