@@ -12,6 +12,11 @@ Events are the DBC cycle times of the cyclic messages (absolute deadlines, no dr
 1 ms per message) and, per firing slot, the SOI latch, the combustion at TDC and the COMBUSTION
 report at EVO (:mod:`emulator.crank`). The crank angle advances with the imposed engine speed.
 
+The receive path is bounded per scheduler tick, so a flood cannot delay the schedule: realtime
+reads until the event's deadline but starts no frame it could not finish by then (a running cost
+estimate); a tick with no time to read at all reads :data:`RX_LATE_MAX` frames late. Foreign
+frames beyond :data:`FOREIGN_LOG_PER_TICK` a tick are shed (counted ``frames_shed``, not logged).
+
 Why not the kernel broadcast manager: every cyclic frame's content changes from period to period
 (plant values, counters) and lockstep needs simulated time, so one user-space deadline scheduler
 serves both modes; realtime lateness is measured and reported instead.
@@ -19,6 +24,7 @@ serves both modes; realtime lateness is measured and reported instead.
 
 from __future__ import annotations
 
+import copy
 import enum
 import threading
 import time
@@ -43,6 +49,11 @@ from .scenario import Scenario
 
 TX_BATCH = 64  #: lockstep: frames queued before a flush (a wait for a command always flushes first)
 SILENT_WAIT_S = 0.05  #: lockstep: the wait for a command while the controller counts as silent, s
+RX_DRAIN_MAX = 8  #: lockstep: frames read at most at a latch before it waits for its command
+RX_LATE_MAX = 2  #: realtime: frames read after the deadline by a tick that had no time to read
+RX_COST_GAIN = 0.05  #: weight of a new sample in the running estimate of one received frame's cost
+RX_GUARD_MAX_S = 0.002  #: the most a tick stops reading before its deadline, s
+FOREIGN_LOG_PER_TICK = 32  #: foreign frames handled (logged) per scheduler tick; more are shed
 
 
 class SimMode(enum.IntEnum):
@@ -63,6 +74,7 @@ class NodeStats:
     sent: Counter[str] = field(default_factory=Counter)
     received: Counter[str] = field(default_factory=Counter)
     foreign_frames: int = 0
+    frames_shed: int = 0
     missed_commands: Counter[int] = field(default_factory=Counter)
     lateness_cyclic_s: list[float] = field(default_factory=list)
     lateness_combustion_s: list[float] = field(default_factory=list)
@@ -130,6 +142,8 @@ class EngineNode:
         self._txq: list[tuple[str, can.Message, tuple[int, int] | None]] = []
         self._controller_silent = False
         self._run_state = 0
+        self._foreign_this_tick = 0
+        self._rx_cost_s = 0.0  #: running estimate of the wall time one received frame costs (realtime)
         periods = {name: codec.spec(name).cycle_time_s for name in CYCLIC_MESSAGES}
         for name, period in periods.items():
             if not period:
@@ -140,8 +154,10 @@ class EngineNode:
     # -- public ---------------------------------------------------------------------------------
     def run(self) -> dict[str, Any]:
         """Run until the scenario's duration, or until :attr:`stop` is set; returns the summary."""
-        self._wall0 = self.clock()
         self._apply_targets(0.0)
+        if self.mode is SimMode.REALTIME:
+            self._warm_up()
+        self._wall0 = self.clock()
         last_progress = -1.0
         while not self.stop.is_set():
             speed_rpm = self._targets["speed_rpm"]
@@ -155,6 +171,7 @@ class EngineNode:
             self._wait_until(t_next)
             if self.stop.is_set():
                 break
+            self._foreign_this_tick = 0
             self._advance_to(t_next, deg_per_s)
             if self.faults is not None:
                 for delayed_name, delayed in self.faults.due(self.t):
@@ -176,6 +193,14 @@ class EngineNode:
         self._drain()
         return self.summary()
 
+    def _warm_up(self) -> None:
+        """Realtime: run the plant's first calls (compiled kernels loaded on first use: up to a few
+        hundred ms) on a copy, before the wall clock starts, so they do not open the run late."""
+        warm = copy.deepcopy(self.engine)
+        warm.advance(0.01)
+        for cylinder in self._cylinders[:2]:
+            warm.combust(cylinder, self._base_soi(), True)
+
     def summary(self) -> dict[str, Any]:
         wall = self.clock() - self._wall0
         stats = self.stats
@@ -188,6 +213,7 @@ class EngineNode:
             "frames_sent": dict(sorted(stats.sent.items())),
             "frames_received": dict(sorted(stats.received.items())),
             "foreign_frames": stats.foreign_frames,
+            "frames_shed": stats.frames_shed,
             "commands_accepted": self.intake.accepted,
             "commands_rejected": dict(sorted(self.intake.rejections.items())),
             "command_adjustments": dict(sorted(self.intake.adjustments.items())),
@@ -204,6 +230,7 @@ class EngineNode:
                 "send_errors": self.bus.send_errors,
                 "recv_errors": self.bus.recv_errors,
                 "reopens": self.bus.reopens,
+                "frames_malformed": getattr(self.bus, "frames_malformed", 0),
                 "last_error": self.bus.last_error,
             },
         }
@@ -215,21 +242,47 @@ class EngineNode:
     def _wait_until(self, t_sim: float) -> None:
         if self.mode is SimMode.LOCKSTEP:
             return  # lockstep reads the bus at each latch (the only place a received frame matters)
-        self._receive_until(self._wall_deadline(t_sim))
-        self._drain()
+        if self._receive_until(self._wall_deadline(t_sim), keep_time=True) == 0:
+            self._drain(RX_LATE_MAX)  # late already: still take what came, but only a little
 
-    def _receive_until(self, deadline_wall: float, done: Callable[[], bool] = lambda: False) -> None:
-        """Handle received frames until the wall-clock deadline, ``done()`` or a stop request."""
+    def _receive_until(
+        self, deadline_wall: float, done: Callable[[], bool] = lambda: False, *, keep_time: bool = False
+    ) -> int:
+        """Handle received frames until the wall-clock deadline, ``done()`` or a stop request; returns
+        how many. ``keep_time``: start no frame that would not be done by the deadline."""
+        handled = 0
         while not done() and not self.stop.is_set():
-            remaining = deadline_wall - self.clock()
+            start = self.clock()
+            remaining = deadline_wall - start
             if remaining <= 0:
+                break
+            if keep_time and handled and remaining < min(1.5 * self._rx_cost_s, RX_GUARD_MAX_S):
+                self._wait_out(deadline_wall)
                 break
             msg = self.bus.recv(min(remaining, 0.05))
             if msg is not None:
                 self._on_frame(msg)
+                handled += 1
+                if keep_time:
+                    cost = self.clock() - start  # a frame waiting in the socket: read and handle
+                    if cost < 0.5 * remaining:
+                        self._rx_cost_s += RX_COST_GAIN * (cost - self._rx_cost_s)
+        return handled
 
-    def _drain(self) -> None:
-        while (msg := self.bus.recv(0.0)) is not None:
+    def _wait_out(self, deadline_wall: float) -> None:
+        """Spin until the deadline (at most :data:`RX_GUARD_MAX_S`: a sleep this short overshoots by
+        milliseconds on a coarse timer); a clock that does not move (a test's) ends it at once."""
+        last, still = self.clock(), 0
+        while (now := self.clock()) < deadline_wall and still < 100:
+            still = still + 1 if now == last else 0
+            last = now
+
+    def _drain(self, limit: int = RX_DRAIN_MAX) -> None:
+        """Handle the frames already received, at most ``limit`` of them (a flood never ends)."""
+        for _ in range(limit):
+            msg = self.bus.recv(0.0)
+            if msg is None:
+                return
             self._on_frame(msg)
 
     def _advance_to(self, t_next: float, deg_per_s: float) -> None:
@@ -414,15 +467,20 @@ class EngineNode:
     # -- frames in -------------------------------------------------------------------------------
     def _on_frame(self, msg: can.Message) -> None:
         wall = self.clock()
-        msg.timestamp = self.t
-        msg.is_rx = True
-        if self.listener is not None:
-            self.listener.on_message_received(msg)
         name = (
             self.codec.name_of(msg.arbitration_id) if msg.is_extended_id and not msg.is_error_frame else None
         )
         if name is None:
+            if self._foreign_this_tick >= FOREIGN_LOG_PER_TICK:
+                self.stats.frames_shed += 1  # a flood: this tick's share of foreign traffic is used up
+                return
+            self._foreign_this_tick += 1
             self.stats.foreign_frames += 1
+        msg.timestamp = self.t
+        msg.is_rx = True
+        if self.listener is not None:
+            self.listener.on_message_received(msg)
+        if name is None:
             return
         if self.faults is not None:  # faults on frames the engine receives (e.g. SOI_CMD lost)
             msg = self.faults.frame(name, msg, self.t)

@@ -15,6 +15,7 @@ Run it on its own with ``can-hub`` (or ``python -m transport.hub``), or embed it
 from __future__ import annotations
 
 import argparse
+import errno
 import ipaddress
 import os
 import selectors
@@ -32,6 +33,17 @@ DEFAULT_CHANNEL = "hil0"
 MAX_OUTBUF = 2 << 20
 #: Longest command accepted without its closing '>' (bytes); longer input is discarded.
 MAX_COMMAND = 256
+#: accept() errors that mean "out of descriptors or memory": the pending connection is refused.
+_RESOURCE_ERRNOS = frozenset({errno.EMFILE, errno.ENFILE, errno.ENOBUFS, errno.ENOMEM})
+#: How long the hub stops accepting when it cannot even refuse a connection (s).
+ACCEPT_PAUSE_S = 0.1
+_HEX_DIGITS = b"0123456789abcdefABCDEF"
+_QUICKACK: int | None = getattr(socket, "TCP_QUICKACK", None)  #: Linux only
+
+
+#: After its ``rawmode`` reply a client gets no frame for this long (s), unless it sends a command
+#: first: python-can's client reads that reply with one ``recv`` and fails on anything after it.
+JOIN_SETTLE_S = 0.05
 
 
 @dataclass
@@ -41,6 +53,8 @@ class _Client:
     channel: str = ""
     inbuf: bytearray = field(default_factory=bytearray)
     outbuf: bytearray = field(default_factory=bytearray)
+    held: bytearray = field(default_factory=bytearray)  #: frames for it while it settles in
+    settle_until: float = 0.0  #: monotonic time until which frames for it are held (0: none held)
 
 
 class Hub:
@@ -63,7 +77,12 @@ class Hub:
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
         self._wake_r, self._wake_w = socket.socketpair()
+        self._spare_fd: int | None = None  #: a descriptor held back to refuse connections when out of them
+        self._accept_paused_until = 0.0
+        self._settling: dict[socket.socket, float] = {}  #: clients whose frames are held, until when
         self.frames_forwarded = 0
+        self.connections_refused = 0  #: connections closed at once for want of descriptors
+        self.client_errors = 0  #: per-client socket errors survived (the client was dropped)
         self.port = port
 
     # -- life cycle ------------------------------------------------------------------------------
@@ -91,6 +110,14 @@ class Hub:
         self.port = server.getsockname()[1]
         self._selector.register(server, selectors.EVENT_READ, "accept")
         self._selector.register(self._wake_r, selectors.EVENT_READ, "wake")
+        self._reserve_fd()
+
+    def _reserve_fd(self) -> None:
+        if self._spare_fd is None:
+            try:
+                self._spare_fd = os.open(os.devnull, os.O_RDONLY)
+            except OSError:
+                self._spare_fd = None
 
     def stop(self) -> None:
         """Stop serving and close every socket (idempotent)."""
@@ -113,7 +140,9 @@ class Hub:
     def serve_forever(self) -> None:
         try:
             while not self._stop.is_set():
-                for key, events in self._selector.select(timeout=0.5):
+                self._resume_accepting()
+                self._release_settled()
+                for key, events in self._selector.select(timeout=self._select_timeout()):
                     if key.data == "accept":
                         self._accept()
                     elif key.data == "wake":
@@ -122,10 +151,14 @@ class Hub:
                         client = self._clients.get(key.fileobj)  # type: ignore[arg-type]
                         if client is None:
                             continue
-                        if events & selectors.EVENT_READ:
-                            self._read(client)
-                        if events & selectors.EVENT_WRITE and client.sock in self._clients:
-                            self._flush(client)
+                        try:
+                            if events & selectors.EVENT_READ:
+                                self._read(client)
+                            if events & selectors.EVENT_WRITE and client.sock in self._clients:
+                                self._flush(client)
+                        except OSError:  # whatever one client's socket does, the others keep their bus
+                            self.client_errors += 1
+                            self._drop(client)
                     self._handle_departed()
         finally:
             self._close_all()
@@ -143,19 +176,86 @@ class Hub:
         self._selector.close()
         self._wake_r.close()
         self._wake_w.close()
+        if self._spare_fd is not None:
+            os.close(self._spare_fd)
+            self._spare_fd = None
+
+    def _select_timeout(self) -> float:
+        now = time.monotonic()
+        wake = [t for t in (self._accept_paused_until, *self._settling.values()) if t]
+        return max(0.0, min([0.5, *(t - now for t in wake)]))
+
+    def _release_settled(self) -> None:
+        """Frames held for clients that have settled in go out now (in order, nothing dropped)."""
+        now = time.monotonic()
+        for sock in [s for s, t in self._settling.items() if t <= now]:
+            client = self._clients.get(sock)
+            self._release(client) if client is not None else self._settling.pop(sock, None)
+
+    def _release(self, client: _Client) -> None:
+        if client.outbuf:  # the rawmode reply has not gone out whole yet: wait for it
+            client.settle_until = self._settling[client.sock] = time.monotonic() + 0.001
+            return
+        self._settling.pop(client.sock, None)
+        client.settle_until = 0.0
+        held, client.held = client.held, bytearray()
+        if held:
+            self._queue(client, bytes(held))
 
     def _accept(self) -> None:
         assert self._server is not None
         try:
             sock, _ = self._server.accept()
-        except BlockingIOError:
+        except (BlockingIOError, InterruptedError):
             return
-        sock.setblocking(False)
-        sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-        client = _Client(sock)
+        except OSError as exc:
+            if exc.errno in _RESOURCE_ERRNOS:
+                self._refuse_one()
+            return  # ECONNABORTED and the like: that connection is gone, the hub is not
+        try:
+            sock.setblocking(False)
+            sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+            client = _Client(sock)
+            self._selector.register(sock, selectors.EVENT_READ, "client")
+        except (OSError, ValueError):  # reset before it was set up, or no memory for the selector
+            self.client_errors += 1
+            sock.close()
+            return
         self._clients[sock] = client
-        self._selector.register(sock, selectors.EVENT_READ, "client")
         self._queue(client, b"< hi >")
+
+    def _refuse_one(self) -> None:
+        """Out of descriptors: free the spare one, accept the pending connection and close it at once
+        (the client sees the end of the stream, not a hang), then take the spare back. Without a
+        spare, stop accepting for :data:`ACCEPT_PAUSE_S` so the loop does not spin on it."""
+        assert self._server is not None
+        if self._spare_fd is not None:
+            os.close(self._spare_fd)
+            self._spare_fd = None
+            try:
+                sock, _ = self._server.accept()
+                sock.close()
+                self.connections_refused += 1
+            except OSError:
+                pass
+            self._reserve_fd()
+        if self._spare_fd is None:
+            self._pause_accepting()
+
+    def _pause_accepting(self) -> None:
+        assert self._server is not None
+        try:
+            self._selector.unregister(self._server)
+        except (KeyError, ValueError):
+            return
+        self._accept_paused_until = time.monotonic() + ACCEPT_PAUSE_S
+
+    def _resume_accepting(self) -> None:
+        if self._accept_paused_until and time.monotonic() >= self._accept_paused_until:
+            self._accept_paused_until = 0.0
+            self._reserve_fd()
+            if self._server is not None:
+                self._selector.register(self._server, selectors.EVENT_READ, "accept")
 
     def _drop(self, client: _Client, *, deliver_pending: bool = True) -> None:
         """Close a client. What it sent before it went is still delivered (``deliver_pending``): a
@@ -166,6 +266,7 @@ class Hub:
         in the same order."""
         if self._clients.pop(client.sock, None) is None:
             return  # dropped already
+        self._settling.pop(client.sock, None)
         try:
             self._selector.unregister(client.sock)
         except (KeyError, ValueError):
@@ -199,6 +300,15 @@ class Hub:
             return
         except OSError:
             data = b""
+        if data and _QUICKACK is not None:
+            # Acknowledge at once, not after the delayed-ACK timer (up to 40 ms): a client without
+            # TCP_NODELAY (python-can's default, e.g. ``can.player``) holds its next frames back
+            # until then (Nagle), and if it closes meanwhile with frames of ours unread, its kernel
+            # resets the connection and discards those frames before they reach us.
+            try:
+                client.sock.setsockopt(socket.IPPROTO_TCP, _QUICKACK, 1)
+            except OSError:
+                pass
         if not data:
             self._drop(client)
             return
@@ -229,34 +339,33 @@ class Hub:
         elif client.state == "rawmode" and verb == b"rawmode":
             client.state = "raw"
             self._queue(client, b"< ok >")
+            client.settle_until = self._settling[client.sock] = time.monotonic() + JOIN_SETTLE_S
         elif client.state == "raw" and verb == b"send" and len(command) >= 3:
+            if client.settle_until:  # it has read its reply: it sends only once it has
+                self._release(client)
             self._forward(client, command)
         else:
             self._queue(client, b"< error unexpected command >")
 
     def _forward(self, sender: _Client, command: list[bytes]) -> None:
-        try:
-            can_id = command[1]
-            int(can_id, 16)
-            dlc = int(command[2], 16)
-            data = [int(b, 16) for b in command[3:]]
-            if not (
-                len(can_id) in (3, 8)
-                and 0 <= dlc <= 8
-                and len(data) == dlc
-                and all(0 <= b <= 255 for b in data)
-            ):
-                raise ValueError(can_id)
-        except ValueError:
+        frame_fields = parse_send(command)
+        if frame_fields is None:
             self._queue(sender, b"< error bad frame >")
             return
-        payload = b"".join(b"%02X" % b for b in data)
+        can_id, data = frame_fields
+        payload = data.hex().upper().encode("ascii")
         now = time.time()
         frame = b"< frame %s %d.%06d %s >" % (can_id.upper(), int(now), int((now % 1) * 1e6), payload)
         self.frames_forwarded += 1
         for client in list(self._clients.values()):
             if client is not sender and client.state == "raw" and client.channel == sender.channel:
-                self._queue(client, frame)
+                if client.settle_until:
+                    if len(client.held) + len(frame) > MAX_OUTBUF:
+                        self._drop(client)
+                    else:
+                        client.held += frame
+                else:
+                    self._queue(client, frame)
 
     def _queue(self, client: _Client, data: bytes) -> None:
         if client.sock not in self._clients:
@@ -283,6 +392,39 @@ class Hub:
             self._selector.modify(client.sock, events, "client")
         except (KeyError, ValueError):
             pass
+        except OSError:  # e.g. no memory for the selector: this client goes, not the hub
+            self.client_errors += 1
+            self._drop(client)
+
+
+def _hex(token: bytes, digits: tuple[int, ...], maximum: int) -> int | None:
+    """A token of exactly ``digits`` hex digits (no sign, prefix or underscore) worth at most ``maximum``."""
+    if len(token) not in digits or token.strip(_HEX_DIGITS):
+        return None
+    value = int(token, 16)
+    return value if value <= maximum else None
+
+
+def parse_send(command: list[bytes]) -> tuple[bytes, bytes] | None:
+    """``send ID DLC B0 .. Bn`` -> (ID as sent, payload), or ``None`` when it is not a frame a CAN bus
+    carries: ID 3 hex digits <= 0x7FF (11-bit) or 8 hex digits <= 0x1FFFFFFF (29-bit), DLC one hex
+    digit 0..8, exactly DLC data bytes of one or two hex digits each (python-can sends ``f"{x:x}"``)."""
+    if len(command) < 3 or command[0] != b"send":
+        return None
+    can_id = command[1]
+    limit = 0x7FF if len(can_id) == 3 else 0x1FFFFFFF
+    if _hex(can_id, (3, 8), limit) is None:
+        return None
+    dlc = _hex(command[2], (1,), 8)
+    if dlc is None or len(command) - 3 != dlc:
+        return None
+    data = bytearray()
+    for token in command[3:]:
+        byte = _hex(token, (1, 2), 0xFF)
+        if byte is None:
+            return None
+        data.append(byte)
+    return can_id, bytes(data)
 
 
 def _port(text: str) -> int:
