@@ -43,7 +43,10 @@ _QUICKACK: int | None = getattr(socket, "TCP_QUICKACK", None)  #: Linux only
 
 #: After its ``rawmode`` reply a client gets no frame for this long (s), unless it sends a command
 #: first: python-can's client reads that reply with one ``recv`` and fails on anything after it.
-JOIN_SETTLE_S = 0.05
+#: Frames are held, not dropped; a node sends at once and is released at once, so only a pure
+#: listener (candump-like) sees its first frames this much later. 50 ms lost the race on a loaded
+#: 2-core machine (1 of 1,800 host tests), 0.5 s covers a descheduled client.
+JOIN_SETTLE_S = 0.5
 
 
 @dataclass
