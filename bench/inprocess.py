@@ -165,6 +165,7 @@ def run_in_process(spec: RunSpec, *, progress: TextIO | None = None) -> tuple[di
         progress=lambda t_s, d_s: show_progress(progress, t_s, d_s),
         ecu=dataclasses.replace(emu_setup.ecu, lockstep_wait_s=0.0),
     )
+    controller.j1939_clock = engine.j1939_now  # J1939 timing (the 250 ms claim) in simulated time
     start = time.perf_counter()
     with _stop_on_signals(stop):
         try:

@@ -20,7 +20,7 @@ import sys
 import threading
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -29,6 +29,7 @@ import can
 from common.failure import close_log, one_line, report_failure
 from common.status import StatusFdError, StatusWriter, check_status_fd, report_error
 from dbc import Codec
+from j1939.cli import J1939ArgumentError, add_j1939_arguments, apply_j1939_arguments
 from transport import (
     BusConfigError,
     ResilientBus,
@@ -71,6 +72,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--status-fd", type=int, metavar="N", help="write status events as JSON lines to descriptor N"
     )
     parser.add_argument("--debug", action="store_true", help="show the traceback of a runtime failure")
+    add_j1939_arguments(parser, "the controller's (default: the config's j1939.address, else source_address)")
     add_bus_arguments(parser)
     return parser
 
@@ -94,7 +96,7 @@ class ControllerSetup:
     ) -> ControllerNode:
         """The controller node on ``bus``."""
         return ControllerNode(bus, Codec.default(), self.model, self.config, self.law, listener=listener,
-                              stop=stop)  # fmt: skip
+                              stop=stop, j1939=self.config.j1939)  # fmt: skip
 
     def banner(self) -> str:
         """The human line printed when the node starts."""
@@ -144,6 +146,7 @@ def prepare(args: argparse.Namespace) -> ControllerSetup:
     """
     try:
         config = load_controller_config(args.config)
+        config = replace(config, j1939=apply_j1939_arguments(args, config.j1939))
         model_path = args.model or config.model_file
         model = load_model(model_path)
         law = LawName(args.law) if args.law else config.law
@@ -155,7 +158,7 @@ def prepare(args: argparse.Namespace) -> ControllerSetup:
             check_output_file(args.summary, "--summary")
         check_status_fd(getattr(args, "status_fd", None))
         bus_config = resolve_config(args)
-    except (ConfigError, ModelFileError, BusConfigError, StatusFdError) as exc:
+    except (ConfigError, ModelFileError, BusConfigError, StatusFdError, J1939ArgumentError) as exc:
         raise UsageError(str(exc)) from None
     return ControllerSetup(config, model, law, bus_config)
 
@@ -189,6 +192,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         listener = can.Logger(args.log) if args.log else None
         node = setup.node(bus, listener=listener, stop=stop)
+        node.start()  # the address claim settles before the node reports ready
         _stderr(setup.banner())
         status.emit("ready", **setup.ready_fields())
         summary = node.run()

@@ -19,6 +19,7 @@ from common.config import Invalid, check, load_file, param
 from controller.limiter import SoiLimits
 from controller.modes import LawName
 from controller.pid import PidGains
+from j1939.config import ControllerJ1939
 
 __all__ = ["DEFAULT_FIRING_ORDER", "ConfigError", "ControllerConfig", "load_controller_config"]
 
@@ -62,6 +63,10 @@ class ControllerConfig:
     firing_order : tuple of int
         The engine's firing order (cylinder numbers), default 1-5-3-6-2-4; checked against the
         order the COMBUSTION frames arrive in (fault FIRING_ORDER when they disagree).
+    j1939 : ControllerJ1939
+        J1939 NAME fields and identification (:class:`j1939.config.J1939Config`; defaults: function
+        130, arbitrary-address capable, follows the claim of the engine, NAME function 0); its
+        ``address`` (default: ``source_address``) is the preferred address.
     model_file : str or None
         Model coefficient file for :func:`controller.model.load_model` (``None`` = its default).
         A relative path in a config file is resolved against the config file's directory.
@@ -79,6 +84,7 @@ class ControllerConfig:
     source_address: int = param(0, 253, default=0x27)
     base_soi_cad: float = param(unit="CAD", default=-6.0)
     firing_order: tuple[int, ...] = param(1, 6, length=6, default=DEFAULT_FIRING_ORDER)
+    j1939: ControllerJ1939 = field(default_factory=ControllerJ1939)
     model_file: str | None = None
 
     def __post_init__(self) -> None:

@@ -33,7 +33,10 @@ import can
 
 from common.stats import percentiles_ms
 from dbc import Codec, CodecError, E2EReceiver
+from dbc import j1939 as ids
 from dbc.codec import unwrap_counter
+from j1939 import Diagnostics, DtcTable, J1939Services, load_dtc_table
+from j1939.config import J1939Config
 
 from .firing import FiringOrderCheck, mismatch_text
 from .laws import Ca50Feedback, Measurements
@@ -70,6 +73,7 @@ class ControllerStats:
     engine_silent_events: int = 0
     send_failures: int = 0
     reference_stale_commands: int = 0
+    held_before_claim: int = 0
 
 
 class ControllerNode:
@@ -90,6 +94,8 @@ class ControllerNode:
         listener: can.Listener | None = None,
         stop: threading.Event | None = None,
         clock: Callable[[], float] = time.perf_counter,
+        j1939: J1939Config | None = None,
+        dtc_table: DtcTable | None = None,
     ) -> None:
         self.bus = bus
         self.codec = codec
@@ -118,14 +124,36 @@ class ControllerNode:
         self._last_combustion_wall: float | None = None
         self._silent = False
         self.last_commands: dict[int, CylinderCommand] = {}
+        self.j1939_clock = clock  #: the J1939 services' clock (in process: the engine's simulated one)
+        self.j1939: J1939Services | None = None  #: J1939 services (``None``: none, e.g. a replay)
+        self._engine_default = codec.node_addresses["ENGINE"]
+        if j1939 is not None:
+            self._diagnostics = Diagnostics(codec)
+            self._dtc = (dtc_table or load_dtc_table()).controller
+            self.j1939 = J1939Services(codec, j1939, config.source_address, diagnostics=self._diagnostics,
+                                       transmits=("SOI_CMD", "CTRL_STATUS"))  # fmt: skip
 
     # -- loop ------------------------------------------------------------------------------------
     def run(self) -> dict[str, Any]:
         """Serve until :attr:`stop` is set; returns the summary."""
         start = self.clock()
         while not self.stop.is_set():
-            self.poll(0.1)
+            due = self.j1939.next_due() if self.j1939 is not None else None
+            self.poll(0.1 if due is None else min(0.1, max(0.0, due - self.j1939_clock())))
         return self.summary(self.clock() - start)
+
+    def start(self) -> None:
+        """Claim the source address and wait until the claim settles (J1939-81), handling frames;
+        returns at once without J1939 services, at a Cannot Claim or when :attr:`stop` is set."""
+        while self.j1939 is not None and not self.stop.is_set() and self.j1939.address is not None:
+            if self.j1939.may_transmit(self.j1939_clock()):
+                return
+            self.poll(0.01)
+
+    def engine_address(self) -> int:
+        """The engine's address: its claim (NAME function engine), else the DBC's."""
+        claimed = self.j1939.peer_address() if self.j1939 is not None else None
+        return self._engine_default if claimed is None else claimed
 
     def poll(self, timeout_s: float = 0.0) -> bool:
         """One step of the loop: receive at most one frame (waiting up to ``timeout_s`` seconds; 0
@@ -135,6 +163,9 @@ class ControllerNode:
         self._watchdog()  # also while other frames keep coming: a dead analyser is noticed
         if msg is not None:
             self.on_frame(msg)
+        if self.j1939 is not None:
+            for frame in self.j1939.poll(self.j1939_clock()):
+                self._put(frame)
         return msg is not None
 
     def _watchdog(self) -> None:
@@ -149,11 +180,17 @@ class ControllerNode:
         t0 = self.clock()
         if self.listener is not None:
             self.listener.on_message_received(msg)
+        if self.j1939 is not None and self.j1939.on_frame(msg):
+            return  # a J1939 service frame, or a frame addressed to another node
         name = (
             self.codec.name_of(msg.arbitration_id) if msg.is_extended_id and not msg.is_error_frame else None
         )
         if name is None or name not in INPUTS:
             self.stats.ignored[name or "foreign"] += 1
+            return
+        from_engine = self.j1939 is None or msg.arbitration_id & 0xFF == self.engine_address()
+        if name != "BENCH_CMD" and not from_engine:
+            self.stats.ignored[f"{name}.source_address"] += 1  # not from the engine that claimed
             return
         spec = self.codec.spec(name)
         if spec.is_protected:
@@ -311,6 +348,8 @@ class ControllerNode:
         )
         if self.firing_check.mismatch:
             command = dataclasses.replace(command, faults=command.faults | Fault.FIRING_ORDER)
+        if self.j1939 is not None:
+            self._diagnose(cylinder, command.faults)
         self._commanded_cycle[cylinder] = cycle
         self.last_commands[cylinder] = command
         self.stats.commands[command.mode.name] += 1
@@ -353,8 +392,25 @@ class ControllerNode:
             return None
         return self._ref
 
+    def _diagnose(self, cylinder: int, faults: Fault) -> None:
+        """The DTCs of this command's fault bits (``dbc/dtc.yaml``, section ``controller``)."""
+        now, diag, dtc = self.j1939_clock(), self._diagnostics, self._dtc
+        diag.set(dtc.ca50_stale, Fault.CA50_STALE in faults, now, cylinder=cylinder)
+        diag.set(dtc.sensors_stale, Fault.SENSOR_STALE in faults, now)
+        if Fault.CA50_E2E in faults:
+            diag.event(dtc.combustion_e2e, now, cylinder=cylinder)
+
     def _send(self, name: str, values: dict[str, float]) -> None:
         msg = self.codec.encode(name, values, source_address=self.config.source_address)
+        if self.j1939 is not None:
+            if name == "SOI_CMD":  # to the engine that claimed
+                msg.arbitration_id = ids.with_destination(msg.arbitration_id, self.engine_address())
+            if self.j1939.outgoing(msg, self.j1939_clock()) is None:
+                self.stats.held_before_claim += 1
+                return
+        self._put(msg)
+
+    def _put(self, msg: can.Message) -> None:
         ok = self.bus.send(msg)
         if ok is False:
             self.stats.send_failures += 1
@@ -378,6 +434,8 @@ class ControllerNode:
             "engine_silent_now": self._silent,
             "send_failures": stats.send_failures,
             "reference_stale_commands": stats.reference_stale_commands,
+            "held_before_claim": stats.held_before_claim,
+            "j1939": self.j1939.summary() if self.j1939 is not None else None,
             "firing_order": {
                 "configured": list(self.firing_order),
                 "mismatch": self.firing_check.mismatch,

@@ -110,6 +110,7 @@ class Codec:
             self.database = cantools.database.load_file(str(path), strict=True)
         self._by_name: dict[str, DbcMessage] = {}
         self._by_group: dict[int, DbcMessage] = {}
+        self._by_pdu1: dict[int, DbcMessage] = {}  #: PDU1 messages by PGN (destination bits all 1)
         self._specs: dict[str, MessageSpec] = {}
         self._tx_counters: dict[int, int] = {}
         self._ranges: dict[str, dict[str, tuple[float, float]]] = {}
@@ -118,6 +119,8 @@ class Codec:
             spec = self._make_spec(message)
             self._by_name[message.name] = message
             self._by_group[j1939.group_key(message.frame_id)] = message
+            if j1939.is_pdu1(message.frame_id):
+                self._by_pdu1[j1939.group_key(message.frame_id) | 0xFF00] = message
             self._specs[message.name] = spec
             self._compiled[message.name] = CompiledMessage(message)
             self._ranges[message.name] = {
@@ -173,8 +176,15 @@ class Codec:
             ) from None
 
     def name_of(self, arbitration_id: int) -> str | None:
-        """The message name for a CAN identifier (matched by PGN and destination), or ``None``."""
-        message = self._by_group.get(j1939.group_key(arbitration_id))
+        """The message name for a CAN identifier (matched by PGN and destination), or ``None``. A PDU1
+        message whose DBC identifier is sent to global (DA 0xFF: Request, TP, Acknowledgement)
+        matches every destination, and so does one with a specific destination (SOI_CMD) when no
+        message of the DBC has that exact destination: a node checks the destination itself (the
+        J1939 services drop PDU1 frames addressed to another node)."""
+        key = j1939.group_key(arbitration_id)
+        message = self._by_group.get(key)
+        if message is None and j1939.is_pdu1(arbitration_id):  # the PGN sent to another destination
+            message = self._by_pdu1.get(key | 0xFF00)
         return message.name if message is not None else None
 
     @cached_property

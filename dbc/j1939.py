@@ -48,3 +48,27 @@ def with_source_address(can_id: int, source_address: int) -> int:
 def group_key(can_id: int) -> int:
     """The part of an identifier a J1939 decoder matches on: PGN plus destination, no priority, no SA."""
     return can_id & PG_MASK
+
+
+def is_pdu1(can_id: int) -> bool:
+    """Whether the identifier is PDU1 (PF < 240: the PS byte is a destination address)."""
+    return ((can_id >> 16) & 0xFF) < 240
+
+
+def with_destination(can_id: int, destination: int = GLOBAL_ADDRESS) -> int:
+    """Return the PDU1 identifier ``can_id`` sent to ``destination`` (0..255).
+
+    :raises ValueError: ``can_id`` is PDU2 (it has no destination) or ``destination`` is not 0..255.
+    """
+    if not is_pdu1(can_id):
+        raise ValueError(f"identifier 0x{can_id:X}: expected a PDU1 (destination-specific) PGN")
+    if not 0 <= destination <= 0xFF:
+        raise ValueError(f"destination address: expected 0..255, but got {destination}")
+    return (can_id & ~0xFF00) | (destination << 8)
+
+
+def make_id(priority: int, pgn: int, source_address: int, destination: int = GLOBAL_ADDRESS) -> int:
+    """The 29-bit identifier of ``pgn`` at ``priority`` from ``source_address`` (to ``destination`` for
+    a PDU1 PGN; ignored for PDU2)."""
+    can_id = ((priority & 0x7) << 26) | ((pgn & 0x3FFFF) << 8) | (source_address & 0xFF)
+    return with_destination(can_id, destination) if is_pdu1(can_id) else can_id

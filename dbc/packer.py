@@ -75,7 +75,8 @@ class CompiledMessage:
         return fields
 
     def encode(self, values: Mapping[str, float], strict: bool = True) -> bytes:
-        """Scaled values -> payload; unused bits are 1.
+        """Scaled values -> payload; unused bits are 1, and so are the bits of a NaN value (the J1939
+        "not available" code of the field).
 
         :raises EncodeError: missing signal, unknown signal (strict) or value out of range (strict).
         """
@@ -96,11 +97,17 @@ class CompiledMessage:
                 value = values[f.name]
             except KeyError:
                 raise EncodeError(f'The signal "{f.name}" is required for encoding.') from None
+            if value != value:  # NaN: J1939 "not available", every bit of the field 1 (J1939-71)
+                bits |= f.mask << f.start
+                continue
             if strict and not (f.lo - f.tolerance <= value <= f.hi + f.tolerance):
                 raise EncodeError(
                     f'Expected signal "{f.name}" value in {f.lo:g}..{f.hi:g}, but got {value!r}'
                 )
-            raw = round((value - f.offset) / f.scale)
+            if f.integer and f.scale == 1 and isinstance(value, int):
+                raw = value - f.offset  # exact for fields wider than a float's 53 bits (TP_DT data)
+            else:
+                raw = round((value - f.offset) / f.scale)
             bits = (bits & ~(f.mask << f.start)) | ((raw & f.mask) << f.start)
         return bits.to_bytes(self.length, "little")
 

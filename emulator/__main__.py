@@ -14,6 +14,7 @@ before and after opening the bus; the bench's in-process runner uses the same tw
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 import threading
@@ -27,6 +28,7 @@ import can
 from common.failure import close_log, one_line, report_failure
 from common.status import StatusFdError, StatusWriter, check_status_fd, report_error
 from dbc import Codec
+from j1939.cli import J1939ArgumentError, add_j1939_arguments, apply_j1939_arguments
 from transport import (
     BusConfigError,
     ResilientBus,
@@ -82,6 +84,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="inject a fault, KIND:MESSAGE[:SIGNAL][:key=value...] (repeatable; see emulator/faults.py)",
     )
     parser.add_argument("--debug", action="store_true", help="show the traceback of a runtime failure")
+    add_j1939_arguments(parser, "the engine's (default: the engine file's ecu.j1939, else 0x00)")
     add_bus_arguments(parser)
     return parser
 
@@ -145,6 +148,7 @@ class EmulatorSetup:
             stop=stop,
             progress=progress,
             faults=self.faults,
+            j1939=(ecu or self.ecu).j1939,
         )
 
     def banner(self) -> str:
@@ -199,12 +203,13 @@ def prepare(args: argparse.Namespace) -> EmulatorSetup:
         if args.summary:
             check_output_file(args.summary, "--summary")
         check_status_fd(getattr(args, "status_fd", None))
+        ecu = dataclasses.replace(ecu, j1939=apply_j1939_arguments(args, ecu.j1939))
         codec = Codec.default()
         faults = list(scenario.faults) + [parse_cli_fault(text, codec) for text in args.fault]
         injector = FaultInjector(codec, tuple(faults), seed=seed) if faults else None
         config = resolve_config(args)
     except (ScenarioError, EngineFileError, PlantInputError, FaultError, BusConfigError,
-            StatusFdError) as exc:  # fmt: skip
+            StatusFdError, J1939ArgumentError) as exc:  # fmt: skip
         raise UsageError(str(exc)) from None
     return EmulatorSetup(
         scenario, ecu, engine, codec, injector, seed, SimMode[args.mode.upper()], time_scale,

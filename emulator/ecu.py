@@ -6,10 +6,11 @@ documented default and its allowed range next to it (see :class:`EcuConfig`, :mo
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from common.config import Invalid, load, param
+from j1939.config import EngineJ1939
 
 SOI_LIMITS_CAD = (-30.0, 10.9)  #: the widest SOI the emulated injector accepts, CAD aTDC
 _WINDOW = "[min, max] with -30 <= min < max <= 10.9 CAD"
@@ -43,6 +44,8 @@ class EcuConfig:
     base_map_speed_rpm / base_map_boost_bar : the table's axes when ``base_soi_cad`` is a table.
     soi_override_cad : calibration-tool override: from cycle 2 on every cylinder injects at this SOI
         and SOI commands are ignored (not waited for in lockstep); ``None`` (default) = off.
+    j1939 : the engine's J1939 NAME, address and identification (:class:`j1939.config.J1939Config`;
+        defaults: function 0 = engine, address 0x00, follows the claim of NAME function 130).
     """
 
     controller_address: int = param(0, 253, default=0x27)
@@ -58,6 +61,7 @@ class EcuConfig:
     base_map_speed_rpm: tuple[float, ...] = param(default=(), expected=_AXIS)
     base_map_boost_bar: tuple[float, ...] = param(default=(), expected=_AXIS)
     soi_override_cad: float | None = param(*SOI_LIMITS_CAD, "CAD", default=None)
+    j1939: EngineJ1939 = field(default_factory=EngineJ1939)
 
     def validate(self) -> None:
         """Cross-field rules: window order, table shape and axes, base map inside the window, latch."""

@@ -7,6 +7,7 @@ frame does instead of failing the encode.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from enum import IntEnum
 
@@ -131,7 +132,7 @@ def _ic1(s: Sensors, extra: dict[str, float]) -> dict[str, float]:
 
 def _at1ig1(s: Sensors, extra: dict[str, float]) -> dict[str, float]:
     return {
-        "Aftertreatment1IntakeNOx": 3012.75,  # no NOx model: the top of the range, documented as such
+        "Aftertreatment1IntakeNOx": math.nan,  # no NOx model: J1939 "not available" (raw 0xFFFF)
         "Aftrtrtmnt1IntakePercentOxygen": 100.0 * s.x_o2_em * _O2_MASS_TO_VOLUME,
     }
 

@@ -2,7 +2,8 @@
 
 Rules, in order (the first that fails names the rejection reason, and every rejection is counted):
 
-1. ``source_address``: the frame must come from the configured controller address.
+1. ``source_address``: the frame must come from the controller's claimed address (J1939 address
+   claim; the configured ``controller_address`` until a controller has claimed).
 2. ``crc`` / ``counter_repeat`` / ``counter_jump`` / ``hysteresis``: E2E profile 2 check
    (:class:`dbc.E2EReceiver`), before anything is decoded.
 3. ``decode``: the payload must decode (length 8).
@@ -50,6 +51,8 @@ class SoiIntake:
     adjustments: Counter[str] = field(default_factory=Counter)
     accepted: int = 0
     last_accepted: Command | None = None
+    #: the address SOI_CMD must come from: the controller's claimed one (``None``: ``ecu.controller_address``)
+    controller_address: int | None = None
     _e2e: E2EReceiver = field(default_factory=E2EReceiver)
     _pending: dict[tuple[int, int], Command] = field(default_factory=dict)
 
@@ -71,7 +74,8 @@ class SoiIntake:
         return reason
 
     def _check(self, msg: can.Message, next_cycle: dict[int, int]) -> str | None:
-        if msg.arbitration_id & 0xFF != self.ecu.controller_address:
+        expected = self.ecu.controller_address if self.controller_address is None else self.controller_address
+        if msg.arbitration_id & 0xFF != expected:
             return "source_address"
         payload = bytes(msg.data)
         if len(payload) != self._spec.length:

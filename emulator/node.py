@@ -31,6 +31,8 @@ import can
 
 from common.stats import percentiles_ms
 from dbc import Codec
+from j1939 import DtcTable
+from j1939.config import J1939Config
 from transport import ResilientBus
 
 from . import crank
@@ -38,6 +40,7 @@ from .ecu import EcuConfig
 from .faults import FaultInjector
 from .frames import CYCLIC_MESSAGES, FrameBuilder, SoiSource
 from .intake import SoiIntake
+from .netservices import EngineServices
 from .plant import CombustionResult, Engine, Targets
 from .scenario import Scenario
 
@@ -70,7 +73,7 @@ class NodeStats:
     lockstep_wait_s: float = 0.0
 
 
-class EngineNode:
+class EngineNode(EngineServices):
     """Runs a scenario on the plant and the bus.
 
     :param bus: the transport (faults of the interface are absorbed by :class:`ResilientBus`).
@@ -95,6 +98,8 @@ class EngineNode:
         clock: Callable[[], float] = time.perf_counter,
         progress: Callable[[float, float], None] | None = None,
         faults: FaultInjector | None = None,
+        j1939: J1939Config | None = None,
+        dtc_table: DtcTable | None = None,
     ) -> None:
         self.bus = bus
         self.codec = codec
@@ -136,10 +141,13 @@ class EngineNode:
                 raise ValueError(f"{name}: the DBC gives no GenMsgCycleTime for a cyclic message")
         self._periods: dict[str, float] = periods  # type: ignore[assignment]
         self._due = {name: 0.001 * i for i, name in enumerate(CYCLIC_MESSAGES)}
+        self._init_j1939(j1939, dtc_table)
 
     # -- public ---------------------------------------------------------------------------------
     def run(self) -> dict[str, Any]:
         """Run until the scenario's duration, or until :attr:`stop` is set; returns the summary."""
+        if self.j1939 is not None:
+            self._key_on()
         self._wall0 = self.clock()
         self._apply_targets(0.0)
         last_progress = -1.0
@@ -156,6 +164,8 @@ class EngineNode:
             if self.stop.is_set():
                 break
             self._advance_to(t_next, deg_per_s)
+            if self.j1939 is not None:
+                self._services()
             if self.faults is not None:
                 for delayed_name, delayed in self.faults.due(self.t):
                     if delayed.is_rx:  # a received frame held back: hand it to the engine now
@@ -199,6 +209,7 @@ class EngineNode:
             },
             "loop_latency_ms": percentiles_ms(stats.loop_latency_s),
             "lockstep_wait_s": round(stats.lockstep_wait_s, 3),
+            "j1939": self.j1939.summary() if self.j1939 is not None else None,
             "faults_applied": dict(sorted(self.faults.applied.items())) if self.faults is not None else {},
             "transport": {
                 "send_errors": self.bus.send_errors,
@@ -260,8 +271,13 @@ class EngineNode:
         frame, whose actual send time starts the loop-latency clock."""
         if self.faults is not None:
             values = self.faults.signals(name, values, self.t)
+            if self.j1939 is not None:
+                self.diagnosis.sent(name, values, self.t)
         msg = self.codec.encode(name, values, timestamp=self.t)
         msg.is_rx = False
+        if self.j1939 is not None and name in self._own:  # from the claimed address, once settled
+            if self.j1939.outgoing(msg, self.j1939_now()) is None:
+                return
         if self.faults is not None:
             msg = self.faults.frame(name, msg, self.t)
             if msg is None:
@@ -341,6 +357,8 @@ class EngineNode:
             latched.result = self.engine.combust(event.cylinder, latched.soi_cad, latched.fueled)
             self._last_applied[event.cylinder] = latched.soi_cad
             self._imep[event.cylinder] = latched.result.imep_bar
+            if self.j1939 is not None and latched.fueled and latched.result.ca50_cad is None:
+                self.diagnosis.misfires.add(event.cylinder)
             self._cycle = max(self._cycle, event.cycle)
             if event.cycle >= 2:
                 self._run_state = 1
@@ -418,6 +436,8 @@ class EngineNode:
         msg.is_rx = True
         if self.listener is not None:
             self.listener.on_message_received(msg)
+        if self.j1939 is not None and self.j1939.on_frame(msg):
+            return  # a J1939 service frame, or a frame addressed to another node
         name = (
             self.codec.name_of(msg.arbitration_id) if msg.is_extended_id and not msg.is_error_frame else None
         )
@@ -432,6 +452,8 @@ class EngineNode:
 
     def _receive(self, name: str, msg: can.Message, wall: float) -> None:
         self.stats.received[name] += 1
+        if name == "SOI_CMD" and self.j1939 is not None:
+            self.intake.controller_address = self.j1939.peer_address()  # the claimed controller's
         if name == "SOI_CMD" and self.intake.offer(msg, self._next_cycle) is None:
             self._controller_silent = False
             command = self.intake.last_accepted

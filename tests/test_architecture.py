@@ -4,6 +4,7 @@
 - Only ``bench`` imports both nodes (``benchmarks/`` scripts may use one node each).
 - ``dbc`` (the bus contract) imports neither node, nor ``transport`` nor ``bench``.
 - ``transport`` and ``common`` import no node and not the bench.
+- ``j1939`` (the node-agnostic J1939 services) imports only ``dbc`` and ``common``.
 - The plant (``emulator/plant``) imports nothing of the bus or the clock: no ``can``, ``cantools``,
   ``dbc``, ``transport``, ``time``, ``socket``, ``threading``, ``logging``, ``asyncio``,
   ``subprocess``, and no other part of the emulator.
@@ -25,11 +26,12 @@ NODES = {"emulator", "controller"}
 ALLOWED: dict[str, set[str]] = {
     "common": set(),
     "dbc": {"common"},
+    "j1939": {"common", "dbc"},
     "transport": {"common"},
     "engines": {"common"},
-    "emulator": {"common", "dbc", "transport", "engines"},
-    "controller": {"common", "dbc", "transport"},
-    "bench": {"common", "dbc", "transport", "engines", "emulator", "controller"},
+    "emulator": {"common", "dbc", "j1939", "transport", "engines"},
+    "controller": {"common", "dbc", "j1939", "transport"},
+    "bench": {"common", "dbc", "j1939", "transport", "engines", "emulator", "controller"},
 }
 NOT_PRODUCT = {"tests"}
 FORBIDDEN_IN_PLANT = {

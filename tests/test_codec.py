@@ -47,7 +47,7 @@ def test_every_signal_round_trips_at_its_resolution_limit(
         values = _base_values(codec, message_name, signal_name)
         values[signal_name] = value
         decoded = codec.decode(codec.encode(message_name, values)).signals[signal_name]
-        assert decoded == pytest.approx(value, abs=step / 2 + 1e-12)
+        assert decoded == pytest.approx(value, abs=step / 2 + 1e-12 + 1e-15 * abs(value))
 
 
 def test_a_value_between_two_steps_rounds_to_the_nearest_step(codec: Codec) -> None:

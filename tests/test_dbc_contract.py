@@ -50,21 +50,108 @@ def test_node_addresses_are_engine_0_bench_f9(codec: Codec) -> None:
     assert codec.node_addresses["CONTROLLER"] == 0x27
 
 
-@pytest.mark.parametrize(
-    "name, pgn, priority",
-    [
-        ("EEC1", 61444, 3),
-        ("IC1", 65270, 6),
-        ("AT1IG1", 61454, 6),
-        ("EGF1", 61450, 6),
-        ("LFE1", 65266, 6),
-        ("SOI_CMD", 0xEF00, 3),
-    ],
-)
-def test_standard_and_proprietary_a_pgns(codec: Codec, name: str, pgn: int, priority: int) -> None:
+#: Every SAE message of the DBC: its PGN and its default priority in the public J1939 definitions
+#: (so that tools matching the identifier without the source address see it).
+STANDARD = [
+    ("EEC1", 61444, 3, 0x0CF00400),
+    ("IC1", 65270, 6, 0x18FEF600),
+    ("AT1IG1", 61454, 6, 0x18F00E00),
+    ("EGF1", 61450, 3, 0x0CF00A00),
+    ("LFE1", 65266, 6, 0x18FEF200),
+    ("ADDRESS_CLAIMED", 60928, 6, 0x18EEFF00),
+    ("REQUEST", 59904, 6, 0x18EAFF00),
+    ("ACKNOWLEDGEMENT", 59392, 6, 0x18E8FF00),
+    ("TP_CM", 60416, 7, 0x1CECFF00),
+    ("TP_DT", 60160, 7, 0x1CEBFF00),
+    ("DM1", 65226, 6, 0x18FECA00),
+    ("DM2", 65227, 6, 0x18FECB00),
+    ("DM3", 65228, 6, 0x18FECC00),
+    ("DM11", 65235, 6, 0x18FED300),
+    ("COMPONENT_ID", 65259, 6, 0x18FEEB00),
+    ("SOFTWARE_ID", 65242, 6, 0x18FEDA00),
+    ("HOURS", 65253, 6, 0x18FEE500),
+]
+
+
+@pytest.mark.parametrize("name, pgn, priority, frame_id", STANDARD)
+def test_standard_messages_have_their_pgn_and_default_priority(
+    codec: Codec, name: str, pgn: int, priority: int, frame_id: int
+) -> None:
     spec = codec.spec(name)
-    assert spec.pgn == pgn
-    assert (spec.frame_id >> 26) & 7 == priority
+    assert (spec.pgn, (spec.frame_id >> 26) & 7, spec.frame_id) == (pgn, priority, frame_id)
+
+
+def test_every_standard_message_of_the_dbc_is_checked(codec: Codec) -> None:
+    standard = {n for n, s in codec.specs.items() if not (0xEF00 <= s.pgn <= 0xEFFF or s.pgn >= 0xFF00)}
+    assert standard == {name for name, *_ in STANDARD}
+
+
+def test_soi_cmd_is_proprietary_a_at_priority_3(codec: Codec) -> None:
+    spec = codec.spec("SOI_CMD")
+    assert (spec.pgn, (spec.frame_id >> 26) & 7) == (0xEF00, 3)
+
+
+@pytest.mark.parametrize("name", ["REQUEST", "ACKNOWLEDGEMENT", "TP_CM", "TP_DT", "ADDRESS_CLAIMED"])
+def test_pdu1_service_messages_are_matched_for_every_destination(codec: Codec, name: str) -> None:
+    frame_id = codec.spec(name).frame_id
+    assert (frame_id >> 8) & 0xFF == 0xFF  # the DBC's default: to global
+    assert codec.name_of((frame_id & ~0xFF00) | 0x2700) == name
+
+
+#: J1939-71 codes of the standard signals: 1 byte error 0xFE / not available 0xFF, 2 bytes
+#: 0xFE00 / 0xFFFF, 4 bytes 0xFE000000 / 0xFFFFFFFF; the DBC maximum is the top valid value.
+_CODES = {4: (14, 15), 8: (0xFE, 0xFF), 16: (0xFE00, 0xFFFF), 32: (0xFE000000, 0xFFFFFFFF)}
+_TOP_VALID = {4: 13, 8: 0xFA, 16: 0xFAFF, 32: 0xFAFFFFFF}
+MEASURED_STANDARD = [
+    (m, s) for m in ("EEC1", "IC1", "AT1IG1", "EGF1", "LFE1", "HOURS")
+    for s in Codec.default().spec(m).signal_names
+    if s not in ("SrcAddrssOfCtrllngDvcFrEngCtrl", "EngineTorqueMode")  # an address, a state
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("message, signal", MEASURED_STANDARD)
+def test_standard_signals_name_the_j1939_error_and_not_available_codes(
+    codec: Codec, message: str, signal: str
+) -> None:
+    sig = codec.database.get_message_by_name(message).get_signal_by_name(signal)
+    error, not_available = _CODES[sig.length]
+    assert codec.choices(message, signal) == {error: "Error", not_available: "NotAvailable"}
+    top = _TOP_VALID[sig.length] * sig.scale + sig.offset
+    assert sig.maximum <= top + 1e-9 * abs(top)  # the range never reaches a code
+
+
+@pytest.mark.parametrize(
+    "message, signal", [("COMBUSTION", "CA50"), ("SIM_TRUTH", "SOC"), ("SIM_TRUTH", "CA50")]
+)
+def test_proprietary_no_value_codes_are_value_tables(codec: Codec, message: str, signal: str) -> None:
+    assert codec.choices(message, signal) == {0xFFFF: "NoValue"}
+
+
+def test_nox_is_sent_as_not_available_0xffff(codec: Codec) -> None:
+    from emulator.frames import FrameBuilder
+
+    values = FrameBuilder(codec).cyclic("AT1IG1", _sensors(), {})
+    frame = codec.encode("AT1IG1", values)
+    assert frame.data[0:2] == b"\xff\xff"
+    decoded = cantools.database.load_file(str(codec.path)).decode_message(frame.arbitration_id, frame.data)
+    assert decoded["Aftertreatment1IntakeNOx"] == "NotAvailable"
+
+
+def _sensors():
+    from emulator.plant import Sensors
+
+    return Sensors(**{f: 0.1 for f in Sensors.__dataclass_fields__})
+
+
+@pytest.mark.parametrize(
+    "message, signal, spn",
+    [("EEC1", "EngineSpeed", 190), ("IC1", "EngIntakeManifold1Press", 102),
+     ("EGF1", "EngEGR1MassFlowRate", 2659), ("AT1IG1", "Aftertreatment1IntakeNOx", 3216),
+     ("AIRPATH", "IntakeO2Fraction", 516098)],
+)  # fmt: skip
+def test_measured_signals_carry_their_spn(codec: Codec, message: str, signal: str, spn: int) -> None:
+    sig = codec.database.get_message_by_name(message).get_signal_by_name(signal)
+    assert sig.dbc.attributes["SPN"].value == spn
 
 
 def test_soi_cmd_is_addressed_to_the_engine(codec: Codec) -> None:
@@ -115,7 +202,9 @@ def test_standard_signals_use_the_sae_layout(
 
 def test_cyclic_messages_carry_gen_msg_cycle_time(codec: Codec) -> None:
     cyclic = {n: s.cycle_time_s for n, s in codec.specs.items() if s.cycle_time_s}
-    assert set(cyclic) == {"EEC1", "IC1", "AT1IG1", "EGF1", "LFE1", "AIRPATH", "ENGINE_STATUS", "BENCH_CMD"}
+    engine = {"EEC1", "IC1", "AT1IG1", "EGF1", "LFE1", "AIRPATH", "ENGINE_STATUS"}
+    assert set(cyclic) == engine | {"BENCH_CMD", "DM1"}
+    assert cyclic["DM1"] == 1.0  # J1939-73: once a second
     assert cyclic["EEC1"] == 0.020 and cyclic["IC1"] == 0.5
 
 

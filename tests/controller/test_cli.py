@@ -68,6 +68,7 @@ def test_a_node_failure_mid_run_keeps_the_log_writes_the_summary_and_reports_one
     summary = json.loads(summary_file.read_text(encoding="utf-8"))
     assert summary["error"] == events[-1]["message"] and summary["frames_received"] == {"AIRPATH": 5}
     assert "transport" in summary
-    with can.LogReader(str(log)) as reader:  # flushed and closed
-        assert len(list(reader)) == 5
+    airpath = Codec.default().spec("AIRPATH").frame_id
+    with can.LogReader(str(log)) as reader:  # flushed and closed (the address claim is in it too)
+        assert [m.arbitration_id for m in reader].count(airpath) == 5
     assert buses[0].closed

@@ -1,0 +1,53 @@
+"""The J1939 command-line options both nodes take (``--j1939-address``, ``--j1939-identity``)."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+from typing import TypeVar
+
+from common.config import Invalid, check
+
+from .config import J1939Config
+
+C = TypeVar("C", bound=J1939Config)
+
+
+class J1939ArgumentError(ValueError):
+    """A J1939 option out of its range (one line naming the option)."""
+
+
+def _int(text: str) -> int:
+    try:
+        return int(text, 0)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer (0x.. for hex), got {text!r}") from None
+
+
+def add_j1939_arguments(parser: argparse.ArgumentParser, address_help: str) -> None:
+    group = parser.add_argument_group("J1939")
+    group.add_argument("--j1939-address", type=_int, metavar="SA",
+                       help=f"preferred J1939 source address 0..253, {address_help}")  # fmt: skip
+    group.add_argument("--j1939-identity", type=_int, metavar="N",
+                       help="NAME identity number 0..2097151")  # fmt: skip
+
+
+def apply_j1939_arguments(args: argparse.Namespace, config: C) -> C:
+    """``config`` with the options given on the command line.
+
+    :raises J1939ArgumentError: ``"--j1939-address: expected 0..253, got 300"``.
+    """
+    changes = {}
+    for option, key in (("j1939_address", "address"), ("j1939_identity", "identity_number")):
+        value = getattr(args, option, None)
+        if value is not None:
+            changes[key] = value
+    if not changes:
+        return config
+    try:
+        updated = dataclasses.replace(config, **changes)
+        check(updated)
+    except Invalid as exc:
+        option = "--j1939-address" if exc.key.startswith("address") else "--j1939-identity"
+        raise J1939ArgumentError(f"{option}: {exc.message}") from None
+    return updated
