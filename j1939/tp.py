@@ -77,7 +77,7 @@ class BamSender:
                 if self._queue:
                     self._queue[0].due = max(self._queue[0].due, now + self.interval_s)
                 continue
-            session.due = max(session.due + self.interval_s, now)
+            session.due = now + self.interval_s  # from the packet's actual send time: never closer
             break
         return out
 
