@@ -118,7 +118,9 @@ class J1939Services:
 
     def next_due(self) -> float | None:
         """The earliest time :meth:`poll` has something to send (``None``: only on a frame)."""
-        times = [t for t in (self.claim.settles_at(), self.bam.next_due(), self._next_dm1) if t is not None]
+        claimed = self.claim.state is ClaimState.CLAIMED
+        sending = (self.bam.next_due(), self._next_dm1) if claimed else ()  # nothing else before a claim
+        times = [t for t in (self.claim.settles_at(), *sending) if t is not None]
         if self._claims or self._requests or not self._started:
             times.append(self._now)
         return min(times) if times else None
