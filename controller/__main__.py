@@ -29,7 +29,7 @@ import can
 from common.failure import close_log, one_line, report_failure
 from common.status import StatusFdError, StatusWriter, check_status_fd, report_error
 from dbc import Codec
-from j1939.cli import J1939ArgumentError, add_j1939_arguments, apply_j1939_arguments
+from j1939.cli import J1939ArgumentError, add_j1939_arguments, apply_j1939_arguments, j1939_line
 from transport import (
     BusConfigError,
     ResilientBus,
@@ -133,6 +133,8 @@ def format_summary(summary: dict[str, Any]) -> str:
         f"e2e rejected {summary['e2e_rejected']}, ignored {summary['frames_ignored']}, "
         f"processing ms {summary['processing_ms']}, engine silent events {summary['engine_silent_events']}"
     )
+    if summary.get("j1939"):
+        line += f"; j1939: {j1939_line(summary['j1939'])}"
     firing = summary.get("firing_order") or {}
     if firing.get("mismatch"):
         line += f"; FIRING ORDER MISMATCH: {mismatch_text(firing['configured'], firing.get('observed'))}"

@@ -28,7 +28,7 @@ import can
 from common.failure import close_log, one_line, report_failure
 from common.status import StatusFdError, StatusWriter, check_status_fd, report_error
 from dbc import Codec
-from j1939.cli import J1939ArgumentError, add_j1939_arguments, apply_j1939_arguments
+from j1939.cli import J1939ArgumentError, add_j1939_arguments, apply_j1939_arguments, j1939_line
 from transport import (
     BusConfigError,
     ResilientBus,
@@ -107,6 +107,8 @@ def format_summary(summary: dict) -> str:
         f"  lateness ms: {summary['lateness_ms']}  loop latency ms: {summary['loop_latency_ms']}",
         f"  transport: {summary['transport']}",
     ]
+    if summary.get("j1939"):
+        lines.append(f"  j1939: {j1939_line(summary['j1939'])}")
     return "\n".join(lines)
 
 

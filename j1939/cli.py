@@ -51,3 +51,11 @@ def apply_j1939_arguments(args: argparse.Namespace, config: C) -> C:
         option = "--j1939-address" if exc.key.startswith("address") else "--j1939-identity"
         raise J1939ArgumentError(f"{option}: {exc.message}") from None
     return updated
+
+
+def j1939_line(summary: dict) -> str:
+    """The human line of a node's J1939 summary (:meth:`j1939.J1939Services.summary`)."""
+    address = summary.get("address")
+    where = f"address 0x{address:02X}" if address is not None else "no address"
+    dtcs = ", ".join(f"SPN {spn} FMI {fmi}" for spn, fmi, _ in summary.get("active_dtcs", [])) or "none"
+    return f"{where} ({summary.get('state')}), peers {summary.get('peers') or {}}, active DTCs: {dtcs}"

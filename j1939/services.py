@@ -216,7 +216,17 @@ class J1939Services:
         if not self.may_transmit(now):
             self.stats["requests_before_claim"] += 1
             return []
-        self.stats["requests_answered"] += 1
+        answer = self._serve(name, pgn, requester, addressed, now)
+        if answer is not None:
+            self.stats["requests_answered"] += 1
+            return answer
+        control = CANNOT_RESPOND if pgn in self._transmits else NACK
+        self.stats["requests_cannot_respond" if control == CANNOT_RESPOND else "requests_unsupported"] += 1
+        return [self._ack(control, pgn, requester, now)] if addressed else []
+
+    def _serve(self, name: str | None, pgn: int, requester: int, addressed: bool,
+               now: float) -> list[can.Message] | None:  # fmt: skip
+        """The answer to a request the node serves, or ``None`` (not served: NACK / cannot respond)."""
         diag = self.diagnostics
         if name == "DM1" and diag is not None:
             return self._diagnostic("DM1", diag.active(), now)
@@ -234,17 +244,12 @@ class J1939Services:
             values = self.codec.saturate(name, {"EngineTotalHoursOfOperation": hours,
                                                 "EngineTotalRevolutions": revolutions})  # fmt: skip
             return [self._encode(name, values, now)]
-        if pgn in self._transmits:
-            last = self._last.get(pgn)
-            if last is not None and not self.codec.spec(self._transmits[pgn]).is_protected:
-                again = copy.copy(last)
-                again.timestamp = now
-                return [again]
-            self.stats["requests_answered"] -= 1
-            return [self._ack(CANNOT_RESPOND, pgn, requester, now)] if addressed else []
-        self.stats["requests_answered"] -= 1
-        self.stats["requests_unsupported"] += 1
-        return [self._ack(NACK, pgn, requester, now)] if addressed else []
+        last = self._last.get(pgn)
+        if last is not None and not self.codec.spec(self._transmits[pgn]).is_protected:
+            again = copy.copy(last)
+            again.timestamp = now
+            return [again]
+        return None
 
     def _diagnostic(self, name: str, dtcs: list, now: float) -> list[can.Message]:
         assert self.diagnostics is not None

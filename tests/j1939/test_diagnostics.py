@@ -6,7 +6,7 @@ import pytest
 
 from dbc import Codec
 from j1939 import Diagnostics, J1939Services, load_dtc_table
-from j1939.dtc import DtcTableError
+from j1939.dtc import DtcTableError, default_path
 
 from .conftest import named, request, settle
 
@@ -106,16 +106,12 @@ def test_two_dtcs_go_out_with_bam_and_light_both_lamps(codec: Codec, engine_serv
 
 def test_the_dtc_table_names_the_file_and_key_of_a_bad_entry(tmp_path) -> None:
     bad = tmp_path / "dtc.yaml"
-    text = (TABLE_PATH := __import__("j1939.dtc", fromlist=["default_path"]).default_path()).read_text()
-    bad.write_text(text.replace("fmi: 31, lamp: mil", "fmi: 32, lamp: mil"))
+    bad.write_text(default_path().read_text().replace("fmi: 31, lamp: mil", "fmi: 32, lamp: mil"))
     with pytest.raises(DtcTableError, match=r"dtc.yaml: engine.misfire.fmi: expected 0..31, got 32"):
         load_dtc_table(bad)
-    assert TABLE_PATH.name == "dtc.yaml"
 
 
 def test_two_entries_may_not_share_a_dtc(tmp_path) -> None:
-    from j1939.dtc import default_path
-
     bad = tmp_path / "dtc.yaml"
     bad.write_text(default_path().read_text().replace("spn: 516200", "spn: 516160"))  # FMI 9 too
     match = "controller.sensors_stale: expected a DTC of its own, got engine.soi_cmd_timeout's"
