@@ -419,13 +419,18 @@ class ControllerNode:
             self.listener.on_message_received(msg)
 
     # -- summary ---------------------------------------------------------------------------------
+    def _to_others(self) -> Counter[str]:
+        """PDU1 frames addressed to another node (the J1939 services drop them unread)."""
+        count = self.j1939.stats["to_other_nodes"] if self.j1939 is not None else 0
+        return Counter({"to_other_nodes": count} if count else {})
+
     def summary(self, wall_s: float) -> dict[str, Any]:
         stats = self.stats
         return {
             "law": str(self.law),
             "wall_time_s": round(wall_s, 3),
             "frames_received": dict(sorted(stats.received.items())),
-            "frames_ignored": dict(sorted(stats.ignored.items())),
+            "frames_ignored": dict(sorted((stats.ignored + self._to_others()).items())),
             "e2e_rejected": dict(sorted(stats.e2e_rejected.items())),
             "commands_by_mode": dict(sorted(stats.commands.items())),
             "fault_bits_raised": dict(sorted(stats.faults.items())),

@@ -189,6 +189,7 @@ class EngineNode(EngineServices):
     def summary(self) -> dict[str, Any]:
         wall = self.clock() - self._wall0
         stats = self.stats
+        to_others = self.j1939.stats["to_other_nodes"] if self.j1939 is not None else 0
         return {
             "mode": self.mode.name.lower(),
             "sim_time_s": round(self.t, 6),
@@ -197,7 +198,7 @@ class EngineNode(EngineServices):
             "engine_cycles": self._cycle,
             "frames_sent": dict(sorted(stats.sent.items())),
             "frames_received": dict(sorted(stats.received.items())),
-            "foreign_frames": stats.foreign_frames,
+            "foreign_frames": stats.foreign_frames + to_others,  # unknown, or addressed to another node
             "commands_accepted": self.intake.accepted,
             "commands_rejected": dict(sorted(self.intake.rejections.items())),
             "command_adjustments": dict(sorted(self.intake.adjustments.items())),

@@ -147,6 +147,7 @@ class J1939Services:
             return False
         frame = ids.unpack(msg.arbitration_id)
         if ids.is_pdu1(msg.arbitration_id) and frame.destination not in (ids.GLOBAL_ADDRESS, self.address):
+            self.stats["to_other_nodes"] += 1  # the node counts these as frames not for it
             return True
         if frame.pgn not in self._service:
             return False

@@ -10,6 +10,7 @@ from pathlib import Path
 import can
 
 from dbc import Codec
+from emulator.frames import CYCLIC_MESSAGES
 
 ROOT = Path(__file__).resolve().parents[2]
 FIRING = (1, 5, 3, 6, 2, 4)
@@ -84,7 +85,7 @@ def test_cyclic_frames_on_vcan0_keep_their_dbc_periods(tmp_path: Path) -> None:
     stamps: dict[str, list[float]] = {}
     for msg in can.LogReader(str(log)):
         name = codec.name_of(msg.arbitration_id)
-        if name and not msg.is_rx and codec.spec(name).cycle_time_s:
+        if name in CYCLIC_MESSAGES and not msg.is_rx:  # the scheduler's (DM1 is the J1939 services')
             stamps.setdefault(name, []).append(msg.timestamp)
     for name, times in stamps.items():
         period = codec.spec(name).cycle_time_s
