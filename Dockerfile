@@ -3,6 +3,7 @@ FROM python:3.11-slim
 WORKDIR /work
 COPY pyproject.toml README.md ./
 COPY dbc ./dbc
+COPY j1939 ./j1939
 COPY transport ./transport
 COPY common ./common
 COPY engines ./engines
