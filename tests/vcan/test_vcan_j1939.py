@@ -139,49 +139,50 @@ def test_the_kernel_stack_claims_requests_and_reassembles_our_dm1_beside_our_nod
     assert engine["commands_accepted"] > 0 and engine["commands_rejected"].get("source_address", 0) == 0
 
 
+def _watch(bus: can.BusABC, until: float, stop) -> list[can.Message]:
+    """Frames of ``bus`` until ``stop(frames)`` is true or the monotonic time ``until``."""
+    frames: list[can.Message] = []
+    while time.monotonic() < until and not stop(frames):
+        msg = bus.recv(0.2)
+        if msg is not None:
+            frames.append(msg)
+    return frames
+
+
 def test_higher_priority_names_move_the_controller_and_silence_the_engine(tmp_path: Path) -> None:
+    """A kernel ECU claims 0x27 with a NAME that beats the controller's (the same function 130, not
+    arbitrary-address capable, identity 0): the controller moves to 128; another claims 0x00 with a
+    NAME that beats the engine's: the engine sends Cannot Claim and goes silent."""
     codec = Codec.default()
-    controller, emulator = _start(tmp_path, 10.0, [])
-    controller_name = 1 << 60 | (130 << 40)  #: beats ours: not arbitrary-address capable, identity 0
-    with can.Bus(interface="socketcan", channel=CHANNEL) as watch:
-        thief = KernelEcu(controller_name, 0x27)
-        try:
+    controller, emulator = _start(tmp_path, 12.0, [])
+    thief_name, engine_thief_name = 1 << 60 | (130 << 40), 1 << 60
+    try:
+        with can.Bus(interface="socketcan", channel=CHANNEL) as watch:
             time.sleep(1.0)
+            thief = KernelEcu(thief_name, 0x27)
             thief.claim()
-            moved_at = soi_from_new = None
-            deadline = time.monotonic() + 30
-            while soi_from_new is None and time.monotonic() < deadline:
-                msg = watch.recv(0.5)
-                if msg is None:
-                    continue
-                name = codec.name_of(msg.arbitration_id)
-                if name == "ADDRESS_CLAIMED" and msg.arbitration_id & 0xFF == 128:
-                    moved_at = msg.timestamp
-                elif name == "SOI_CMD" and moved_at is not None and msg.arbitration_id & 0xFF == 128:
-                    soi_from_new = msg.timestamp
-            assert moved_at is not None and soi_from_new is not None
-            assert soi_from_new - moved_at >= 0.25  # the 250 ms rule after the new claim
-            engine_thief = KernelEcu(1 << 60 | 0, 0x00)  # function 0 (an engine), identity 0: beats ours
-            try:
-                engine_thief.claim()
-                cannot_at = None
-                deadline = time.monotonic() + 30
-                while cannot_at is None and time.monotonic() < deadline:
-                    msg = watch.recv(0.5)
-                    if msg is not None and msg.arbitration_id == 0x18EEFFFE:
-                        cannot_at = msg.timestamp
-                assert cannot_at is not None, "no Cannot Claim from the engine"
-                later = []
-                stop_at = time.monotonic() + 1.0
-                while time.monotonic() < stop_at:
-                    msg = watch.recv(0.1)
-                    if msg is not None and msg.timestamp > cannot_at + 0.1:
-                        later.append(codec.name_of(msg.arbitration_id))
-                assert "EEC1" not in later and "COMBUSTION" not in later
-            finally:
-                engine_thief.close()
-        finally:
+
+            def soi_from_128(frames: list[can.Message]) -> bool:
+                return any(codec.name_of(m.arbitration_id) == "SOI_CMD" and m.arbitration_id & 0xFF == 128
+                           for m in frames[-5:])  # fmt: skip
+
+            moving = _watch(watch, time.monotonic() + 30, soi_from_128)
+            engine_thief = KernelEcu(engine_thief_name, 0x00)
+            engine_thief.claim()
+            silencing = _watch(watch, time.monotonic() + 5, lambda frames: False)
             thief.close()
-    engine, ctrl = _finish(tmp_path, controller, emulator)
+            engine_thief.close()
+    finally:
+        engine, ctrl = _finish(tmp_path, controller, emulator)
+    claims_128 = [m.timestamp for m in moving if m.arbitration_id == 0x18EEFF80]
+    soi_128 = [m.timestamp for m in moving if codec.name_of(m.arbitration_id) == "SOI_CMD"
+               and m.arbitration_id & 0xFF == 128]  # fmt: skip
+    assert claims_128 and soi_128, (ctrl["j1939"], [hex(m.arbitration_id) for m in moving[-20:]])
+    assert soi_128[0] - claims_128[0] >= 0.25  # the 250 ms rule after the new claim
     assert ctrl["j1939"]["address"] == 128 and ctrl["j1939"]["contentions_lost"] == 1
+    cannot = [m.timestamp for m in silencing if m.arbitration_id == 0x18EEFFFE]
+    assert cannot, engine["j1939"]
+    after = {codec.name_of(m.arbitration_id) for m in silencing if m.timestamp > cannot[0] + 0.1
+             and m.arbitration_id & 0xFF == 0x00}  # fmt: skip
+    assert not after & {"EEC1", "COMBUSTION", "DM1"}, after
     assert engine["j1939"]["state"] == "cannot_claim" and engine["j1939"]["address"] is None
