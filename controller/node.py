@@ -126,6 +126,7 @@ class ControllerNode:
         self.last_commands: dict[int, CylinderCommand] = {}
         self.j1939_clock = clock  #: the J1939 services' clock (in process: the engine's simulated one)
         self.j1939: J1939Services | None = None  #: J1939 services (``None``: none, e.g. a replay)
+        self._j1939_due = -math.inf  #: when the services next have something to send
         self._engine_default = codec.node_addresses["ENGINE"]
         if j1939 is not None:
             self._diagnostics = Diagnostics(codec)
@@ -138,8 +139,8 @@ class ControllerNode:
         """Serve until :attr:`stop` is set; returns the summary."""
         start = self.clock()
         while not self.stop.is_set():
-            due = self.j1939.next_due() if self.j1939 is not None else None
-            self.poll(0.1 if due is None else min(0.1, max(0.0, due - self.j1939_clock())))
+            due = self._j1939_due if self.j1939 is not None else math.inf
+            self.poll(min(0.1, max(0.0, due - self.j1939_clock())))
         return self.summary(self.clock() - start)
 
     def start(self) -> None:
@@ -163,9 +164,11 @@ class ControllerNode:
         self._watchdog()  # also while other frames keep coming: a dead analyser is noticed
         if msg is not None:
             self.on_frame(msg)
-        if self.j1939 is not None:
-            for frame in self.j1939.poll(self.j1939_clock()):
+        if self.j1939 is not None and (now := self.j1939_clock()) >= self._j1939_due:
+            for frame in self.j1939.poll(now):
                 self._put(frame)
+            due = self.j1939.next_due()
+            self._j1939_due = math.inf if due is None else due
         return msg is not None
 
     def _watchdog(self) -> None:
@@ -181,6 +184,7 @@ class ControllerNode:
         if self.listener is not None:
             self.listener.on_message_received(msg)
         if self.j1939 is not None and self.j1939.on_frame(msg):
+            self._j1939_due = -math.inf  # a request or a claim may want an answer
             return  # a J1939 service frame, or a frame addressed to another node
         name = (
             self.codec.name_of(msg.arbitration_id) if msg.is_extended_id and not msg.is_error_frame else None

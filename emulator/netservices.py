@@ -3,6 +3,7 @@ clock, the key-on claim, sending what the services have due, engine hours."""
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING, Any
 
 from j1939 import Diagnostics, DtcTable, J1939Services, load_dtc_table
@@ -35,6 +36,7 @@ class EngineServices:
         self.j1939: J1939Services | None = None
         self._own = {n for n, s in codec.specs.items() if s.sender == "ENGINE"}
         self._j1939_base = self._wall_key = 0.0
+        self._j1939_due = -math.inf  #: when the services next have something to send (J1939 time)
         if config is None:
             return
         diagnostics = Diagnostics(codec)
@@ -68,14 +70,19 @@ class EngineServices:
     def _services(self) -> None:
         """Send what the J1939 services have due (the diagnosis sampled first)."""
         assert self.j1939 is not None
-        now, due = self.j1939_now(), self.j1939.next_due()
+        now = self.j1939_now()
+        if now < self._j1939_due:
+            return
+        due = self.j1939.next_due()
         if due is None or now < due:
+            self._j1939_due = math.inf if due is None else due
             return
         base = {c for c in self._cylinders if self._on_base_map(c)}
         self.diagnosis.update(now, self.t, self._misses_in_row, base, self.intake.rejections)
         for msg in self.j1939.poll(now):
             msg.timestamp, msg.is_rx = self.t, False  # logs carry simulated time
             self._transmit(self.codec.name_of(msg.arbitration_id) or "J1939", msg, None)
+        self._j1939_due = -math.inf  # asked again at the next step
 
     def _engine_hours(self) -> tuple[float, float]:
         """Engine hours and revolutions of this run (SPN 247, 249)."""

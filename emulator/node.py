@@ -20,6 +20,7 @@ serves both modes; realtime lateness is measured and reported instead.
 from __future__ import annotations
 
 import enum
+import math
 import threading
 import time
 from collections import Counter
@@ -438,6 +439,7 @@ class EngineNode(EngineServices):
         if self.listener is not None:
             self.listener.on_message_received(msg)
         if self.j1939 is not None and self.j1939.on_frame(msg):
+            self._j1939_due = -math.inf  # a request or a claim may want an answer
             return  # a J1939 service frame, or a frame addressed to another node
         name = (
             self.codec.name_of(msg.arbitration_id) if msg.is_extended_id and not msg.is_error_frame else None
