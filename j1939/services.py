@@ -181,21 +181,20 @@ class J1939Services:
         """The service frames due at ``now``: claims, answers to requests, DM1, BAM packets."""
         self._now = now
         out: list[can.Message] = []
-        if not self._started:
+        starting = not self._started
+        if starting:
             self._started = True
             self._claims += self.claim.start(now)
-            self._requests.append((self._pgn["ADDRESS_CLAIMED"], ids.NULL_ADDRESS, False))  # learn the others
         for sa in self._claims:
             if sa == self.claim.address:
                 self.claim.sent(now)
             out.append(self._frame("ADDRESS_CLAIMED", self.name_bytes, sa, now))
             self.stats["claims_sent" if sa != ids.NULL_ADDRESS else "cannot_claim_sent"] += 1
         self._claims.clear()
+        if starting:
+            out.append(self._request(self._pgn["ADDRESS_CLAIMED"], now))  # learn the others' claims
         requests, self._requests = self._requests, []
         for pgn, requester, addressed in requests:
-            if requester == ids.NULL_ADDRESS:  # our own start-up request for everybody's claims
-                out.append(self._request(self._pgn["ADDRESS_CLAIMED"], now))
-                continue
             out += self._answer(pgn, requester, addressed, now)
         may = self.may_transmit(now)
         if may and self.diagnostics is not None:

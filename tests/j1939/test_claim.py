@@ -109,3 +109,11 @@ def test_frames_addressed_to_another_node_are_consumed(codec: Codec, engine_serv
     assert engine_services.on_frame(to_other) is True
     to_us = codec.encode("SOI_CMD", {"Cylinder": 1, "Cycle": 3, "SOI": -6, "Mode": 1})
     assert engine_services.on_frame(to_us) is False
+
+
+def test_a_request_for_address_claimed_from_the_null_address_is_answered(codec, engine_services) -> None:
+    """A node that has no address yet may ask from 0xFE (J1939-81)."""
+    settle(engine_services)
+    engine_services.on_frame(request(60928, ids.NULL_ADDRESS))
+    claims = named(codec, engine_services.poll(1.0), "ADDRESS_CLAIMED")
+    assert [m.arbitration_id for m in claims] == [0x18EEFF00]
