@@ -20,7 +20,7 @@ import sys
 import threading
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -29,6 +29,7 @@ import can
 from common.failure import close_log, one_line, report_failure
 from common.status import StatusFdError, StatusWriter, check_status_fd, report_error
 from dbc import Codec
+from j1939.cli import J1939ArgumentError, add_j1939_arguments, apply_j1939_arguments, j1939_line
 from transport import (
     BusConfigError,
     FrameLog,
@@ -77,6 +78,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--check", action="store_true", help="check every input (files, options, bus settings) and exit: "
         "0 when valid, 2 with the one-line error; no bus is opened",
     )  # fmt: skip
+    add_j1939_arguments(parser, "the controller's (default: the config's j1939.address, else source_address)")
     add_bus_arguments(parser)
     return parser
 
@@ -100,7 +102,7 @@ class ControllerSetup:
     ) -> ControllerNode:
         """The controller node on ``bus``."""
         return ControllerNode(bus, Codec.default(), self.model, self.config, self.law, listener=listener,
-                              stop=stop)  # fmt: skip
+                              stop=stop, j1939=self.config.j1939)  # fmt: skip
 
     def banner(self) -> str:
         """The human line printed when the node starts."""
@@ -138,6 +140,8 @@ def format_summary(summary: dict[str, Any]) -> str:
         f"e2e rejected {summary['e2e_rejected']}, ignored {summary['frames_ignored']}, "
         f"processing ms {summary['processing_ms']}, engine silent events {summary['engine_silent_events']}"
     )
+    if summary.get("j1939"):
+        line += f"; j1939: {j1939_line(summary['j1939'])}"
     firing = summary.get("firing_order") or {}
     if firing.get("mismatch"):
         line += f"; FIRING ORDER MISMATCH: {mismatch_text(firing['configured'], firing.get('observed'))}"
@@ -151,6 +155,7 @@ def prepare(args: argparse.Namespace) -> ControllerSetup:
     """
     try:
         config = load_controller_config(args.config)
+        config = replace(config, j1939=apply_j1939_arguments(args, config.j1939))
         model_path = args.model or config.model_file
         model = load_model(model_path)
         law = LawName(args.law) if args.law else config.law
@@ -162,7 +167,7 @@ def prepare(args: argparse.Namespace) -> ControllerSetup:
             check_output_file(args.summary, "--summary")
         check_status_fd(getattr(args, "status_fd", None))
         bus_config = resolve_config(args)
-    except (ConfigError, ModelFileError, BusConfigError, StatusFdError) as exc:
+    except (ConfigError, ModelFileError, BusConfigError, StatusFdError, J1939ArgumentError) as exc:
         raise UsageError(str(exc)) from None
     return ControllerSetup(config, model, law, bus_config)
 
@@ -200,6 +205,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         listener = open_log(args.log, clock="wall") if args.log else None  # frames carry wall-clock time
         node = setup.node(bus, listener=listener, stop=stop)
+        node.start()  # the address claim settles before the node reports ready
         _stderr(setup.banner())
         status.emit("ready", **setup.ready_fields())
         summary = node.run()

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import copy
 import enum
+import math
 import threading
 import time
 from collections import Counter
@@ -37,6 +38,8 @@ import can
 
 from common.stats import percentiles_ms
 from dbc import Codec
+from j1939 import DtcTable
+from j1939.config import J1939Config
 from transport import ResilientBus
 
 from . import crank
@@ -44,6 +47,7 @@ from .ecu import EcuConfig
 from .faults import FaultInjector
 from .frames import CYCLIC_MESSAGES, FrameBuilder, SoiSource
 from .intake import SoiIntake
+from .netservices import EngineServices
 from .plant import CombustionResult, Engine, Targets
 from .scenario import Scenario
 
@@ -82,7 +86,7 @@ class NodeStats:
     lockstep_wait_s: float = 0.0
 
 
-class EngineNode:
+class EngineNode(EngineServices):
     """Runs a scenario on the plant and the bus.
 
     :param bus: the transport (faults of the interface are absorbed by :class:`ResilientBus`).
@@ -107,6 +111,8 @@ class EngineNode:
         clock: Callable[[], float] = time.perf_counter,
         progress: Callable[[float, float], None] | None = None,
         faults: FaultInjector | None = None,
+        j1939: J1939Config | None = None,
+        dtc_table: DtcTable | None = None,
     ) -> None:
         self.bus = bus
         self.codec = codec
@@ -150,10 +156,13 @@ class EngineNode:
                 raise ValueError(f"{name}: the DBC gives no GenMsgCycleTime for a cyclic message")
         self._periods: dict[str, float] = periods  # type: ignore[assignment]
         self._due = {name: 0.001 * i for i, name in enumerate(CYCLIC_MESSAGES)}
+        self._init_j1939(j1939, dtc_table)
 
     # -- public ---------------------------------------------------------------------------------
     def run(self) -> dict[str, Any]:
         """Run until the scenario's duration, or until :attr:`stop` is set; returns the summary."""
+        if self.j1939 is not None:
+            self._key_on()
         self._apply_targets(0.0)
         if self.mode is SimMode.REALTIME:
             self._warm_up()
@@ -173,6 +182,8 @@ class EngineNode:
                 break
             self._foreign_this_tick = 0
             self._advance_to(t_next, deg_per_s)
+            if self.j1939 is not None:
+                self._services()
             if self.faults is not None:
                 for delayed_name, delayed in self.faults.due(self.t):
                     if delayed.is_rx:  # a received frame held back: hand it to the engine now
@@ -204,6 +215,7 @@ class EngineNode:
     def summary(self) -> dict[str, Any]:
         wall = self.clock() - self._wall0
         stats = self.stats
+        to_others = self.j1939.stats["to_other_nodes"] if self.j1939 is not None else 0
         return {
             "mode": self.mode.name.lower(),
             "sim_time_s": round(self.t, 6),
@@ -212,7 +224,7 @@ class EngineNode:
             "engine_cycles": self._cycle,
             "frames_sent": dict(sorted(stats.sent.items())),
             "frames_received": dict(sorted(stats.received.items())),
-            "foreign_frames": stats.foreign_frames,
+            "foreign_frames": stats.foreign_frames + to_others,  # unknown, or addressed to another node
             "frames_shed": stats.frames_shed,
             "commands_accepted": self.intake.accepted,
             "commands_rejected": dict(sorted(self.intake.rejections.items())),
@@ -225,6 +237,7 @@ class EngineNode:
             },
             "loop_latency_ms": percentiles_ms(stats.loop_latency_s),
             "lockstep_wait_s": round(stats.lockstep_wait_s, 3),
+            "j1939": self.j1939.summary() if self.j1939 is not None else None,
             "faults_applied": dict(sorted(self.faults.applied.items())) if self.faults is not None else {},
             "transport": {
                 "send_errors": self.bus.send_errors,
@@ -313,8 +326,13 @@ class EngineNode:
         frame, whose actual send time starts the loop-latency clock."""
         if self.faults is not None:
             values = self.faults.signals(name, values, self.t)
+            if self.j1939 is not None:
+                self.diagnosis.sent(name, values, self.t)
         msg = self.codec.encode(name, values, timestamp=self.t)
         msg.is_rx = False
+        if self.j1939 is not None and name in self._own:  # from the claimed address, once settled
+            if self.j1939.outgoing(msg, self.j1939_now()) is None:
+                return
         if self.faults is not None:
             msg = self.faults.frame(name, msg, self.t)
             if msg is None:
@@ -394,6 +412,8 @@ class EngineNode:
             latched.result = self.engine.combust(event.cylinder, latched.soi_cad, latched.fueled)
             self._last_applied[event.cylinder] = latched.soi_cad
             self._imep[event.cylinder] = latched.result.imep_bar
+            if self.j1939 is not None and latched.fueled and latched.result.ca50_cad is None:
+                self.diagnosis.misfires.add(event.cylinder)
             self._cycle = max(self._cycle, event.cycle)
             if event.cycle >= 2:
                 self._run_state = 1
@@ -480,6 +500,9 @@ class EngineNode:
         msg.is_rx = True
         if self.listener is not None:
             self.listener.on_message_received(msg)
+        if self.j1939 is not None and self.j1939.on_frame(msg):
+            self._j1939_due = -math.inf  # a request or a claim may want an answer
+            return  # a J1939 service frame, or a frame addressed to another node
         if name is None:
             return
         if self.faults is not None:  # faults on frames the engine receives (e.g. SOI_CMD lost)
@@ -490,6 +513,8 @@ class EngineNode:
 
     def _receive(self, name: str, msg: can.Message, wall: float) -> None:
         self.stats.received[name] += 1
+        if name == "SOI_CMD" and self.j1939 is not None:
+            self.intake.controller_address = self.j1939.peer_address()  # the claimed controller's
         if name == "SOI_CMD" and self.intake.offer(msg, self._next_cycle) is None:
             self._controller_silent = False
             command = self.intake.last_accepted
