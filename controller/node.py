@@ -43,15 +43,15 @@ import can
 
 from common.stats import percentiles_ms
 from dbc import Codec, CodecError, E2EReceiver
-from dbc import j1939 as ids
 from dbc.codec import unwrap_counter
-from j1939 import Diagnostics, DtcTable, J1939Services, load_dtc_table
+from j1939 import DtcTable
 from j1939.config import J1939Config
 
 from .firing import FiringOrderCheck, mismatch_text
 from .laws import Ca50Feedback, Measurements
 from .model import X_O2_AMB, ControlModel
 from .modes import Fault
+from .netservices import ControllerServices
 from .supervisor import Ca50Input, ControllerConfig, CylinderCommand, CylinderController, LawName
 
 AFR_STOICH = 14.57  #: stoichiometric air/fuel mass ratio of diesel
@@ -87,7 +87,7 @@ class ControllerStats:
     held_before_claim: int = 0
 
 
-class ControllerNode:
+class ControllerNode(ControllerServices):
     """Crank-synchronous controller on a bus (see module docstring).
 
     :param bus: any object with python-can's ``send``/``recv`` (e.g. :class:`transport.ResilientBus`).
@@ -129,15 +129,7 @@ class ControllerNode:
         self._after_silence = False  #: no COMBUSTION frame for ENGINE_SILENT_S before the next valid one
         self._silent = False
         self.last_commands: dict[int, CylinderCommand] = {}
-        self.j1939_clock = clock  #: the J1939 services' clock (in process: the engine's simulated one)
-        self.j1939: J1939Services | None = None  #: J1939 services (``None``: none, e.g. a replay)
-        self._j1939_due = -math.inf  #: when the services next have something to send
-        self._engine_default = codec.node_addresses["ENGINE"]
-        if j1939 is not None:
-            self._diagnostics = Diagnostics(codec)
-            self._dtc = (dtc_table or load_dtc_table()).controller
-            self.j1939 = J1939Services(codec, j1939, config.source_address, diagnostics=self._diagnostics,
-                                       transmits=("SOI_CMD", "CTRL_STATUS"))  # fmt: skip
+        self._init_j1939(j1939, dtc_table, clock)
         self._start_engine()
 
     def _start_engine(self) -> None:
@@ -174,19 +166,6 @@ class ControllerNode:
             self.poll(min(0.1, max(0.0, due - self.j1939_clock())))
         return self.summary(self.clock() - start)
 
-    def start(self) -> None:
-        """Claim the source address and wait until the claim settles (J1939-81), handling frames;
-        returns at once without J1939 services, at a Cannot Claim or when :attr:`stop` is set."""
-        while self.j1939 is not None and not self.stop.is_set() and self.j1939.address is not None:
-            if self.j1939.may_transmit(self.j1939_clock()):
-                return
-            self.poll(0.01)
-
-    def engine_address(self) -> int:
-        """The engine's address: its claim (NAME function engine), else the DBC's."""
-        claimed = self.j1939.peer_address() if self.j1939 is not None else None
-        return self._engine_default if claimed is None else claimed
-
     def poll(self, timeout_s: float = 0.0) -> bool:
         """One step of the loop: receive at most one frame (waiting up to ``timeout_s`` seconds; 0
         does not wait), check the engine watchdog, handle the frame. Returns whether a frame came.
@@ -195,11 +174,7 @@ class ControllerNode:
         self._watchdog()  # also while other frames keep coming: a dead analyser is noticed
         if msg is not None:
             self.on_frame(msg)
-        if self.j1939 is not None and (now := self.j1939_clock()) >= self._j1939_due:
-            for frame in self.j1939.poll(now):
-                self._put(frame)
-            due = self.j1939.next_due()
-            self._j1939_due = math.inf if due is None else due
+        self._poll_services()
         return msg is not None
 
     def _watchdog(self) -> None:
@@ -454,22 +429,10 @@ class ControllerNode:
             return None
         return self._ref
 
-    def _diagnose(self, cylinder: int, faults: Fault) -> None:
-        """The DTCs of this command's fault bits (``dbc/dtc.yaml``, section ``controller``)."""
-        now, diag, dtc = self.j1939_clock(), self._diagnostics, self._dtc
-        diag.set(dtc.ca50_stale, Fault.CA50_STALE in faults, now, cylinder=cylinder)
-        diag.set(dtc.sensors_stale, Fault.SENSOR_STALE in faults, now)
-        if Fault.CA50_E2E in faults:
-            diag.event(dtc.combustion_e2e, now, cylinder=cylinder)
-
     def _send(self, name: str, values: dict[str, float]) -> None:
         msg = self.codec.encode(name, values, source_address=self.config.source_address)
-        if self.j1939 is not None:
-            if name == "SOI_CMD":  # to the engine that claimed
-                msg.arbitration_id = ids.with_destination(msg.arbitration_id, self.engine_address())
-            if self.j1939.outgoing(msg, self.j1939_clock()) is None:
-                self.stats.held_before_claim += 1
-                return
+        if self.j1939 is not None and not self._addressed(name, msg):
+            return
         self._put(msg)
 
     def _put(self, msg: can.Message) -> None:
@@ -481,11 +444,6 @@ class ControllerNode:
             self.listener.on_message_received(msg)
 
     # -- summary ---------------------------------------------------------------------------------
-    def _to_others(self) -> Counter[str]:
-        """PDU1 frames addressed to another node (the J1939 services drop them unread)."""
-        count = self.j1939.stats["to_other_nodes"] if self.j1939 is not None else 0
-        return Counter({"to_other_nodes": count} if count else {})
-
     def summary(self, wall_s: float) -> dict[str, Any]:
         stats = self.stats
         return {

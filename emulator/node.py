@@ -25,7 +25,6 @@ serves both modes; realtime lateness is measured and reported instead.
 from __future__ import annotations
 
 import copy
-import enum
 import math
 import threading
 import time
@@ -49,20 +48,12 @@ from .frames import CYCLIC_MESSAGES, FrameBuilder, SoiSource
 from .intake import SoiIntake
 from .netservices import EngineServices
 from .plant import CombustionResult, Engine, Targets
+from .rxpath import ReceivePath, SimMode
 from .scenario import Scenario
 
 TX_BATCH = 64  #: lockstep: frames queued before a flush (a wait for a command always flushes first)
 SILENT_WAIT_S = 0.05  #: lockstep: the wait for a command while the controller counts as silent, s
-RX_DRAIN_MAX = 8  #: lockstep: frames read at most at a latch before it waits for its command
-RX_LATE_MAX = 2  #: realtime: frames read after the deadline by a tick that had no time to read
-RX_COST_GAIN = 0.05  #: weight of a new sample in the running estimate of one received frame's cost
-RX_GUARD_MAX_S = 0.002  #: the most a tick stops reading before its deadline, s
 FOREIGN_LOG_PER_TICK = 32  #: foreign frames handled (logged) per scheduler tick; more are shed
-
-
-class SimMode(enum.IntEnum):
-    REALTIME = 0
-    LOCKSTEP = 1
 
 
 @dataclass
@@ -86,7 +77,7 @@ class NodeStats:
     lockstep_wait_s: float = 0.0
 
 
-class EngineNode(EngineServices):
+class EngineNode(ReceivePath, EngineServices):
     """Runs a scenario on the plant and the bus.
 
     :param bus: the transport (faults of the interface are absorbed by :class:`ResilientBus`).
@@ -247,56 +238,6 @@ class EngineNode(EngineServices):
                 "last_error": self.bus.last_error,
             },
         }
-
-    # -- time ------------------------------------------------------------------------------------
-    def _wall_deadline(self, t_sim: float) -> float:
-        return self._wall0 + t_sim / self.time_scale
-
-    def _wait_until(self, t_sim: float) -> None:
-        if self.mode is SimMode.LOCKSTEP:
-            return  # lockstep reads the bus at each latch (the only place a received frame matters)
-        if self._receive_until(self._wall_deadline(t_sim), keep_time=True) == 0:
-            self._drain(RX_LATE_MAX)  # late already: still take what came, but only a little
-
-    def _receive_until(
-        self, deadline_wall: float, done: Callable[[], bool] = lambda: False, *, keep_time: bool = False
-    ) -> int:
-        """Handle received frames until the wall-clock deadline, ``done()`` or a stop request; returns
-        how many. ``keep_time``: start no frame that would not be done by the deadline."""
-        handled = 0
-        while not done() and not self.stop.is_set():
-            start = self.clock()
-            remaining = deadline_wall - start
-            if remaining <= 0:
-                break
-            if keep_time and handled and remaining < min(1.5 * self._rx_cost_s, RX_GUARD_MAX_S):
-                self._wait_out(deadline_wall)
-                break
-            msg = self.bus.recv(min(remaining, 0.05))
-            if msg is not None:
-                self._on_frame(msg)
-                handled += 1
-                if keep_time:
-                    cost = self.clock() - start  # a frame waiting in the socket: read and handle
-                    if cost < 0.5 * remaining:
-                        self._rx_cost_s += RX_COST_GAIN * (cost - self._rx_cost_s)
-        return handled
-
-    def _wait_out(self, deadline_wall: float) -> None:
-        """Spin until the deadline (at most :data:`RX_GUARD_MAX_S`: a sleep this short overshoots by
-        milliseconds on a coarse timer); a clock that does not move (a test's) ends it at once."""
-        last, still = self.clock(), 0
-        while (now := self.clock()) < deadline_wall and still < 100:
-            still = still + 1 if now == last else 0
-            last = now
-
-    def _drain(self, limit: int = RX_DRAIN_MAX) -> None:
-        """Handle the frames already received, at most ``limit`` of them (a flood never ends)."""
-        for _ in range(limit):
-            msg = self.bus.recv(0.0)
-            if msg is None:
-                return
-            self._on_frame(msg)
 
     def _advance_to(self, t_next: float, deg_per_s: float) -> None:
         dt = t_next - self.t
