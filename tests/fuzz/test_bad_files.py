@@ -65,7 +65,8 @@ def test_one_latin_1_byte_names_the_file_and_the_byte(tmp_path, capsys) -> None:
 def test_a_fault_message_given_as_a_list_names_the_messages_allowed(tmp_path, capsys) -> None:
     text = CASE1 + "faults:\n  - {type: drop, message: [COMBUSTION]}\n"
     line = _one_error_line(capsys, emulator_cli.main, ["--scenario", _scenario(tmp_path, text)])
-    assert "faults[0].message: expected a DBC message (AIRPATH, " in line
+    allowed = line.split("expected a DBC message (", 1)[1].split(")", 1)[0].split(", ")
+    assert {"AIRPATH", "COMBUSTION", "SOI_CMD"} <= set(allowed)
     assert line.endswith("got ['COMBUSTION']")
 
 
