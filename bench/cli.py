@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import signal
 import sys
 from collections.abc import Callable, Sequence
@@ -237,15 +238,30 @@ def _do_compare(args: argparse.Namespace) -> int:
 
 
 def _do_bench(args: argparse.Namespace) -> int:
-    from .perf import run_bench
+    from .perf import markdown, options_for, run_bench
 
-    transports = ["hub", "vcan"] if args.transport == "all" else [args.transport]
+    transports = ("hub", "vcan") if args.transport == "all" else (args.transport,)
     _check_engine(args)
-    doc = run_bench(transports, progress=sys.stderr, engine_file=args.engine)
-    text = json.dumps(doc, indent=2) + "\n"
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.out).write_text(text, encoding="utf-8")
+    try:
+        opts = options_for(
+            quick=args.quick, transports=transports, repeats=args.repeats, engine_file=args.engine,
+            affinity=args.affinity, rt_priority=args.rt_priority,
+        )  # fmt: skip
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    _check_scheduling(opts.affinity, opts.rt_priority)
+    out = Path(args.out)
+    table = Path(args.markdown) if args.markdown else out.with_suffix(".md")
+    for path, option in ((out, "--out"), (table, "--markdown")):
+        if not path.parent.is_dir():
+            raise UsageError(f"{option}: directory {path.parent} does not exist")
+    command = "hil bench " + " ".join(sys.argv[2:]) if len(sys.argv) > 2 else "hil bench"
+    doc = run_bench(opts, progress=sys.stderr, command=command)
+    out.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
+    text = markdown(doc)
+    table.write_text(text, encoding="utf-8")
     sys.stdout.write(text)
+    sys.stderr.write(f"hil bench: every repeat in {out}, the table in {table}\n")
     return 0
 
 
@@ -277,6 +293,38 @@ def _do_soak(args: argparse.Namespace) -> int:
                   progress=sys.stderr).run()  # fmt: skip
     sys.stdout.write(format_report(report) + "\n")
     return 0
+
+
+def _cpus(text: str) -> tuple[int, ...]:
+    """``--affinity``: CPU numbers, comma separated (``0`` or ``0,1``)."""
+    try:
+        cpus = tuple(sorted({int(part) for part in text.split(",")}))
+    except ValueError:
+        cpus = ()
+    if not cpus or min(cpus) < 0:
+        raise argparse.ArgumentTypeError(f"expected CPU numbers like 0 or 0,1, but got {text!r}")
+    return cpus
+
+
+def _check_scheduling(affinity: tuple[int, ...] | None, rt_priority: int | None) -> None:
+    """The scheduling options this machine allows, checked before any run."""
+    if affinity is not None:
+        allowed = sorted(os.sched_getaffinity(0))
+        if not set(affinity) <= set(allowed):
+            raise UsageError(f"--affinity: expected CPUs of {allowed}, but got {list(affinity)}")
+    if rt_priority is not None:
+        lo, hi = os.sched_get_priority_min(os.SCHED_FIFO), os.sched_get_priority_max(os.SCHED_FIFO)
+        if not lo <= rt_priority <= hi:
+            raise UsageError(f"--rt-priority: expected {lo}..{hi}, but got {rt_priority}")
+        try:
+            param = os.sched_getparam(0)
+            policy = os.sched_getscheduler(0)
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(rt_priority))
+            os.sched_setscheduler(0, policy, param)
+        except PermissionError:
+            raise UsageError(
+                "--rt-priority: SCHED_FIFO is not permitted here (needs root or CAP_SYS_NICE)"
+            ) from None
 
 
 def _do_hub(args: argparse.Namespace) -> int:
@@ -377,10 +425,24 @@ def build_parser() -> argparse.ArgumentParser:
     cmp.add_argument("--labels", metavar="A,B,...", help="column headings (default: the directory names)")
     cmp.set_defaults(func=_do_compare)
 
-    bench = sub.add_parser("bench", help="latency, lateness, throughput and bus load figures as JSON")
+    bench = sub.add_parser(
+        "bench", help="latency, lateness, throughput figures: medians of repeats, JSON and a Markdown table"
+    )
     bench.add_argument("--transport", choices=("hub", "vcan", "all"), default="all")
-    bench.add_argument("--out", required=True, metavar="FILE.json")
+    bench.add_argument("--out", required=True, metavar="FILE.json", help="every repeat and every figure")
+    bench.add_argument("--markdown", metavar="FILE.md", help="the figures table (default: --out with .md)")
     bench.add_argument("--engine", metavar="NAME|FILE", help=ENGINE_HELP)
+    bench.add_argument("--quick", action="store_true", help="shorter repeats (about 2 minutes instead of 6)")
+    bench.add_argument(
+        "--repeats", type=int, metavar="N", help="rounds, each figure's median over them (>= 5)"
+    )
+    bench.add_argument(
+        "--affinity", type=_cpus, metavar="CPUS", help="pin the bench and its nodes to these CPUs (e.g. 0,1)"
+    )
+    bench.add_argument(
+        "--rt-priority", type=int, metavar="N",
+        help="realtime runs under SCHED_FIFO priority N (nodes and hub; needs root or CAP_SYS_NICE)",
+    )  # fmt: skip
     bench.set_defaults(func=_do_bench)
 
     from .campaign.cli import add_parser as add_campaign_parser

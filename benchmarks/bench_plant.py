@@ -1,12 +1,18 @@
 """Plant-only speed figures: N simulated seconds at 1200 rpm, 6 cylinders in firing order, air path between.
 
-Reports the simulated seconds per wall second, engine cycles per wall second, the per-call median/p99 of
+Reports the simulated seconds per wall second (and per CPU second of this process, which other load on the
+machine moves much less), engine cycles per wall second, the per-call median/p99 of
 ``Engine.combust()`` in microseconds, the air path cost per simulated second (ms wall per simulated s),
 a second pass with the split of each event (air path, gas exchange, closed cycle, bookkeeping: per-event
 medians and ms per simulated second), and a micro-benchmark of ``combust()`` / ``CylinderModel.cycle()`` at
 a frozen operating point.
 
-Usage: python benchmarks/bench_plant.py --seconds 20 [--micro 5000] [--no-split] [--json]
+The split's parts: ``airpath`` (the mean-value air path between events, ``Engine.advance``), ``gas_exchange``
+(EVO -> IVC, valve flows and the exhaust-branch pulses), ``combustion`` (the closed cycle IVC -> EVO: ignition
+delay, heat release, wall heat, ``CylinderModel.cycle``) and ``bookkeeping`` (the rest of ``combust()``: wall
+temperatures, residuals, sensors, the result).
+
+Usage: python benchmarks/bench_plant.py --seconds 20 [--split-seconds S] [--micro 5000] [--no-split] [--json]
 """
 
 from __future__ import annotations
@@ -25,6 +31,17 @@ def _pct(us: np.ndarray) -> str:
     return f"median {np.median(us):7.1f} us, p99 {np.percentile(us, 99):7.1f} us"
 
 
+def _warm_up(cfg, rpm: float) -> None:
+    """Two engine cycles on a throw-away engine, so that loading the compiled kernels (numba's cache) and
+    first-call costs stay out of the timed loop."""
+    eng = Engine(cfg, seed=0)
+    eng.set_targets(Targets(speed_rpm=rpm, charge_temp_K=300, boost_bar=2.0, phi=0.7, egr=0.25))
+    n_cyl = cfg.geometry.n_cyl
+    for k in range(2 * n_cyl):
+        eng.advance(720.0 / n_cyl / (6.0 * rpm))
+        eng.combust(cfg.geometry.firing_order[k % n_cyl], -5.0, fueled=k >= n_cyl)
+
+
 def run_sim(seconds: float, rpm: float, quiet: bool = False) -> dict:
     """Closed simulation: air path advanced between combustion events, 6 cylinders in firing order.
 
@@ -36,6 +53,7 @@ def run_sim(seconds: float, rpm: float, quiet: bool = False) -> dict:
         Engine speed, rpm.
     """
     cfg = load_engine_config()
+    _warm_up(cfg, rpm)
     eng = Engine(cfg, seed=0)
     eng.set_targets(Targets(speed_rpm=rpm, charge_temp_K=300, boost_bar=2.0, phi=0.7, egr=0.25))
     n_cyl = cfg.geometry.n_cyl
@@ -46,6 +64,7 @@ def run_sim(seconds: float, rpm: float, quiet: bool = False) -> dict:
     t_comb = np.empty(n_events)
     pc = time.perf_counter
     t0 = pc()
+    c0 = time.process_time()
     for k in range(n_events):
         a = pc()
         eng.advance(dt)
@@ -54,6 +73,7 @@ def run_sim(seconds: float, rpm: float, quiet: bool = False) -> dict:
         t_comb[k] = pc() - b
         t_air[k] = b - a
     wall = pc() - t0
+    cpu = time.process_time() - c0
     cycles = n_events / n_cyl
     fired = t_comb[n_cyl:] * 1e6
     air_ms_per_s = t_air.sum() / eng.time_s * 1e3
@@ -65,30 +85,37 @@ def run_sim(seconds: float, rpm: float, quiet: bool = False) -> dict:
         "speed_rpm": rpm,
         "sim_s": round(eng.time_s, 3),
         "wall_s": round(wall, 3),
+        "cpu_s": round(cpu, 3),
         "speedup": round(eng.time_s / wall, 1),
+        "speedup_cpu": round(eng.time_s / cpu, 1) if cpu > 0 else None,
         "engine_cycles_per_s": round(cycles / wall, 1),
         "combust_us_median": round(float(np.median(fired)), 1),
         "combust_us_p99": round(float(np.percentile(fired, 99)), 1),
         "combustion_ms_per_sim_s": round(comb_ms_per_s, 2),
         "airpath_ms_per_sim_s": round(air_ms_per_s, 2),
         "speedup_from_medians": round(1e3 / med_ms, 1),
-        "goal_speedup": 100.0,
+        "goal_speedup": 200.0,
     }
     if quiet:
         return figures
-    print(f"simulated {eng.time_s:.2f} s at {rpm:.0f} rpm ({cycles:.0f} cycles, {n_events} events) "
-          f"in {wall:.3f} s wall")
+    print(
+        f"simulated {eng.time_s:.2f} s at {rpm:.0f} rpm ({cycles:.0f} cycles, {n_events} events) "
+        f"in {wall:.3f} s wall"
+    )
     print(f"  {eng.time_s / wall:8.1f} simulated-s per wall-s")
     print(f"  {cycles / wall:8.0f} engine cycles per wall-s")
     print(f"  combust() per call (fired): {_pct(fired)}")
-    print(f"  combust() cost per simulated s: {comb_ms_per_s:7.2f} ms "
-          f"({n_events / eng.time_s:.0f} events/s)")
+    print(f"  combust() cost per simulated s: {comb_ms_per_s:7.2f} ms ({n_events / eng.time_s:.0f} events/s)")
     print(f"  air path (advance) cost per simulated s: {air_ms_per_s:7.2f} ms")
-    budget = 1e3 / 100.0
-    print(f"  total {comb_ms_per_s + air_ms_per_s:.2f} ms per simulated s "
-          f"(100x real time needs <= {budget:.0f} ms)")
-    print(f"  from per-call medians (robust to scheduler spikes): {med_ms:.2f} ms per simulated s "
-          f"-> {1e3 / med_ms:.0f}x real time")
+    budget = 1e3 / 200.0
+    print(
+        f"  total {comb_ms_per_s + air_ms_per_s:.2f} ms per simulated s "
+        f"(200x real time needs <= {budget:.0f} ms)"
+    )
+    print(
+        f"  from per-call medians (robust to scheduler spikes): {med_ms:.2f} ms per simulated s "
+        f"-> {1e3 / med_ms:.0f}x real time"
+    )
     return figures
 
 
@@ -115,6 +142,7 @@ def run_split(seconds: float, rpm: float, quiet: bool = False) -> dict:
             r = f(*a)
             acc[key] += pc() - t
             return r
+
         return w
 
     eng.gx.run = timed("gx_run", eng.gx.run)
@@ -135,7 +163,7 @@ def run_split(seconds: float, rpm: float, quiet: bool = False) -> dict:
     parts = {
         "airpath": med[0],
         "gas_exchange": med[2] + med[3],
-        "closed_cycle": med[4],
+        "combustion": med[4],
         "bookkeeping": med[1] - med[2] - med[3] - med[4],
         "combust": med[1],
     }
@@ -146,8 +174,10 @@ def run_split(seconds: float, rpm: float, quiet: bool = False) -> dict:
         print(f"split per event (medians, fired events, {ev_per_s:.0f} events/s):")
         for k, v in parts.items():
             print(f"  {k:13s} {v:7.1f} us/event  {v * ev_per_s * 1e-3:6.2f} ms per simulated s")
-        print(f"  (gas exchange = run {med[2]:.1f} us + branch pressure {med[3]:.1f} us; "
-              f"airpath + combust {(med[0] + med[1]) * ev_per_s * 1e-3:.2f} ms per simulated s)")
+        print(
+            f"  (gas exchange = run {med[2]:.1f} us + branch pressure {med[3]:.1f} us; "
+            f"airpath + combust {(med[0] + med[1]) * ev_per_s * 1e-3:.2f} ms per simulated s)"
+        )
     return figures
 
 
@@ -195,6 +225,12 @@ def main(argv: list[str] | None = None) -> None:
     """Command-line entry point."""
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seconds", type=float, default=20.0, help="simulated seconds (default 20)")
+    ap.add_argument(
+        "--split-seconds",
+        type=float,
+        default=None,
+        help="simulated seconds of the split pass (default: --seconds)",
+    )
     ap.add_argument("--rpm", type=float, default=1200.0, help="engine speed, rpm (default 1200)")
     ap.add_argument("--micro", type=int, default=5000, help="micro-benchmark calls (0 = skip)")
     ap.add_argument("--json", action="store_true", help="print only one JSON line of figures")
@@ -202,7 +238,8 @@ def main(argv: list[str] | None = None) -> None:
     a = ap.parse_args(argv)
     figures = run_sim(a.seconds, a.rpm, quiet=a.json)
     if not a.no_split:
-        figures.update(run_split(a.seconds, a.rpm, quiet=a.json))
+        split_s = a.seconds if a.split_seconds is None else a.split_seconds
+        figures.update(run_split(split_s, a.rpm, quiet=a.json))
     if a.json:
         print(json.dumps(figures))
         return

@@ -50,7 +50,7 @@ class SetpointEntry:
 
     t: float = param(0.0, 36000.0, "s")
     ramp_s: float | dict[str, float] = param(0.0, 600.0, "s", default=0.0)
-    speed_rpm: float | None = param(800.0, 2000.0, "rpm", default=None)
+    speed_rpm: float | None = param(800.0, 2100.0, "rpm", default=None)  # to the rated speed
     charge_temp_K: float | None = param(280.0, 345.0, "K", default=None)
     boost_bar: float | None = param(1.0, 3.2, "bar absolute", default=None)
     phi: float | None = param(0.3, 1.0, default=None)

@@ -22,7 +22,7 @@ from .sensors import SensorModels
 
 DIESEL_DENSITY_KG_L = 0.832
 ENVELOPE = {  # name: (lo, hi, unit)
-    "speed_rpm": (500.0, 2000.0, "rpm"),
+    "speed_rpm": (500.0, 2100.0, "rpm"),  # up to the rated speed of the class (2100 rpm)
     "charge_temp_K": (280.0, 360.0, "K"),
     "boost_bar": (1.0, 3.2, "bar"),
     "phi": (0.2, 1.0, "-"),

@@ -32,7 +32,7 @@ BAD_FILES = [
     (
         "out_of_envelope",
         GOOD.replace("speed_rpm: 1200", "speed_rpm: 5000"),
-        ["setpoints[0].speed_rpm", "800..2000 rpm", "5000"],
+        ["setpoints[0].speed_rpm", "800..2100 rpm", "5000"],
     ),
     (
         "noise_out_of_range",

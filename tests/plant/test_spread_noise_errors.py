@@ -58,7 +58,7 @@ def test_same_seed_identical_different_seed_differs_with_noise():
 
 @pytest.mark.parametrize(
     "field,value,text",
-    [("speed_rpm", 2500, "speed_rpm: expected 500..2000 rpm, got 2500"), ("phi", 1.5, "phi: expected"),
+    [("speed_rpm", 2500, "speed_rpm: expected 500..2100 rpm, got 2500"), ("phi", 1.5, "phi: expected"),
      ("egr", 0.8, "egr: expected"), ("boost_bar", 4.0, "boost_bar: expected")],
 )
 def test_out_of_envelope_target_raises_clear_error(field, value, text):

@@ -1,0 +1,222 @@
+"""``hil bench``: timing and throughput figures, each the median of repeats, with the machine's load.
+
+Method (issue 19). The bench runs ``repeats`` (>= 5) *rounds*; a round measures once, in this order:
+
+1. the reference operations (:mod:`bench.perf.reference`: python-can's virtual bus, cantools' codec);
+2. per transport (the embedded hub; ``vcan0`` where this machine has it), per engine speed (1200, 1500,
+   2100 rpm, a steady point each, :data:`bench.perf.runs.STEADY_POINT`): a *realtime* run with the
+   controller (loop latency COMBUSTION -> SOI_CMD, both stamps on the engine side; lateness of cyclic and
+   COMBUSTION frames against their scheduled instants), then a *lockstep* run (simulated s per wall s on
+   the engine's clock, and the CPU of both nodes and the hub per simulated second);
+3. per speed: lockstep with both nodes in this process (:mod:`bench.inprocess`), and the plant alone
+   (``benchmarks/bench_plant.py``: speed per wall and per CPU second, and its cost per event and per
+   simulated second split into air path, gas exchange, combustion and bookkeeping);
+4. a campaign worker: back-to-back in-process runs of a 20 s scenario (runs per second).
+
+Every figure is the median over the rounds with min and max, every repeat is kept in the JSON with its
+load record (wall, CPU of this process and of the nodes, 1-minute load before and after), and each
+repeat's ratio to the round's reference operation (:mod:`bench.perf.stats`). Nothing here asserts a goal:
+the table says which medians meet theirs. The run's length: about 6 minutes, ``--quick`` about 2.
+
+Optional, documented in the README: ``--affinity CPUS`` pins the bench and the nodes it starts (they
+inherit it) to those CPUs; ``--rt-priority N`` runs the *realtime* runs' nodes and hub under ``SCHED_FIFO``
+priority N (needs root or CAP_SYS_NICE; lockstep runs stay at normal priority, they never sleep).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import datetime
+import os
+import platform
+import tempfile
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, TextIO
+
+from transport import hub_config, vcan_available
+from transport.hub import Hub
+
+from . import reference, runs
+from .figures import collect, definitions, markdown
+from .stats import MIN_REPEATS, load_now, summarise
+
+__all__ = ["BenchOptions", "MIN_REPEATS", "markdown", "options_for", "run_bench"]
+
+SPEEDS_RPM = (1200.0, 1500.0, 2100.0)
+CAMPAIGN_SCENARIO = runs.ROOT / "scenarios" / "case1.yaml"  #: 20 simulated seconds
+
+
+@dataclass(frozen=True)
+class BenchOptions:
+    """What one ``hil bench`` measures and for how long (simulated seconds unless said otherwise)."""
+
+    transports: tuple[str, ...] = ("hub",)
+    speeds_rpm: tuple[float, ...] = SPEEDS_RPM
+    repeats: int = MIN_REPEATS
+    realtime_s: float = 6.0  #: per realtime run (wall = simulated)
+    lockstep_s: float = 60.0  #: per lockstep run over the bus
+    in_process_s: float = 60.0  #: per in-process lockstep run
+    plant_s: float = 300.0  #: per plant repeat
+    plant_split_s: float = 60.0  #: the plant's timed split pass
+    reference_s: float = 1.0  #: wall seconds per reference operation and round
+    campaign_runs: int = 3  #: 20 s runs per campaign repeat
+    quick: bool = False
+    engine_file: str | None = None
+    affinity: tuple[int, ...] | None = None
+    rt_priority: int | None = None
+
+
+#: ``--quick``: the same rounds and figures, shorter repeats.
+QUICK = {
+    "realtime_s": 2.0, "lockstep_s": 10.0, "in_process_s": 10.0, "plant_s": 60.0, "plant_split_s": 20.0,
+    "reference_s": 0.3, "campaign_runs": 1,
+}  # fmt: skip
+
+
+def options_for(*, quick: bool = False, **given: Any) -> BenchOptions:
+    """Options of a full run, or of ``--quick``; ``given`` (not ``None``) overrides either.
+
+    :raises ValueError: fewer than :data:`MIN_REPEATS` repeats (the text names the option).
+    """
+    values = {**(QUICK if quick else {}), **{k: v for k, v in given.items() if v is not None}}
+    opts = dataclasses.replace(BenchOptions(), quick=quick, **values)
+    if opts.repeats < MIN_REPEATS:
+        raise ValueError(f"--repeats: expected at least {MIN_REPEATS}, but got {opts.repeats}")
+    return opts
+
+
+def machine() -> dict[str, Any]:
+    return {
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+        "cpus": os.cpu_count(),
+        "affinity": sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None,
+        "processor": platform.processor() or platform.machine(),
+    }
+
+
+@contextmanager
+def _fifo(priority: int | None, hub: Hub | None) -> Iterator[None]:
+    """This thread (so the nodes it starts meanwhile) and the hub's thread under SCHED_FIFO ``priority``,
+    then back to normal (a Linux scheduling policy is per thread)."""
+    if priority is None:
+        yield
+        return
+    hub_thread = getattr(hub, "_thread", None)
+    tids = [0] + ([hub_thread.native_id] if hub_thread is not None and hub_thread.native_id else [])
+    before = [(tid, os.sched_getscheduler(tid), os.sched_getparam(tid)) for tid in tids]
+    for tid in tids:
+        os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
+    try:
+        yield
+    finally:
+        for tid, policy, param in before:
+            try:
+                os.sched_setscheduler(tid, policy, param)
+            except OSError:  # the hub thread has ended
+                pass
+
+
+def apply_affinity(cpus: Sequence[int] | None) -> None:
+    """Pin this process (and every process it starts) to ``cpus``."""
+    if cpus is not None:
+        os.sched_setaffinity(0, set(cpus))
+
+
+def _say(progress: TextIO | None, text: str) -> None:
+    if progress is not None:
+        progress.write(f"hil bench: {text}\n")
+        progress.flush()
+
+
+def _round(
+    k: int,
+    opts: BenchOptions,
+    work: Path,
+    transports: list[str],
+    out: dict[str, list],
+    say: Callable[[str], None],
+) -> None:
+    """One round: every measurement once, appended to ``out[measure]`` (see the module docstring)."""
+    say(f"round {k + 1}/{opts.repeats}: reference operations")
+    out["reference"].append(reference.measure(opts.reference_s))
+    for tr in transports:
+        hub: Hub | None = None
+        if tr == "vcan":
+            bus: dict[str, Any] = {"interface": "socketcan", "channel": "vcan0"}
+        else:
+            hub = Hub(port=0).start()
+            bus = hub_config(hub.port)
+        try:
+            with _fifo(opts.rt_priority, hub):
+                for n in opts.speeds_rpm:
+                    say(f"round {k + 1}: {tr}: realtime {opts.realtime_s:g} s at {n:g} rpm")
+                    scen = runs.steady_scenario(work, n, opts.realtime_s)
+                    r = runs.bus_run(
+                        scen, work / f"{tr}-rt-{n:g}-{k}", "realtime", bus, hub, opts.engine_file
+                    )
+                    rec = {**runs.realtime_figures(r), "meter": r["meter"]}
+                    if k == 0 and n == opts.speeds_rpm[0]:
+                        out.setdefault("bus_load", []).append(runs.bus_load(r["emulator"]))
+                    out.setdefault(f"realtime/{tr}/{n:g}", []).append(rec)
+            for n in opts.speeds_rpm:
+                say(f"round {k + 1}: {tr}: lockstep {opts.lockstep_s:g} s simulated at {n:g} rpm")
+                scen = runs.steady_scenario(work, n, opts.lockstep_s)
+                r = runs.bus_run(scen, work / f"{tr}-ls-{n:g}-{k}", "lockstep", bus, hub, opts.engine_file)
+                fig = runs.lockstep_figures(r["emulator"], r["meter"], cpu_s=runs.bus_cpu_s(r["meter"]))
+                out.setdefault(f"lockstep/{tr}/{n:g}", []).append({**fig, "meter": r["meter"]})
+        finally:
+            if hub is not None:
+                hub.stop()
+    for n in opts.speeds_rpm:
+        say(f"round {k + 1}: in process: lockstep {opts.in_process_s:g} s simulated at {n:g} rpm")
+        scen = runs.steady_scenario(work, n, opts.in_process_s)
+        r = runs.in_process_run(scen, work / f"inproc-{n:g}-{k}", opts.engine_file)
+        fig = runs.lockstep_figures(r["emulator"], r["meter"], cpu_s=r["meter"]["cpu_s"])
+        out.setdefault(f"in_process/{n:g}", []).append({**fig, "meter": r["meter"]})
+    for n in opts.speeds_rpm:
+        say(f"round {k + 1}: plant alone: {opts.plant_s:g} s simulated at {n:g} rpm")
+        out.setdefault(f"plant/{n:g}", []).append(runs.plant_repeat(n, opts.plant_s, opts.plant_split_s))
+    say(f"round {k + 1}: campaign: {opts.campaign_runs} in-process run(s) of {CAMPAIGN_SCENARIO.name}")
+    out.setdefault("campaign", []).append(
+        runs.campaign_repeat(CAMPAIGN_SCENARIO, work / f"campaign-{k}", opts.campaign_runs, opts.engine_file)
+    )
+
+
+def run_bench(
+    opts: BenchOptions, *, progress: TextIO | None = None, command: str = "hil bench"
+) -> dict[str, Any]:
+    """Run every round (see the module docstring) and return the bench document (JSON-ready)."""
+    apply_affinity(opts.affinity)
+    transports = [tr for tr in opts.transports if tr != "vcan" or vcan_available()]
+    doc: dict[str, Any] = {
+        "command": command,
+        "started": datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC"),
+        "machine": machine(),
+        "options": dataclasses.asdict(opts),
+        "transports_skipped": [tr for tr in opts.transports if tr not in transports],
+        "load_start": load_now(),
+    }
+    measures: dict[str, list] = {"reference": []}
+    with tempfile.TemporaryDirectory(prefix="hil-bench-") as tmp:
+        for k in range(opts.repeats):
+            _round(k, opts, Path(tmp), transports, measures, lambda text: _say(progress, text))
+    doc["load_end"] = load_now()
+    refs = measures.pop("reference")
+    doc["reference"] = {name: summarise([r[name]["us"] for r in refs]) for name in reference.REFERENCES}
+    doc["reference_repeats"] = refs
+    loads = [
+        m["meter"][key] for recs in measures.values() for m in recs if isinstance(m, dict) and "meter" in m
+        for key in ("load1_before", "load1_after")
+    ]  # fmt: skip
+    doc["load"] = {"min": min(loads), "max": max(loads), "cpus": os.cpu_count()}
+    doc["bus_load"] = measures.pop("bus_load", [None])[0]
+    doc["figures"] = {
+        d.id: collect(d, measures[d.measure], refs) for d in definitions(transports, opts.speeds_rpm)
+        if d.measure in measures
+    }  # fmt: skip
+    doc["measures"] = measures
+    return doc
