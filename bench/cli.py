@@ -255,8 +255,7 @@ def _do_bench(args: argparse.Namespace) -> int:
     for path, option in ((out, "--out"), (table, "--markdown")):
         if not path.parent.is_dir():
             raise UsageError(f"{option}: directory {path.parent} does not exist")
-    command = "hil bench " + " ".join(sys.argv[2:]) if len(sys.argv) > 2 else "hil bench"
-    doc = run_bench(opts, progress=sys.stderr, command=command)
+    doc = run_bench(opts, progress=sys.stderr, command=_bench_command(args))
     out.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
     text = markdown(doc)
     table.write_text(text, encoding="utf-8")
@@ -293,6 +292,17 @@ def _do_soak(args: argparse.Namespace) -> int:
                   progress=sys.stderr).run()  # fmt: skip
     sys.stdout.write(format_report(report) + "\n")
     return 0
+
+
+def _bench_command(args: argparse.Namespace) -> str:
+    """The ``hil bench`` command line that produced a bench document (for its table's heading)."""
+    words = ["hil bench", f"--transport {args.transport}"]
+    words += ["--quick"] if args.quick else []
+    words += [f"--repeats {args.repeats}"] if args.repeats is not None else []
+    words += [f"--engine {args.engine}"] if args.engine else []
+    words += [f"--affinity {','.join(map(str, args.affinity))}"] if args.affinity else []
+    words += [f"--rt-priority {args.rt_priority}"] if args.rt_priority is not None else []
+    return " ".join(words + [f"--out {args.out}"])
 
 
 def _cpus(text: str) -> tuple[int, ...]:

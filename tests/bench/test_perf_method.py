@@ -1,0 +1,137 @@
+"""``hil bench``'s method: medians of repeats with min and max, ratios to the reference operations, the
+goals' verdicts, the options of a full and of a ``--quick`` run, and the table (no timing is asserted)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from bench.cli import _parse, main
+from bench.perf import MIN_REPEATS, BenchOptions, markdown, options_for
+from bench.perf.figures import FigureDef, collect
+from bench.perf.stats import cost_in_reference_ops, meets, summarise
+
+
+def test_summary_of_repeats_is_their_median_min_and_max() -> None:
+    s = summarise([0.9, 0.5, 0.7, 1.4, 0.6])
+    assert (s["median"], s["min"], s["max"], s["n"]) == (0.7, 0.5, 1.4, 5)
+    assert s["repeats"] == [0.9, 0.5, 0.7, 1.4, 0.6]  # every repeat kept, in order
+
+
+def test_median_of_an_even_number_of_repeats_is_the_mean_of_the_middle_two() -> None:
+    assert summarise([4.0, 1.0, 3.0, 2.0])["median"] == 2.5
+
+
+def test_repeats_without_a_value_are_kept_but_not_counted() -> None:
+    s = summarise([None, 2.0, 6.0, None, 4.0])
+    assert (s["median"], s["min"], s["max"], s["n"]) == (4.0, 2.0, 6.0, 3)
+    assert s["repeats"][0] is None
+
+
+def test_summary_of_no_values_has_no_median() -> None:
+    assert summarise([None, None])["median"] is None
+
+
+def test_a_latency_in_reference_operations_is_its_time_over_the_reference_time() -> None:
+    assert cost_in_reference_ops(0.5, "time_ms", 10.0) == pytest.approx(50.0)  # 500 us / 10 us
+
+
+def test_a_speed_in_reference_operations_is_its_wall_time_per_unit_over_the_reference_time() -> None:
+    # 50x real time: 20 ms of wall per simulated second = 2000 operations of 10 us
+    assert cost_in_reference_ops(50.0, "rate", 10.0) == pytest.approx(2000.0)
+
+
+def test_ratio_does_not_change_when_the_machine_is_twice_as_fast() -> None:
+    slow = cost_in_reference_ops(25.0, "rate", 20.0)
+    fast = cost_in_reference_ops(50.0, "rate", 10.0)
+    assert slow == pytest.approx(fast)
+    slow_ms = cost_in_reference_ops(2.0, "time_ms", 20.0)
+    fast_ms = cost_in_reference_ops(1.0, "time_ms", 10.0)
+    assert slow_ms == pytest.approx(fast_ms)
+
+
+def test_no_ratio_without_a_value_or_a_reference() -> None:
+    assert cost_in_reference_ops(None, "time_ms", 10.0) is None
+    assert cost_in_reference_ops(1.0, "rate", None) is None
+
+
+def test_goal_verdicts_follow_the_goal_direction() -> None:
+    assert meets(0.4, 0.5, "<=") is True and meets(0.6, 0.5, "<=") is False
+    assert meets(60.0, 50.0, ">=") is True and meets(40.0, 50.0, ">=") is False
+    assert meets(1.0, None, "<=") is None
+
+
+def test_a_figure_is_the_median_of_its_rounds_and_its_ratio_the_median_of_per_round_ratios() -> None:
+    defn = FigureDef("lat", "latency", "m", "p99_ms", "ms", "time_ms", "virtual_bus", 0.5, "<=")
+    records = [{"p99_ms": v} for v in (0.4, 0.6, 0.45, 0.9, 0.3)]
+    refs = [{"virtual_bus": {"us": us}} for us in (10.0, 10.0, 5.0, 10.0, 10.0)]
+    fig = collect(defn, records, refs)
+    assert (fig["median"], fig["min"], fig["max"]) == (0.45, 0.3, 0.9)
+    assert fig["ratio"]["repeats"] == pytest.approx([40.0, 60.0, 90.0, 90.0, 30.0])
+    assert fig["ratio"]["median"] == pytest.approx(60.0)
+    assert fig["met"] is True
+
+
+def test_a_figure_in_microseconds_gets_its_ratio_in_the_same_units() -> None:
+    defn = FigureDef("x", "per event", "m", "us_per_event", "us", "time_ms", "cantools_codec")
+    fig = collect(defn, [{"us_per_event": 20.0}], [{"cantools_codec": {"us": 10.0}}])
+    assert fig["ratio"]["median"] == pytest.approx(2.0)
+
+
+def test_quick_run_has_the_same_repeats_and_shorter_runs() -> None:
+    full, quick = options_for(), options_for(quick=True)
+    assert full.repeats == quick.repeats == MIN_REPEATS
+    assert quick.quick and not full.quick
+    for name in ("realtime_s", "lockstep_s", "in_process_s", "plant_s", "reference_s"):
+        assert getattr(quick, name) < getattr(full, name), name
+    assert full.speeds_rpm == quick.speeds_rpm == (1200.0, 1500.0, 2100.0)
+
+
+def test_given_options_override_the_quick_ones() -> None:
+    opts = options_for(quick=True, repeats=7, transports=("hub",), engine_file=None)
+    assert opts.repeats == 7 and opts.realtime_s == options_for(quick=True).realtime_s
+
+
+def test_fewer_than_five_repeats_are_refused() -> None:
+    with pytest.raises(ValueError, match="--repeats: expected at least 5, but got 3"):
+        options_for(repeats=3)
+
+
+def test_command_line_quick_and_scheduling_options_parse() -> None:
+    args = _parse(["bench", "--quick", "--out", "b.json", "--affinity", "1,0", "--rt-priority", "10"])
+    assert args.quick and args.affinity == (0, 1) and args.rt_priority == 10
+    assert not _parse(["bench", "--out", "b.json"]).quick
+
+
+def test_command_line_refuses_fewer_repeats_with_one_line_and_exit_code_2(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["bench", "--repeats", "2", "--out", str(tmp_path / "b.json")]) == 2
+    err = capsys.readouterr().err
+    assert err.strip() == "error: --repeats: expected at least 5, but got 2"
+
+
+def test_command_line_refuses_a_cpu_the_machine_does_not_have(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["bench", "--affinity", "4096", "--out", str(tmp_path / "b.json")]) == 2
+    assert "--affinity: expected CPUs of" in capsys.readouterr().err
+
+
+def test_table_shows_goal_median_range_ratio_and_verdict() -> None:
+    defn = FigureDef("lat", "loop latency p99, hub, 1200 rpm", "m", "v", "ms", "time_ms", "virtual_bus", 0.5)
+    fig = collect(defn, [{"v": 0.4}, {"v": 0.6}, {"v": 0.5}], [{"virtual_bus": {"us": 10.0}}] * 3)
+    doc = {
+        "command": "hil bench --quick", "started": "2026-01-01 00:00 UTC", "options": {"repeats": 5},
+        "machine": {"cpus": 2}, "load": {"min": 0.1, "max": 2.5},
+        "reference": {"virtual_bus": summarise([10.0, 11.0, 9.0])}, "figures": {"lat": fig},
+    }  # fmt: skip
+    table = markdown(doc)
+    assert "`hil bench --quick` — 5 repeats per figure, 2 CPUs, load average (1 min) 0.10..2.50" in table
+    row = "| loop latency p99, hub, 1200 rpm | <= 0.500 | 0.500 ms | 0.400..0.600 | 50 (virtual_bus) | yes |"
+    assert row in table
+
+
+def test_default_options_describe_a_full_run() -> None:
+    assert BenchOptions().quick is False and BenchOptions().transports == ("hub",)
