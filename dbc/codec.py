@@ -115,6 +115,8 @@ class Codec:
         self._tx_counters: dict[int, int] = {}
         self._ranges: dict[str, dict[str, tuple[float, float]]] = {}
         self._compiled: dict[str, CompiledMessage] = {}
+        #: per message name: (frame id, E2E data id or None, compiled packer), the encoder's one look-up
+        self._encoders: dict[str, tuple[int, int | None, CompiledMessage]] = {}
         for message in self.database.messages:
             spec = self._make_spec(message)
             self._by_name[message.name] = message
@@ -123,6 +125,7 @@ class Codec:
                 self._by_pdu1[j1939.group_key(message.frame_id) | 0xFF00] = message
             self._specs[message.name] = spec
             self._compiled[message.name] = CompiledMessage(message)
+            self._encoders[message.name] = (message.frame_id, spec.e2e_data_id, self._compiled[message.name])
             self._ranges[message.name] = {
                 sig.name: (
                     sig.minimum if sig.minimum is not None else float("-inf"),
@@ -235,7 +238,8 @@ class Codec:
                 lo, hi = ranges[key]
             except KeyError:
                 raise EncodeError(f"{name}: Expected a signal of {sorted(ranges)}, but got '{key}'") from None
-            out[key] = min(max(value, lo), hi)
+            # min(max(value, lo), hi) without two calls: NaN, -0.0 and ints inside the range pass as given
+            out[key] = lo if value < lo else (hi if value > hi else value)
         return out
 
     def encode(
@@ -258,16 +262,19 @@ class Codec:
         :raises EncodeError: unknown, missing or out-of-range signal, or a caller-set CRC/Counter.
         :raises UnknownMessageError: no such message.
         """
-        message = self._message(name)
-        spec = self._specs[name]
-        arbitration_id = message.frame_id
+        encoder = self._encoders.get(name)
+        if encoder is None:
+            self._message(name)  # raises UnknownMessageError
+            raise AssertionError(name)  # pragma: no cover - every DBC message has an encoder
+        arbitration_id, data_id, compiled = encoder
         if source_address is not None:
             try:
                 arbitration_id = j1939.with_source_address(arbitration_id, source_address)
             except ValueError as exc:
                 raise EncodeError(f"{name}: {exc}") from exc
-        values = dict(signals)
-        if spec.is_protected:
+        values = signals
+        if data_id is not None:
+            values = dict(signals)
             for owned in E2E_SIGNALS:
                 if owned in values:
                     raise EncodeError(f"{name}.{owned}: filled by the codec, must not be given")
@@ -278,20 +285,14 @@ class Codec:
             values["CRC"] = 0
             values["Counter"] = counter
         try:
-            data = bytearray(self._compiled[name].encode(values, strict=strict))
+            data = compiled.encode(values, strict=strict)
         except EncodeError as exc:
             raise EncodeError(f"{name}: {exc}") from None
         except (TypeError, ValueError) as exc:
             raise EncodeError(f"{name}: {exc}") from exc
-        if spec.is_protected:
-            assert spec.e2e_data_id is not None
-            data[0] = e2e.profile2_crc(data, spec.e2e_data_id)
-        return can.Message(
-            arbitration_id=arbitration_id,
-            is_extended_id=True,
-            data=data,
-            timestamp=timestamp,
-        )
+        if data_id is not None:
+            data[0] = e2e.profile2_crc(data, data_id)
+        return can.Message(timestamp=timestamp, arbitration_id=arbitration_id, is_extended_id=True, data=data)
 
     # -- decode --------------------------------------------------------------------------------
     def decode(self, msg: can.Message) -> Decoded:

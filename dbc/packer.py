@@ -66,6 +66,9 @@ class CompiledMessage:
             fields.append(field)
         self._fields = tuple(fields)
         self._by_mux: dict[int | None, tuple[_Field, ...]] = {}
+        #: per multiplexer value: the encode plan, one flat tuple per field (see :meth:`_plan_for`)
+        self._plans: dict[int | None, tuple[tuple, ...]] = {}
+        self._decode_plans: dict[int | None, tuple[tuple, ...]] = {}
 
     def _fields_for(self, mux_value: int | None) -> tuple[_Field, ...]:
         fields = self._by_mux.get(mux_value)
@@ -74,7 +77,21 @@ class CompiledMessage:
             self._by_mux[mux_value] = fields
         return fields
 
-    def encode(self, values: Mapping[str, float], strict: bool = True) -> bytes:
+    def _plan_for(self, mux_value: int | None) -> tuple[tuple, ...]:
+        """The fields of ``mux_value`` as flat tuples for :meth:`encode`: (name, lowest and highest value
+        accepted, offset, scale, mask, start, the mask clearing the field's bits, whether an int value is
+        packed exactly (integer scale 1 and offset), the field)."""
+        plan = self._plans.get(mux_value)
+        if plan is None:
+            plan = tuple(
+                (f.name, f.lo - f.tolerance, f.hi + f.tolerance, f.offset, f.scale, f.mask, f.start,
+                 ~(f.mask << f.start), f.integer and f.scale == 1, f)
+                for f in self._fields_for(mux_value)
+            )  # fmt: skip
+            self._plans[mux_value] = plan
+        return plan
+
+    def encode(self, values: Mapping[str, float], strict: bool = True) -> bytearray:
         """Scaled values -> payload; unused bits are 1, and so are the bits of a NaN value (the J1939
         "not available" code of the field).
 
@@ -85,31 +102,29 @@ class CompiledMessage:
             if self.mux.name not in values:
                 raise EncodeError(f'The signal "{self.mux.name}" is required for encoding.')
             mux_value = int(values[self.mux.name])
-        fields = self._fields_for(mux_value)
-        if strict and len(values) != len(fields):
-            names = {f.name for f in fields}
+        plan = self._plans.get(mux_value) or self._plan_for(mux_value)
+        if strict and len(values) != len(plan):
+            names = {p[0] for p in plan}
             extra = sorted(set(values) - names)
             if extra:
                 raise EncodeError(f"Expected signals of {sorted(names)}, but got unknown '{extra[0]}'")
         bits = self._all_ones
-        for f in fields:
+        for name, lo, hi, offset, scale, mask, start, keep, exact, f in plan:
             try:
-                value = values[f.name]
+                value = values[name]
             except KeyError:
-                raise EncodeError(f'The signal "{f.name}" is required for encoding.') from None
+                raise EncodeError(f'The signal "{name}" is required for encoding.') from None
             if value != value:  # NaN: J1939 "not available", every bit of the field 1 (J1939-71)
-                bits |= f.mask << f.start
+                bits |= mask << start
                 continue
-            if strict and not (f.lo - f.tolerance <= value <= f.hi + f.tolerance):
-                raise EncodeError(
-                    f'Expected signal "{f.name}" value in {f.lo:g}..{f.hi:g}, but got {value!r}'
-                )
-            if f.integer and f.scale == 1 and isinstance(value, int):
-                raw = value - f.offset  # exact for fields wider than a float's 53 bits (TP_DT data)
+            if strict and not (lo <= value <= hi):
+                raise EncodeError(f'Expected signal "{name}" value in {f.lo:g}..{f.hi:g}, but got {value!r}')
+            if exact and isinstance(value, int):
+                raw = value - offset  # exact for fields wider than a float's 53 bits (TP_DT data)
             else:
-                raw = round((value - f.offset) / f.scale)
-            bits = (bits & ~(f.mask << f.start)) | ((raw & f.mask) << f.start)
-        return bits.to_bytes(self.length, "little")
+                raw = round((value - offset) / scale)
+            bits = (bits & keep) | ((raw & mask) << start)
+        return bytearray(bits.to_bytes(self.length, "little"))
 
     def decode(self, payload: bytes) -> dict[str, float]:
         """Payload -> scaled values (integers for signals with integer scale and offset).
@@ -124,10 +139,17 @@ class CompiledMessage:
             mux_value = (bits >> self.mux.start) & self.mux.mask
             if not any(f.mux_ids and mux_value in f.mux_ids for f in self._fields):
                 raise DecodeError(f"{self.name}: expected a known {self.mux.name}, but got {mux_value}")
+        plan = self._decode_plans.get(mux_value)
+        if plan is None:  # (name, start, mask, largest positive raw value or -1 if unsigned, 2^length, ...)
+            plan = tuple(
+                (f.name, f.start, f.mask, f.mask >> 1 if f.signed else -1, f.mask + 1, f.scale, f.offset)
+                for f in self._fields_for(mux_value)
+            )  # fmt: skip
+            self._decode_plans[mux_value] = plan
         out: dict[str, float] = {}
-        for f in self._fields_for(mux_value):
-            raw = (bits >> f.start) & f.mask
-            if f.signed and raw > (f.mask >> 1):
-                raw -= f.mask + 1
-            out[f.name] = raw * f.scale + f.offset
+        for name, start, mask, top, modulus, scale, offset in plan:
+            raw = (bits >> start) & mask
+            if top >= 0 and raw > top:
+                raw -= modulus
+            out[name] = raw * scale + offset
         return out

@@ -53,13 +53,19 @@ class FrameBuilder:
         self._no_truth_ca50 = codec.maximum("SIM_TRUTH", "CA50")
         self._no_truth_soc = codec.maximum("SIM_TRUTH", "SOC")
         self._bench_address = codec.node_addresses["BENCH"]
+        self._wrapping = {
+            name: tuple((signal, codec.modulo(name, signal)) for signal in signals)
+            for name, signals in _WRAPPING.items()
+        }
 
     def cyclic(self, name: str, sensors: Sensors, extra: dict[str, float]) -> dict[str, float]:
         """Signal values of cyclic message ``name`` (``extra`` carries node state, e.g. BENCH_CMD);
         counters wrap at their DBC width."""
-        values = _CYCLIC[name](sensors, {**extra, "bench_address": self._bench_address})
-        for signal in _WRAPPING.get(name, ()):
-            values[signal] = int(values[signal]) % self.codec.modulo(name, signal)
+        if name == "EEC1":  # the only builder that names the bench (the dynamometer holds the speed)
+            extra = {**extra, "bench_address": self._bench_address}
+        values = _CYCLIC[name](sensors, extra)
+        for signal, modulo in self._wrapping.get(name, ()):
+            values[signal] = int(values[signal]) % modulo
         return self._clip(name, values)
 
     def combustion(self, result: CombustionResult, cycle: int, source: SoiSource) -> dict[str, float]:
