@@ -162,11 +162,16 @@ def _round(
                     if k == 0 and n == opts.speeds_rpm[0]:
                         out.setdefault("bus_load", []).append(runs.bus_load(r["emulator"]))
                     out.setdefault(f"realtime/{tr}/{n:g}", []).append(rec)
+            # start-up baseline: the CPU of a 1 s run is subtracted from the longer runs' (see runs.py)
+            base_scen = runs.steady_scenario(work, opts.speeds_rpm[0], runs.BASELINE_S)
+            base = runs.bus_run(base_scen, work / f"{tr}-base-{k}", "lockstep", bus, hub, opts.engine_file)
+            base_cpu = (runs.bus_cpu_s(base["meter"]), base["emulator"]["sim_time_s"])
             for n in opts.speeds_rpm:
                 say(f"round {k + 1}: {tr}: lockstep {opts.lockstep_s:g} s simulated at {n:g} rpm")
                 scen = runs.steady_scenario(work, n, opts.lockstep_s)
                 r = runs.bus_run(scen, work / f"{tr}-ls-{n:g}-{k}", "lockstep", bus, hub, opts.engine_file)
-                fig = runs.lockstep_figures(r["emulator"], r["meter"], cpu_s=runs.bus_cpu_s(r["meter"]))
+                cpu = runs.bus_cpu_s(r["meter"])
+                fig = runs.lockstep_figures(r["emulator"], r["meter"], cpu_s=cpu, baseline=base_cpu)
                 out.setdefault(f"lockstep/{tr}/{n:g}", []).append({**fig, "meter": r["meter"]})
         finally:
             if hub is not None:
@@ -175,7 +180,7 @@ def _round(
         say(f"round {k + 1}: in process: lockstep {opts.in_process_s:g} s simulated at {n:g} rpm")
         scen = runs.steady_scenario(work, n, opts.in_process_s)
         r = runs.in_process_run(scen, work / f"inproc-{n:g}-{k}", opts.engine_file)
-        fig = runs.lockstep_figures(r["emulator"], r["meter"], cpu_s=r["meter"]["cpu_s"])
+        fig = runs.lockstep_figures(r["emulator"], r["meter"], cpu_s=r["meter"]["cpu_s"], baseline=(0.0, 0.0))
         out.setdefault(f"in_process/{n:g}", []).append({**fig, "meter": r["meter"]})
     for n in opts.speeds_rpm:
         say(f"round {k + 1}: plant alone: {opts.plant_s:g} s simulated at {n:g} rpm")

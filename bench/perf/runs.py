@@ -27,6 +27,7 @@ ROOT = Path(__file__).resolve().parents[2]
 BENCHMARKS = ROOT / "benchmarks"
 FRAME_BITS = 131  #: extended (29-bit) data frame, 8 data bytes, no stuffing, incl. 3-bit interframe space
 FRAME_BITS_STUFFED = 159  #: the same with worst-case bit stuffing
+BASELINE_S = 1.0  #: simulated seconds of the start-up baseline run (lockstep CPU per simulated second)
 #: The steady operating point of every speed (Case 1's second point but at each speed).
 STEADY_POINT = {"charge_temp_K": 300, "boost_bar": 2.0, "phi": 0.7, "egr": 0.25, "ca50_ref": 8}
 
@@ -113,9 +114,15 @@ def realtime_figures(run: dict[str, Any]) -> dict[str, float | None]:
     return out
 
 
-def lockstep_figures(emu: dict[str, Any], meter: dict[str, Any], *, cpu_s: float | None) -> dict[str, Any]:
+def lockstep_figures(
+    emu: dict[str, Any], meter: dict[str, Any], *, cpu_s: float | None, baseline: tuple[float, float]
+) -> dict[str, Any]:
     """A lockstep run's speed: simulated s per wall s (the node's own clock, start-up excluded), engine
-    cycles per wall second, and CPU milliseconds of every process involved per simulated second."""
+    cycles per wall second, and CPU milliseconds of every process involved per simulated second.
+
+    :param baseline: (CPU s, simulated s) of a short run of the same kind: the processes' start-up (imports,
+        the DBC, compiled kernels) is in both and cancels: (cpu - cpu_base) / (sim - sim_base).
+    """
     sim, wall = emu["sim_time_s"], emu["wall_time_s"]
     out = {
         "speedup": sim / wall if wall > 0 else None,
@@ -123,8 +130,8 @@ def lockstep_figures(emu: dict[str, Any], meter: dict[str, Any], *, cpu_s: float
         "lockstep_wait_s": emu.get("lockstep_wait_s"),
         "frames_sent": sum(emu["frames_sent"].values()),
     }
-    if cpu_s is not None and sim > 0:
-        out["cpu_ms_per_sim_s"] = cpu_s / sim * 1e3
+    if cpu_s is not None and sim > baseline[1]:
+        out["cpu_ms_per_sim_s"] = (cpu_s - baseline[0]) / (sim - baseline[1]) * 1e3
     return out
 
 
