@@ -43,7 +43,7 @@ from . import reference, runs
 from .figures import collect, definitions, markdown
 from .stats import MIN_REPEATS, load_now, summarise
 
-__all__ = ["BenchOptions", "MIN_REPEATS", "markdown", "options_for", "run_bench"]
+__all__ = ["BenchOptions", "MIN_REPEATS", "figures_of", "markdown", "options_for", "run_bench"]
 
 SPEEDS_RPM = (1200.0, 1500.0, 2100.0)
 CAMPAIGN_SCENARIO = runs.ROOT / "scenarios" / "case1.yaml"  #: 20 simulated seconds
@@ -219,9 +219,16 @@ def run_bench(
     ]  # fmt: skip
     doc["load"] = {"min": min(loads), "max": max(loads), "cpus": os.cpu_count()}
     doc["bus_load"] = measures.pop("bus_load", [None])[0]
-    doc["figures"] = {
-        d.id: collect(d, measures[d.measure], refs) for d in definitions(transports, opts.speeds_rpm)
-        if d.measure in measures
-    }  # fmt: skip
     doc["measures"] = measures
+    doc["figures"] = figures_of(doc)
     return doc
+
+
+def figures_of(doc: dict[str, Any]) -> dict[str, Any]:
+    """Every figure of a bench document, from its repeats (``measures``, ``reference_repeats``)."""
+    opts, measures = doc["options"], doc["measures"]
+    transports = [tr for tr in opts["transports"] if tr not in doc["transports_skipped"]]
+    return {
+        d.id: collect(d, measures[d.measure], doc["reference_repeats"])
+        for d in definitions(transports, opts["speeds_rpm"]) if d.measure in measures
+    }  # fmt: skip

@@ -21,7 +21,8 @@ class FigureDef:
     :param measure: the measurement's key in the bench document (e.g. ``realtime/hub/1200``).
     :param field: the figure's name in that measurement's records.
     :param kind: ``time_ms`` (lower is better) or ``rate`` (per wall second, higher is better).
-    :param reference: the reference operation its ratio is taken against.
+    :param reference: the reference operation its ratio is taken against (its wall time, or its CPU time
+        for a CPU-time figure, ``cpu``).
     """
 
     id: str
@@ -33,6 +34,7 @@ class FigureDef:
     reference: str
     goal: float | None = None
     op: str = "<="
+    cpu: bool = False  #: a CPU-time figure: its ratio is taken against the reference's CPU time
 
 
 def definitions(transports: Sequence[str], speeds: Sequence[float]) -> list[FigureDef]:
@@ -76,7 +78,7 @@ def definitions(transports: Sequence[str], speeds: Sequence[float]) -> list[Figu
             out.append(FigureDef(
                 f"lockstep_cpu/{tr}/{s}", f"lockstep over the bus ({tr}): CPU of nodes + hub per "
                 f"simulated s, {s} rpm", f"lockstep/{tr}/{s}", "cpu_ms_per_sim_s", "ms", "time_ms",
-                "virtual_bus",
+                "virtual_bus", cpu=True,
             ))  # fmt: skip
     for n in speeds:
         s = f"{n:g}"
@@ -88,7 +90,7 @@ def definitions(transports: Sequence[str], speeds: Sequence[float]) -> list[Figu
         s = f"{n:g}"
         out.append(FigureDef(
             f"plant_speedup_cpu/{s}", f"plant alone per CPU second, {s} rpm", f"plant/{s}", "speedup_cpu",
-            "x", "rate", "cantools_codec",
+            "x", "rate", "cantools_codec", cpu=True,
         ))  # fmt: skip
         for part in ("gas_exchange", "combustion", "airpath", "bookkeeping"):
             out.append(FigureDef(
@@ -121,7 +123,8 @@ def collect(defn: FigureDef, records: Sequence[dict[str, Any]], references: Sequ
         else:
             value_ms = value
         values.append(value)
-        ratios.append(cost_in_reference_ops(value_ms, defn.kind, ref[defn.reference]["us"]))
+        ref_us = ref[defn.reference]["cpu_us" if defn.cpu else "us"]
+        ratios.append(cost_in_reference_ops(value_ms, defn.kind, ref_us))
     summary = summarise(values)
     return {
         "label": defn.label,
@@ -129,6 +132,7 @@ def collect(defn: FigureDef, records: Sequence[dict[str, Any]], references: Sequ
         "goal": defn.goal,
         "goal_op": defn.op if defn.goal is not None else None,
         "reference": defn.reference,
+        "cpu": defn.cpu,
         **summary,
         "ratio": summarise(ratios),
         "met": meets(summary["median"], defn.goal, defn.op),
@@ -167,8 +171,9 @@ def markdown(doc: dict[str, Any]) -> str:
         rng = "—" if fig["min"] is None else f"{_num(fig['min'], unit)}..{_num(fig['max'], unit)}"
         ratio = fig["ratio"]["median"]
         met = {True: "yes", False: "**no**", None: ""}[fig["met"]]
+        against = fig["reference"] + (", CPU" if fig.get("cpu") else "")
         lines.append(
             f"| {fig['label']} | {goal} | {_num(fig['median'], unit)}{suffix} | {rng} | "
-            f"{'—' if ratio is None else f'{ratio:.0f}'} ({fig['reference']}) | {met} |"
+            f"{'—' if ratio is None else f'{ratio:.3g}'} ({against}) | {met} |"
         )
     return "\n".join(lines) + "\n"

@@ -79,6 +79,12 @@ def test_a_figure_in_microseconds_gets_its_ratio_in_the_same_units() -> None:
     assert fig["ratio"]["median"] == pytest.approx(2.0)
 
 
+def test_a_cpu_time_figure_gets_its_ratio_against_the_reference_cpu_time() -> None:
+    defn = FigureDef("c", "cpu", "m", "cpu_ms", "ms", "time_ms", "virtual_bus", cpu=True)
+    fig = collect(defn, [{"cpu_ms": 1.0}], [{"virtual_bus": {"us": 40.0, "cpu_us": 10.0}}])
+    assert fig["ratio"]["median"] == pytest.approx(100.0)
+
+
 def test_quick_run_has_the_same_repeats_and_shorter_runs() -> None:
     full, quick = options_for(), options_for(quick=True)
     assert full.repeats == quick.repeats == MIN_REPEATS
