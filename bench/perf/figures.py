@@ -149,6 +149,10 @@ def _num(v: float | None, unit: str) -> str:
     return f"{v:.3f}" if abs(v) < 10 else f"{v:.1f}"
 
 
+def _ratio(r: float | None) -> str:
+    return "—" if r is None else (f"{r:.3g}" if r < 1000 else f"{r:.0f}")
+
+
 def markdown(doc: dict[str, Any]) -> str:
     """The figures table: goal, median, min..max over the repeats, ratio to the reference, met."""
     load = doc["load"]
@@ -174,6 +178,6 @@ def markdown(doc: dict[str, Any]) -> str:
         against = fig["reference"] + (", CPU" if fig.get("cpu") else "")
         lines.append(
             f"| {fig['label']} | {goal} | {_num(fig['median'], unit)}{suffix} | {rng} | "
-            f"{'—' if ratio is None else f'{ratio:.3g}'} ({against}) | {met} |"
+            f"{_ratio(ratio)} ({against}) | {met} |"
         )
     return "\n".join(lines) + "\n"
