@@ -16,7 +16,8 @@ Method (issue 19). The bench runs ``repeats`` (>= 5) *rounds*; a round measures 
 Every figure is the median over the rounds with min and max, every repeat is kept in the JSON with its
 load record (wall, CPU of this process and of the nodes, 1-minute load before and after), and each
 repeat's ratio to the round's reference operation (:mod:`bench.perf.stats`). Nothing here asserts a goal:
-the table says which medians meet theirs. The run's length on a quiet 2-CPU machine: about 6 minutes, ``--quick`` 2-3.
+the table says which medians meet theirs. The run's length on a quiet 2-CPU machine: about 6 minutes,
+``--quick`` 2-3.
 
 Optional, documented in the README: ``--affinity CPUS`` pins the bench and the nodes it starts (they
 inherit it) to those CPUs; ``--rt-priority N`` runs the *realtime* runs' nodes and hub under ``SCHED_FIFO``
