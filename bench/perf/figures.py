@@ -21,8 +21,8 @@ class FigureDef:
     :param measure: the measurement's key in the bench document (e.g. ``realtime/hub/1200``).
     :param field: the figure's name in that measurement's records.
     :param kind: ``time_ms`` (lower is better) or ``rate`` (per wall second, higher is better).
-    :param reference: the reference operation its ratio is taken against (its wall time, or its CPU time
-        for a CPU-time figure, ``cpu``).
+    :param reference: the reference operation its ratio is taken against (its CPU time in the same round:
+        the machine's speed without the load of the moment, see :mod:`bench.perf.stats`).
     """
 
     id: str
@@ -34,7 +34,7 @@ class FigureDef:
     reference: str
     goal: float | None = None
     op: str = "<="
-    cpu: bool = False  #: a CPU-time figure: its ratio is taken against the reference's CPU time
+    cpu: bool = False  #: a CPU-time figure (not wall time)
 
 
 def definitions(transports: Sequence[str], speeds: Sequence[float]) -> list[FigureDef]:
@@ -123,7 +123,7 @@ def collect(defn: FigureDef, records: Sequence[dict[str, Any]], references: Sequ
         else:
             value_ms = value
         values.append(value)
-        ref_us = ref[defn.reference]["cpu_us" if defn.cpu else "us"]
+        ref_us = ref[defn.reference]["cpu_us"]
         ratios.append(cost_in_reference_ops(value_ms, defn.kind, ref_us))
     summary = summarise(values)
     return {
@@ -175,7 +175,7 @@ def markdown(doc: dict[str, Any]) -> str:
         rng = "—" if fig["min"] is None else f"{_num(fig['min'], unit)}..{_num(fig['max'], unit)}"
         ratio = fig["ratio"]["median"]
         met = {True: "yes", False: "**no**", None: ""}[fig["met"]]
-        against = fig["reference"] + (", CPU" if fig.get("cpu") else "")
+        against = fig["reference"]
         lines.append(
             f"| {fig['label']} | {goal} | {_num(fig['median'], unit)}{suffix} | {rng} | "
             f"{_ratio(ratio)} ({against}) | {met} |"

@@ -4,6 +4,10 @@ A *figure* is measured once per round; a round also measures the reference opera
 :mod:`bench.perf.reference`), so every repeat carries its own ratio and a figure's ratio is the median
 of its per-round ratios: load that changes between rounds moves a figure and its reference together.
 
+The reference operation's *CPU* time is the divisor: it stands for the machine's speed, and unlike its wall
+time it does not follow the load of the moment (measured: a reference's wall time moved 7-73 us between
+rounds on a shared VM, its CPU time 7-11 us), so a ratio adds no noise of its own to a figure.
+
 Ratios are costs in reference operations: a time-like figure (latency, lateness, ms) divided by the
 reference operation's time; a rate-like figure (x real time, runs per second) as its wall time per unit
 (1 / rate: wall seconds per simulated second, per run) divided by the reference operation's time. Both are
@@ -50,7 +54,7 @@ def cost_in_reference_ops(value: float | None, kind: Kind, reference_us: float |
 
     :param value: the figure: milliseconds for ``time_ms``; per wall second (x real time, runs/s) for
         ``rate``.
-    :param reference_us: the reference operation's time in the same round, microseconds.
+    :param reference_us: the reference operation's CPU time in the same round, microseconds.
     """
     if value is None or reference_us is None or reference_us <= 0.0:
         return None

@@ -65,7 +65,7 @@ def test_goal_verdicts_follow_the_goal_direction() -> None:
 def test_a_figure_is_the_median_of_its_rounds_and_its_ratio_the_median_of_per_round_ratios() -> None:
     defn = FigureDef("lat", "latency", "m", "p99_ms", "ms", "time_ms", "virtual_bus", 0.5, "<=")
     records = [{"p99_ms": v} for v in (0.4, 0.6, 0.45, 0.9, 0.3)]
-    refs = [{"virtual_bus": {"us": us}} for us in (10.0, 10.0, 5.0, 10.0, 10.0)]
+    refs = [{"virtual_bus": {"us": 99.0, "cpu_us": us}} for us in (10.0, 10.0, 5.0, 10.0, 10.0)]
     fig = collect(defn, records, refs)
     assert (fig["median"], fig["min"], fig["max"]) == (0.45, 0.3, 0.9)
     assert fig["ratio"]["repeats"] == pytest.approx([40.0, 60.0, 90.0, 90.0, 30.0])
@@ -75,13 +75,13 @@ def test_a_figure_is_the_median_of_its_rounds_and_its_ratio_the_median_of_per_ro
 
 def test_a_figure_in_microseconds_gets_its_ratio_in_the_same_units() -> None:
     defn = FigureDef("x", "per event", "m", "us_per_event", "us", "time_ms", "cantools_codec")
-    fig = collect(defn, [{"us_per_event": 20.0}], [{"cantools_codec": {"us": 10.0}}])
+    fig = collect(defn, [{"us_per_event": 20.0}], [{"cantools_codec": {"us": 30.0, "cpu_us": 10.0}}])
     assert fig["ratio"]["median"] == pytest.approx(2.0)
 
 
-def test_a_cpu_time_figure_gets_its_ratio_against_the_reference_cpu_time() -> None:
-    defn = FigureDef("c", "cpu", "m", "cpu_ms", "ms", "time_ms", "virtual_bus", cpu=True)
-    fig = collect(defn, [{"cpu_ms": 1.0}], [{"virtual_bus": {"us": 40.0, "cpu_us": 10.0}}])
+def test_ratios_are_taken_against_the_reference_cpu_time_not_its_wall_time() -> None:
+    defn = FigureDef("c", "latency", "m", "p99_ms", "ms", "time_ms", "virtual_bus")
+    fig = collect(defn, [{"p99_ms": 1.0}], [{"virtual_bus": {"us": 40.0, "cpu_us": 10.0}}])  # a loaded round
     assert fig["ratio"]["median"] == pytest.approx(100.0)
 
 
@@ -127,7 +127,9 @@ def test_command_line_refuses_a_cpu_the_machine_does_not_have(
 
 def test_table_shows_goal_median_range_ratio_and_verdict() -> None:
     defn = FigureDef("lat", "loop latency p99, hub, 1200 rpm", "m", "v", "ms", "time_ms", "virtual_bus", 0.5)
-    fig = collect(defn, [{"v": 0.4}, {"v": 0.6}, {"v": 0.5}], [{"virtual_bus": {"us": 10.0}}] * 3)
+    fig = collect(
+        defn, [{"v": 0.4}, {"v": 0.6}, {"v": 0.5}], [{"virtual_bus": {"us": 12.0, "cpu_us": 10.0}}] * 3
+    )
     doc = {
         "command": "hil bench --quick", "started": "2026-01-01 00:00 UTC", "options": {"repeats": 5},
         "machine": {"cpus": 2}, "load": {"min": 0.1, "max": 2.5},
