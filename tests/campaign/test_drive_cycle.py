@@ -47,7 +47,7 @@ def test_a_drive_cycle_holds_its_last_row_after_its_end(tmp_path):
         ("t,rpm\n0,1200\n1,1300\n", "column 'rpm': unknown"),
         ("t,speed_rpm\n0,1200\n0,1300\n", "line 3: t: expected a time after 0 s"),
         ("t,speed_rpm\n1,1200\n2,1300\n", "line 2: t: expected 0 for the first row"),
-        ("t,speed_rpm\n0,1200\n1,3000\n", "line 3: speed_rpm: expected 800..2000 rpm"),
+        ("t,speed_rpm\n0,1200\n1,3000\n", "line 3: speed_rpm: expected 800..2100 rpm"),
         ("t,speed_rpm\n0,1200\n1,fast\n", "line 3: speed_rpm: expected a number"),
         ("t,speed_rpm\n0,1200\n1\n", "line 3: expected 2 values"),
     ],
