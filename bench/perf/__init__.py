@@ -11,7 +11,8 @@ Method (issue 19). The bench runs ``repeats`` (>= 5) *rounds*; a round measures 
 3. per speed: lockstep with both nodes in this process (:mod:`bench.inprocess`), and the plant alone
    (``benchmarks/bench_plant.py``: speed per wall and per CPU second, and its cost per event and per
    simulated second split into air path, gas exchange, combustion and bookkeeping);
-4. a campaign worker: back-to-back in-process runs of a 20 s scenario (runs per second).
+4. the controller's processing time per COMBUSTION frame, every law (``benchmarks/bench_controller.py``);
+5. a campaign worker: back-to-back in-process runs of a 20 s scenario (runs per second).
 
 Every figure is the median over the rounds with min and max, every repeat is kept in the JSON with its
 load record (wall, CPU of this process and of the nodes, 1-minute load before and after), and each
@@ -64,6 +65,7 @@ class BenchOptions:
     plant_split_s: float = 60.0  #: the plant's timed split pass
     reference_s: float = 1.0  #: wall seconds per reference operation and round
     campaign_runs: int = 3  #: 20 s runs per campaign repeat
+    controller_frames: int = 6000  #: COMBUSTION frames per law (``benchmarks/bench_controller.py``, >= 5000)
     quick: bool = False
     engine_file: str | None = None
     affinity: tuple[int, ...] | None = None
@@ -186,6 +188,8 @@ def _round(
     for n in opts.speeds_rpm:
         say(f"round {k + 1}: plant alone: {opts.plant_s:g} s simulated at {n:g} rpm")
         out.setdefault(f"plant/{n:g}", []).append(runs.plant_repeat(n, opts.plant_s, opts.plant_split_s))
+    say(f"round {k + 1}: controller processing per COMBUSTION frame, every law")
+    out.setdefault("controller", []).append(runs.controller_repeat(opts.controller_frames))
     say(f"round {k + 1}: campaign: {opts.campaign_runs} in-process run(s) of {CAMPAIGN_SCENARIO.name}")
     out.setdefault("campaign", []).append(
         runs.campaign_repeat(CAMPAIGN_SCENARIO, work / f"campaign-{k}", opts.campaign_runs, opts.engine_file)

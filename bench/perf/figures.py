@@ -11,7 +11,12 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from controller.modes import LawName
+
 from .stats import Kind, cost_in_reference_ops, meets, summarise
+
+#: The controller's laws (its own list, ``controller/modes.py``), as ``bench_controller.py`` runs them.
+LAWS = tuple(law.value for law in LawName)
 
 
 @dataclass(frozen=True)
@@ -64,6 +69,11 @@ def definitions(transports: Sequence[str], speeds: Sequence[float]) -> list[Figu
         out.append(FigureDef(
             f"plant_speedup/{s}", f"plant alone, {s} rpm", f"plant/{s}", "speedup", "x", "rate",
             "cantools_codec", 200.0 if n == 1200 else None, ">=",
+        ))  # fmt: skip
+    for law in LAWS:
+        out.append(FigureDef(
+            f"controller_p99/{law}", f"controller processing per COMBUSTION frame p99, {law}", "controller",
+            f"{law}_p99_ms", "ms", "time_ms", "cantools_codec", 0.2,
         ))  # fmt: skip
     # figures without a goal: what the goals are made of
     for tr in transports:

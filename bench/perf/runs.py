@@ -184,6 +184,20 @@ def plant_repeat(speed_rpm: float, seconds: float, split_seconds: float) -> dict
     return {**json.loads(proc.stdout.strip().splitlines()[-1]), "meter": meter.record}
 
 
+def controller_repeat(frames: int) -> dict[str, Any]:
+    """Controller processing per COMBUSTION frame, every law (``benchmarks/bench_controller.py`` in its
+    own process): ``<law>_p50_ms`` and ``<law>_p99_ms``."""
+    path = os.pathsep.join(filter(None, (str(ROOT), os.environ.get("PYTHONPATH"))))
+    with Meter() as meter:
+        proc = subprocess.run(
+            [sys.executable, str(BENCHMARKS / "bench_controller.py"), "--frames", str(frames), "--json"],
+            capture_output=True, text=True, check=True, cwd=ROOT, env={**os.environ, "PYTHONPATH": path},
+        )  # fmt: skip
+    laws = json.loads(proc.stdout.strip().splitlines()[-1])
+    out: dict[str, Any] = {f"{law}_{q}_ms": r[f"{q}_ms"] for law, r in laws.items() for q in ("p50", "p99")}
+    return {**out, "meter": meter.record}
+
+
 def bus_load(emulator: dict[str, Any]) -> dict[str, Any]:
     """Frames per second by message (sent and received by the engine) and the share of a 250 and a
     500 kbit/s bus for extended 8-byte frames (:data:`FRAME_BITS`, :data:`FRAME_BITS_STUFFED`)."""

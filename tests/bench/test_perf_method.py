@@ -9,7 +9,7 @@ import pytest
 
 from bench.cli import _parse, main
 from bench.perf import MIN_REPEATS, BenchOptions, markdown, options_for
-from bench.perf.figures import FigureDef, collect
+from bench.perf.figures import FigureDef, collect, definitions
 from bench.perf.stats import cost_in_reference_ops, meets, summarise
 
 
@@ -143,3 +143,19 @@ def test_table_shows_goal_median_range_ratio_and_verdict() -> None:
 
 def test_default_options_describe_a_full_run() -> None:
     assert BenchOptions().quick is False and BenchOptions().transports == ("hub",)
+
+
+def test_every_goal_of_the_issue_has_a_figure_at_every_speed() -> None:
+    goals = {
+        d.id: (d.goal, d.op) for d in definitions(["hub"], [1200.0, 1500.0, 2100.0]) if d.goal is not None
+    }
+    assert goals["loop_latency_p99/hub/1200"] == (0.5, "<=") and goals["loop_latency_p99/hub/2100"] == (
+        1.0,
+        "<=",
+    )
+    for speed in ("1200", "1500", "2100"):
+        assert goals[f"lateness_cyclic_p99/hub/{speed}"] == (0.5, "<=")
+        assert goals[f"lateness_combustion_p99/hub/{speed}"] == (0.5, "<=")
+    assert goals["lockstep_speedup/hub/1200"] == (50.0, ">=") and goals["plant_speedup/1200"] == (200.0, ">=")
+    assert "lockstep_speedup/hub/2100" not in goals  # the lockstep and plant goals are set at 1200 rpm only
+    assert goals["controller_p99/hybrid"] == (0.2, "<=")
