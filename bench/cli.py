@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import signal
 import sys
 from collections.abc import Callable, Sequence
@@ -30,6 +29,7 @@ from transport import (
 
 from .buslog import LogFileError
 from .nodes import LAW_NAMES, LOG_NAME
+from .perf.cli import add_bench_arguments
 from .run import RunError, format_table, run_scenario, score_log
 
 ENGINE_HELP = "a shipped engine (engines/: " + ", ".join(engine_names()) + ") or an engine file"
@@ -238,30 +238,13 @@ def _do_compare(args: argparse.Namespace) -> int:
 
 
 def _do_bench(args: argparse.Namespace) -> int:
-    from .perf import markdown, options_for, run_bench
+    from .perf.cli import BenchUsageError, run_bench_command
 
-    transports = ("hub", "vcan") if args.transport == "all" else (args.transport,)
     _check_engine(args)
     try:
-        opts = options_for(
-            quick=args.quick, transports=transports, repeats=args.repeats, engine_file=args.engine,
-            affinity=args.affinity, rt_priority=args.rt_priority,
-        )  # fmt: skip
-    except ValueError as exc:
+        return run_bench_command(args)
+    except BenchUsageError as exc:
         raise UsageError(str(exc)) from None
-    _check_scheduling(opts.affinity, opts.rt_priority)
-    out = Path(args.out)
-    table = Path(args.markdown) if args.markdown else out.with_suffix(".md")
-    for path, option in ((out, "--out"), (table, "--markdown")):
-        if not path.parent.is_dir():
-            raise UsageError(f"{option}: directory {path.parent} does not exist")
-    doc = run_bench(opts, progress=sys.stderr, command=_bench_command(args))
-    out.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
-    text = markdown(doc)
-    table.write_text(text, encoding="utf-8")
-    sys.stdout.write(text)
-    sys.stderr.write(f"hil bench: every repeat in {out}, the table in {table}\n")
-    return 0
 
 
 def _do_campaign(args: argparse.Namespace) -> int:
@@ -292,49 +275,6 @@ def _do_soak(args: argparse.Namespace) -> int:
                   progress=sys.stderr).run()  # fmt: skip
     sys.stdout.write(format_report(report) + "\n")
     return 0
-
-
-def _bench_command(args: argparse.Namespace) -> str:
-    """The ``hil bench`` command line that produced a bench document (for its table's heading)."""
-    words = ["hil bench", f"--transport {args.transport}"]
-    words += ["--quick"] if args.quick else []
-    words += [f"--repeats {args.repeats}"] if args.repeats is not None else []
-    words += [f"--engine {args.engine}"] if args.engine else []
-    words += [f"--affinity {','.join(map(str, args.affinity))}"] if args.affinity else []
-    words += [f"--rt-priority {args.rt_priority}"] if args.rt_priority is not None else []
-    return " ".join(words + [f"--out {args.out}"])
-
-
-def _cpus(text: str) -> tuple[int, ...]:
-    """``--affinity``: CPU numbers, comma separated (``0`` or ``0,1``)."""
-    try:
-        cpus = tuple(sorted({int(part) for part in text.split(",")}))
-    except ValueError:
-        cpus = ()
-    if not cpus or min(cpus) < 0:
-        raise argparse.ArgumentTypeError(f"expected CPU numbers like 0 or 0,1, but got {text!r}")
-    return cpus
-
-
-def _check_scheduling(affinity: tuple[int, ...] | None, rt_priority: int | None) -> None:
-    """The scheduling options this machine allows, checked before any run."""
-    if affinity is not None:
-        allowed = sorted(os.sched_getaffinity(0))
-        if not set(affinity) <= set(allowed):
-            raise UsageError(f"--affinity: expected CPUs of {allowed}, but got {list(affinity)}")
-    if rt_priority is not None:
-        lo, hi = os.sched_get_priority_min(os.SCHED_FIFO), os.sched_get_priority_max(os.SCHED_FIFO)
-        if not lo <= rt_priority <= hi:
-            raise UsageError(f"--rt-priority: expected {lo}..{hi}, but got {rt_priority}")
-        try:
-            param = os.sched_getparam(0)
-            policy = os.sched_getscheduler(0)
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(rt_priority))
-            os.sched_setscheduler(0, policy, param)
-        except PermissionError:
-            raise UsageError(
-                "--rt-priority: SCHED_FIFO is not permitted here (needs root or CAP_SYS_NICE)"
-            ) from None
 
 
 def _do_hub(args: argparse.Namespace) -> int:
@@ -438,21 +378,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench = sub.add_parser(
         "bench", help="latency, lateness, throughput figures: medians of repeats, JSON and a Markdown table"
     )
-    bench.add_argument("--transport", choices=("hub", "vcan", "all"), default="all")
-    bench.add_argument("--out", required=True, metavar="FILE.json", help="every repeat and every figure")
-    bench.add_argument("--markdown", metavar="FILE.md", help="the figures table (default: --out with .md)")
-    bench.add_argument("--engine", metavar="NAME|FILE", help=ENGINE_HELP)
-    bench.add_argument("--quick", action="store_true", help="shorter repeats (about 2 minutes instead of 6)")
-    bench.add_argument(
-        "--repeats", type=int, metavar="N", help="rounds, each figure's median over them (>= 5)"
-    )
-    bench.add_argument(
-        "--affinity", type=_cpus, metavar="CPUS", help="pin the bench and its nodes to these CPUs (e.g. 0,1)"
-    )
-    bench.add_argument(
-        "--rt-priority", type=int, metavar="N",
-        help="realtime runs under SCHED_FIFO priority N (nodes and hub; needs root or CAP_SYS_NICE)",
-    )  # fmt: skip
+    add_bench_arguments(bench, ENGINE_HELP)
     bench.set_defaults(func=_do_bench)
 
     from .campaign.cli import add_parser as add_campaign_parser

@@ -1,0 +1,112 @@
+"""``hil bench``'s command line: its options, their checks, and the run that writes the JSON and the table.
+
+The ``hil`` parser (:mod:`bench.cli`) adds these options with :func:`add_bench_arguments` and calls
+:func:`run_bench_command`; a bad option is a :class:`BenchUsageError` (one line, exit code 2 there).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+
+
+class BenchUsageError(ValueError):
+    """A ``hil bench`` option this machine or the method does not allow; the text names the option."""
+
+
+def cpus(text: str) -> tuple[int, ...]:
+    """``--affinity``: CPU numbers, comma separated (``0`` or ``0,1``)."""
+    try:
+        found = tuple(sorted({int(part) for part in text.split(",")}))
+    except ValueError:
+        found = ()
+    if not found or min(found) < 0:
+        raise argparse.ArgumentTypeError(f"expected CPU numbers like 0 or 0,1, but got {text!r}")
+    return found
+
+
+def add_bench_arguments(bench: argparse.ArgumentParser, engine_help: str) -> None:
+    """The options of ``hil bench``."""
+    bench.add_argument("--transport", choices=("hub", "vcan", "all"), default="all")
+    bench.add_argument("--out", required=True, metavar="FILE.json", help="every repeat and every figure")
+    bench.add_argument("--markdown", metavar="FILE.md", help="the figures table (default: --out with .md)")
+    bench.add_argument("--engine", metavar="NAME|FILE", help=engine_help)
+    bench.add_argument("--quick", action="store_true", help="shorter repeats (about 2 minutes instead of 6)")
+    bench.add_argument(
+        "--repeats", type=int, metavar="N", help="rounds, each figure's median over them (>= 5)"
+    )
+    bench.add_argument(
+        "--affinity", type=cpus, metavar="CPUS", help="pin the bench and its nodes to these CPUs (e.g. 0,1)"
+    )
+    bench.add_argument(
+        "--rt-priority", type=int, metavar="N",
+        help="realtime runs under SCHED_FIFO priority N (nodes and hub; needs root or CAP_SYS_NICE)",
+    )  # fmt: skip
+
+
+def bench_command(args: argparse.Namespace) -> str:
+    """The ``hil bench`` command line that produced a bench document (for its table's heading)."""
+    words = ["hil bench", f"--transport {args.transport}"]
+    words += ["--quick"] if args.quick else []
+    words += [f"--repeats {args.repeats}"] if args.repeats is not None else []
+    words += [f"--engine {args.engine}"] if args.engine else []
+    words += [f"--affinity {','.join(map(str, args.affinity))}"] if args.affinity else []
+    words += [f"--rt-priority {args.rt_priority}"] if args.rt_priority is not None else []
+    return " ".join(words + [f"--out {args.out}"])
+
+
+def check_scheduling(affinity: tuple[int, ...] | None, rt_priority: int | None) -> None:
+    """The scheduling options this machine allows, checked before any run.
+
+    :raises BenchUsageError: a CPU this process may not use, a priority out of range or not permitted.
+    """
+    if affinity is not None:
+        allowed = sorted(os.sched_getaffinity(0))
+        if not set(affinity) <= set(allowed):
+            raise BenchUsageError(f"--affinity: expected CPUs of {allowed}, but got {list(affinity)}")
+    if rt_priority is not None:
+        lo, hi = os.sched_get_priority_min(os.SCHED_FIFO), os.sched_get_priority_max(os.SCHED_FIFO)
+        if not lo <= rt_priority <= hi:
+            raise BenchUsageError(f"--rt-priority: expected {lo}..{hi}, but got {rt_priority}")
+        try:
+            param = os.sched_getparam(0)
+            policy = os.sched_getscheduler(0)
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(rt_priority))
+            os.sched_setscheduler(0, policy, param)
+        except PermissionError:
+            raise BenchUsageError(
+                "--rt-priority: SCHED_FIFO is not permitted here (needs root or CAP_SYS_NICE)"
+            ) from None
+
+
+def run_bench_command(args: argparse.Namespace) -> int:
+    """``hil bench``: check the options, run every round, write ``--out`` (JSON) and the table.
+
+    :raises BenchUsageError: a bad option (before any run).
+    """
+    from . import markdown, options_for, run_bench
+
+    transports = ("hub", "vcan") if args.transport == "all" else (args.transport,)
+    try:
+        opts = options_for(
+            quick=args.quick, transports=transports, repeats=args.repeats, engine_file=args.engine,
+            affinity=args.affinity, rt_priority=args.rt_priority,
+        )  # fmt: skip
+    except ValueError as exc:
+        raise BenchUsageError(str(exc)) from None
+    check_scheduling(opts.affinity, opts.rt_priority)
+    out = Path(args.out)
+    table = Path(args.markdown) if args.markdown else out.with_suffix(".md")
+    for path, option in ((out, "--out"), (table, "--markdown")):
+        if not path.parent.is_dir():
+            raise BenchUsageError(f"{option}: directory {path.parent} does not exist")
+    doc = run_bench(opts, progress=sys.stderr, command=bench_command(args))
+    out.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
+    text = markdown(doc)
+    table.write_text(text, encoding="utf-8")
+    sys.stdout.write(text)
+    sys.stderr.write(f"hil bench: every repeat in {out}, the table in {table}\n")
+    return 0
