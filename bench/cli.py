@@ -29,6 +29,7 @@ from transport import (
 
 from .buslog import LogFileError
 from .nodes import LAW_NAMES, LOG_NAME
+from .perf.cli import add_bench_arguments
 from .run import RunError, format_table, run_scenario, score_log
 
 ENGINE_HELP = "a shipped engine (engines/: " + ", ".join(engine_names()) + ") or an engine file"
@@ -237,16 +238,13 @@ def _do_compare(args: argparse.Namespace) -> int:
 
 
 def _do_bench(args: argparse.Namespace) -> int:
-    from .perf import run_bench
+    from .perf.cli import BenchUsageError, run_bench_command
 
-    transports = ["hub", "vcan"] if args.transport == "all" else [args.transport]
     _check_engine(args)
-    doc = run_bench(transports, progress=sys.stderr, engine_file=args.engine)
-    text = json.dumps(doc, indent=2) + "\n"
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.out).write_text(text, encoding="utf-8")
-    sys.stdout.write(text)
-    return 0
+    try:
+        return run_bench_command(args)
+    except BenchUsageError as exc:
+        raise UsageError(str(exc)) from None
 
 
 def _do_campaign(args: argparse.Namespace) -> int:
@@ -377,10 +375,10 @@ def build_parser() -> argparse.ArgumentParser:
     cmp.add_argument("--labels", metavar="A,B,...", help="column headings (default: the directory names)")
     cmp.set_defaults(func=_do_compare)
 
-    bench = sub.add_parser("bench", help="latency, lateness, throughput and bus load figures as JSON")
-    bench.add_argument("--transport", choices=("hub", "vcan", "all"), default="all")
-    bench.add_argument("--out", required=True, metavar="FILE.json")
-    bench.add_argument("--engine", metavar="NAME|FILE", help=ENGINE_HELP)
+    bench = sub.add_parser(
+        "bench", help="latency, lateness, throughput figures: medians of repeats, JSON and a Markdown table"
+    )
+    add_bench_arguments(bench, ENGINE_HELP)
     bench.set_defaults(func=_do_bench)
 
     from .campaign.cli import add_parser as add_campaign_parser
