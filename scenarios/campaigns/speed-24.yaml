@@ -1,5 +1,6 @@
 # The runs-per-second figure: the first 8 draws of robustness-200.yaml (the same seed, so the same runs),
-# each with every law: 24 runs with three laws. Run with --workers 1 and --workers 2 (README, Figures).
+# each with every law: 8 x the controller's laws (32 runs with the four laws of this release; the name
+# is from the three-law release). Run with --workers 1 and --workers 2 (README, Figures).
 name: speed-24
 draws:
   count: 8
