@@ -1,0 +1,44 @@
+"""Two bench runs' agreement (issue 19): relative difference of medians and the table."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from bench.perf.agree import agreement, main, relative_difference
+
+
+def _doc(**medians: float) -> dict:
+    figure = {"label": "", "unit": "ms"}
+    return {"figures": {k: {**figure, "label": k, "median": v, "min": v, "max": v} for k, v in medians.items()}}
+
+
+def test_relative_difference_is_symmetric_and_taken_over_the_smaller() -> None:
+    assert relative_difference(1.0, 1.2) == pytest.approx(0.2)
+    assert relative_difference(1.2, 1.0) == pytest.approx(0.2)
+    assert relative_difference(0.0, 0.0) == 0.0
+    assert relative_difference(0.0, 1.0) == float("inf")
+
+
+def test_a_figure_25_percent_apart_does_not_agree_within_20_percent() -> None:
+    rows = agreement(_doc(lat=1.0, speed=30.0), _doc(lat=1.25, speed=33.0), 0.2)
+    assert {r["id"]: r["agree"] for r in rows} == {"lat": False, "speed": True}
+
+
+def test_figures_only_one_run_has_are_left_out() -> None:
+    assert [r["id"] for r in agreement(_doc(a=1.0, b=2.0), _doc(a=1.0))] == ["a"]
+
+
+def test_cli_exit_codes(tmp_path: Path, capsys) -> None:
+    a, b, bad = tmp_path / "a.json", tmp_path / "b.json", tmp_path / "bad.json"
+    a.write_text(json.dumps(_doc(x=1.0)))
+    b.write_text(json.dumps(_doc(x=1.1)))
+    bad.write_text("[]")
+    assert main([str(a), str(b)]) == 0
+    assert "1 of 1 medians within 20%" in capsys.readouterr().out
+    assert main([str(a), str(b), "--tolerance", "0.05"]) == 1
+    assert main([str(a), str(bad)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "bad.json: not a hil bench document" in err[0]
