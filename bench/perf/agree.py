@@ -52,7 +52,8 @@ def markdown(rows: Sequence[dict[str, Any]], tolerance: float) -> str:
     for r in rows:
         verdict = "yes" if r["agree"] else "**no**"
         lines.append(
-            f"| {r['label']} | {r['unit']} | {_cell(r['a'])} | {_cell(r['b'])} | {r['difference']:.1%} | {verdict} |"
+            f"| {r['label']} | {r['unit']} | {_cell(r['a'])} | {_cell(r['b'])} "
+            f"| {r['difference']:.1%} | {verdict} |"
         )
     n_ok = sum(r["agree"] for r in rows)
     lines.append("")

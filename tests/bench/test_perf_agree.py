@@ -10,9 +10,12 @@ import pytest
 from bench.perf.agree import agreement, main, relative_difference
 
 
+def _figure(label: str, median: float) -> dict:
+    return {"label": label, "unit": "ms", "median": median, "min": median, "max": median}
+
+
 def _doc(**medians: float) -> dict:
-    figure = {"label": "", "unit": "ms"}
-    return {"figures": {k: {**figure, "label": k, "median": v, "min": v, "max": v} for k, v in medians.items()}}
+    return {"figures": {k: _figure(k, v) for k, v in medians.items()}}
 
 
 def test_relative_difference_is_symmetric_and_taken_over_the_smaller() -> None:
