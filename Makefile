@@ -44,7 +44,7 @@ model: $(STAMP)
 	$(PY) -m bench.calibration.sweep --points 288 --seed 0 --out out/sweep-default
 	$(PY) -m bench.calibration.fit out/sweep-default --out controller/models/default.yaml --holdout 0.2 --seed 0
 
-# Every figure of the README's Figures section (about 10 min on 2 cores; hil bench on vcan0 is separate,
+# Every figure of the README's Figures section (about 25 min on 2 cores; hil bench on vcan0 is separate,
 # see the README): the paper's cases and studies on the default engine, the paper's cases on each
 # variant, their comparison, the plant's speed, and the hub timing figures.
 figures: $(STAMP)
@@ -55,8 +55,17 @@ figures: $(STAMP)
 	$(VENV)/bin/hil paper --engine large-spread --out out/paper-large-spread
 	$(VENV)/bin/hil compare out/paper out/paper-worn-injectors out/paper-large-spread \
 	    --labels maxxforce13,worn-injectors,large-spread > out/compare.md
+	for law in adaptive feedforward pid hybrid; do \
+	    $(VENV)/bin/hil run scenarios/cycle-synthetic.yaml --law $$law --in-process --out out/cycle-$$law; done
+	$(PY) -m bench.cycle_score out/cycle-adaptive out/cycle-feedforward out/cycle-pid out/cycle-hybrid \
+	    > out/cycle-score.md
+	$(VENV)/bin/hil campaign scenarios/campaigns/robustness-200.yaml --out out/robust-200 --workers 2
+	$(VENV)/bin/hil campaign scenarios/campaigns/speed-24.yaml --out out/speed-w1 --workers 1 --no-report
+	$(VENV)/bin/hil campaign scenarios/campaigns/speed-24.yaml --out out/speed-w2 --workers 2 --no-report
 	$(PY) benchmarks/bench_plant.py --seconds 20 > out/bench-plant.txt
-	$(VENV)/bin/hil bench --transport hub --out out/bench.json
+	$(VENV)/bin/hil bench --transport hub --out out/bench-1.json
+	$(VENV)/bin/hil bench --transport hub --out out/bench-2.json
+	$(PY) -m bench.perf.agree out/bench-1.json out/bench-2.json > out/bench-agree.md || true
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
