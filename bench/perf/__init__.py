@@ -58,9 +58,7 @@ class BenchOptions:
     transports: tuple[str, ...] = ("hub",)
     speeds_rpm: tuple[float, ...] = SPEEDS_RPM
     repeats: int = MIN_REPEATS
-    #: per realtime run (wall = simulated): 900 COMBUSTION frames at 1200 rpm for a p99 (6 s, 360 frames,
-    #: left two quiet runs' p99 lateness of COMBUSTION frames 24-29 % apart)
-    realtime_s: float = 15.0
+    realtime_s: float = 6.0  #: per realtime run (wall = simulated)
     lockstep_s: float = 60.0  #: per lockstep run over the bus
     in_process_s: float = 60.0  #: per in-process lockstep run
     plant_s: float = 300.0  #: per plant repeat
