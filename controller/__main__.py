@@ -27,6 +27,7 @@ from typing import Any
 import can
 
 from common.failure import close_log, one_line, report_failure
+from common.sched import SchedulingError, add_scheduling_arguments, apply_scheduling, check_scheduling
 from common.status import StatusFdError, StatusWriter, check_status_fd, report_error
 from dbc import Codec
 from j1939.cli import J1939ArgumentError, add_j1939_arguments, apply_j1939_arguments, j1939_line
@@ -35,6 +36,7 @@ from transport import (
     FrameLog,
     ResilientBus,
     TransportError,
+    accept_only,
     add_bus_arguments,
     check_log_file,
     check_output_file,
@@ -79,7 +81,8 @@ def build_parser() -> argparse.ArgumentParser:
         "0 when valid, 2 with the one-line error; no bus is opened",
     )  # fmt: skip
     add_j1939_arguments(parser, "the controller's (default: the config's j1939.address, else source_address)")
-    add_bus_arguments(parser)
+    add_scheduling_arguments(parser, "the controller")
+    add_bus_arguments(parser, node=True)
     return parser
 
 
@@ -166,8 +169,11 @@ def prepare(args: argparse.Namespace) -> ControllerSetup:
         if args.summary:
             check_output_file(args.summary, "--summary")
         check_status_fd(getattr(args, "status_fd", None))
-        bus_config = resolve_config(args)
-    except (ConfigError, ModelFileError, BusConfigError, StatusFdError, J1939ArgumentError) as exc:
+        filters = Codec.default().acceptance_filters()
+        bus_config = accept_only(resolve_config(args), filters, receive_all=args.receive_all)
+        check_scheduling(args.affinity, args.rt_priority)
+    except (ConfigError, ModelFileError, BusConfigError, StatusFdError, J1939ArgumentError,
+            SchedulingError) as exc:  # fmt: skip
         raise UsageError(str(exc)) from None
     return ControllerSetup(config, model, law, bus_config)
 
@@ -184,6 +190,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.check:
         _stderr(f"controller: inputs valid: law {setup.law.value}, model {setup.model.source}")
         return 0
+    apply_scheduling(args.affinity, args.rt_priority)
     status = StatusWriter("controller", args.status_fd)
     try:
         bus = ResilientBus(setup.bus_config)

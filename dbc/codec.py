@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from functools import cached_property
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 import can
 import cantools
@@ -189,6 +190,22 @@ class Codec:
         if message is None and j1939.is_pdu1(arbitration_id):  # the PGN sent to another destination
             message = self._by_pdu1.get(key | 0xFF00)
         return message.name if message is not None else None
+
+    def acceptance_filters(self) -> list[dict[str, Any]]:
+        """python-can ``can_filters`` that pass every frame :meth:`name_of` knows and nothing else: a
+        PDU2 message by its parameter group, a PDU1 message by its PF byte (any destination). On
+        SocketCAN the kernel applies them (a flood of foreign identifiers never reaches the node, as
+        an ECU's acceptance filter keeps it out of its receive buffer); other interfaces apply them
+        in hardware or in python-can. Ordered as the DBC lists its messages."""
+        filters, seen = [], set()
+        for message in self.database.messages:
+            pdu1 = j1939.is_pdu1(message.frame_id)
+            mask = j1939.PG_MASK & ~0xFF00 if pdu1 else j1939.PG_MASK
+            key = (message.frame_id & mask, mask)
+            if key not in seen:
+                seen.add(key)
+                filters.append({"can_id": key[0], "can_mask": mask, "extended": True})
+        return filters
 
     @cached_property
     def node_addresses(self) -> dict[str, int]:

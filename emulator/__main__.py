@@ -26,6 +26,7 @@ from typing import Any
 import can
 
 from common.failure import close_log, one_line, report_failure
+from common.sched import SchedulingError, add_scheduling_arguments, apply_scheduling, check_scheduling
 from common.status import StatusFdError, StatusWriter, check_status_fd, report_error
 from dbc import Codec
 from engines import DEFAULT as DEFAULT_ENGINE
@@ -35,6 +36,7 @@ from transport import (
     FrameLog,
     ResilientBus,
     TransportError,
+    accept_only,
     add_bus_arguments,
     check_log_file,
     check_output_file,
@@ -92,7 +94,8 @@ def build_parser() -> argparse.ArgumentParser:
         "0 when valid, 2 with the one-line error; no bus is opened",
     )  # fmt: skip
     add_j1939_arguments(parser, "the engine's (default: the engine file's ecu.j1939, else 0x00)")
-    add_bus_arguments(parser)
+    add_scheduling_arguments(parser, "the emulator")
+    add_bus_arguments(parser, node=True)
     return parser
 
 
@@ -218,9 +221,10 @@ def prepare(args: argparse.Namespace) -> EmulatorSetup:
         codec = Codec.default()
         faults = list(scenario.faults) + [parse_cli_fault(text, codec) for text in args.fault]
         injector = FaultInjector(codec, tuple(faults), seed=seed) if faults else None
-        config = resolve_config(args)
+        config = accept_only(resolve_config(args), codec.acceptance_filters(), receive_all=args.receive_all)
+        check_scheduling(args.affinity, args.rt_priority)
     except (ScenarioError, EngineFileError, PlantInputError, FaultError, BusConfigError,
-            StatusFdError, J1939ArgumentError) as exc:  # fmt: skip
+            StatusFdError, J1939ArgumentError, SchedulingError) as exc:  # fmt: skip
         raise UsageError(str(exc)) from None
     return EmulatorSetup(
         scenario, ecu, engine, codec, injector, seed, SimMode[args.mode.upper()], time_scale,
@@ -241,6 +245,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.check:
         _stderr(f"emulator: inputs valid: {setup.scenario.name} on engine {setup.engine.cfg.name}")
         return 0
+    apply_scheduling(args.affinity, args.rt_priority)
     status = StatusWriter("emulator", args.status_fd)
     try:
         bus = ResilientBus(setup.bus_config)

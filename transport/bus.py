@@ -66,9 +66,16 @@ def check_output_file(path: str, option: str) -> None:
         raise BusConfigError(f"{option}: directory {parent} does not exist")
 
 
-def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
-    """python-can's standard bus options (``-i/--interface``, ``-c/--channel``, ``-b/--bitrate``, ...)."""
+def add_bus_arguments(parser: argparse.ArgumentParser, *, node: bool = False) -> None:
+    """python-can's standard bus options (``-i/--interface``, ``-c/--channel``, ``-b/--bitrate``, ...);
+    with ``node``, also ``--receive-all`` (no acceptance filter: see :func:`accept_only`)."""
     can.cli.add_bus_arguments(parser)
+    if node:
+        parser.add_argument(
+            "--receive-all", action="store_true",
+            help="hear every frame on the bus, not only the DBC's (the default filter keeps foreign "
+            "identifiers out, in the kernel on SocketCAN); foreign frames are then counted and logged",
+        )  # fmt: skip
 
 
 def hub_config(port: int | None = None) -> dict[str, Any]:
@@ -100,6 +107,16 @@ def resolve_config(namespace: argparse.Namespace | None = None) -> dict[str, Any
         config.setdefault("port", hub_port())
         config["channel"] = config.get("channel") or DEFAULT_CHANNEL
     return config
+
+
+def accept_only(
+    config: dict[str, Any], filters: list[dict[str, Any]], *, receive_all: bool = False
+) -> dict[str, Any]:
+    """``config`` with python-can ``can_filters`` set to ``filters`` (the DBC's acceptance filters), unless
+    ``receive_all`` or the configuration names its own ``can_filters`` (python-can's then apply)."""
+    if receive_all or "can_filters" in config:
+        return dict(config)
+    return {**config, "can_filters": filters}
 
 
 def describe(config: dict[str, Any]) -> str:

@@ -8,24 +8,15 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 from pathlib import Path
+
+from common import sched
+from common.sched import cpus
 
 
 class BenchUsageError(ValueError):
     """A ``hil bench`` option this machine or the method does not allow; the text names the option."""
-
-
-def cpus(text: str) -> tuple[int, ...]:
-    """``--affinity``: CPU numbers, comma separated (``0`` or ``0,1``)."""
-    try:
-        found = tuple(sorted({int(part) for part in text.split(",")}))
-    except ValueError:
-        found = ()
-    if not found or min(found) < 0:
-        raise argparse.ArgumentTypeError(f"expected CPU numbers like 0 or 0,1, but got {text!r}")
-    return found
 
 
 def add_bench_arguments(bench: argparse.ArgumentParser, engine_help: str) -> None:
@@ -59,27 +50,14 @@ def bench_command(args: argparse.Namespace) -> str:
 
 
 def check_scheduling(affinity: tuple[int, ...] | None, rt_priority: int | None) -> None:
-    """The scheduling options this machine allows, checked before any run.
+    """The scheduling options this machine allows, checked before any run (:mod:`common.sched`).
 
     :raises BenchUsageError: a CPU this process may not use, a priority out of range or not permitted.
     """
-    if affinity is not None:
-        allowed = sorted(os.sched_getaffinity(0))
-        if not set(affinity) <= set(allowed):
-            raise BenchUsageError(f"--affinity: expected CPUs of {allowed}, but got {list(affinity)}")
-    if rt_priority is not None:
-        lo, hi = os.sched_get_priority_min(os.SCHED_FIFO), os.sched_get_priority_max(os.SCHED_FIFO)
-        if not lo <= rt_priority <= hi:
-            raise BenchUsageError(f"--rt-priority: expected {lo}..{hi}, but got {rt_priority}")
-        try:
-            param = os.sched_getparam(0)
-            policy = os.sched_getscheduler(0)
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(rt_priority))
-            os.sched_setscheduler(0, policy, param)
-        except PermissionError:
-            raise BenchUsageError(
-                "--rt-priority: SCHED_FIFO is not permitted here (needs root or CAP_SYS_NICE)"
-            ) from None
+    try:
+        sched.check_scheduling(affinity, rt_priority)
+    except sched.SchedulingError as exc:
+        raise BenchUsageError(str(exc)) from None
 
 
 def run_bench_command(args: argparse.Namespace) -> int:
