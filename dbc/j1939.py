@@ -12,6 +12,7 @@ from typing import NamedTuple
 #: Mask of the bits that identify a parameter group (R, DP, PF, PS) regardless of priority and SA.
 PG_MASK = 0x03FFFF00
 GLOBAL_ADDRESS = 0xFF
+PGN_MAX = 0x3FFFF  #: the largest parameter group number (18 bits: EDP, DP, PF, PS)
 NULL_ADDRESS = 0xFE
 
 
@@ -70,5 +71,5 @@ def with_destination(can_id: int, destination: int = GLOBAL_ADDRESS) -> int:
 def make_id(priority: int, pgn: int, source_address: int, destination: int = GLOBAL_ADDRESS) -> int:
     """The 29-bit identifier of ``pgn`` at ``priority`` from ``source_address`` (to ``destination`` for
     a PDU1 PGN; ignored for PDU2)."""
-    can_id = ((priority & 0x7) << 26) | ((pgn & 0x3FFFF) << 8) | (source_address & 0xFF)
+    can_id = ((priority & 0x7) << 26) | ((pgn & PGN_MAX) << 8) | (source_address & 0xFF)
     return with_destination(can_id, destination) if is_pdu1(can_id) else can_id

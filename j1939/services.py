@@ -20,6 +20,7 @@ answered with BAM too (no RTS/CTS session).
 from __future__ import annotations
 
 import copy
+import math
 from collections import Counter
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
@@ -38,6 +39,9 @@ from .tp import BamSender
 DM1_PERIOD_S = 1.0  #: J1939-73: DM1 once a second
 ACK, NACK, CANNOT_RESPOND = 0, 1, 3
 #: Service frames the node consumes whoever sends them.
+#: Claims within this time after a Request for Address Claimed are answers to it, s (J1939-21's
+#: 200 ms response time, with margin for a busy bus)
+CLAIM_ANSWER_S = 0.5
 _SERVICE = ("ADDRESS_CLAIMED", "REQUEST", "ACKNOWLEDGEMENT", "TP_CM", "TP_DT", "DM1", "DM2", "DM3", "DM11",
             "COMPONENT_ID", "SOFTWARE_ID", "HOURS")  # fmt: skip
 
@@ -98,6 +102,9 @@ class J1939Services:
         self._claims: list[int] = []  #: source addresses to send our claim from, at the next poll
         self._requests: list[tuple[int, int, bool]] = []  #: (PGN, requester, addressed)
         self._started = False
+        self._claims_asked_at = -math.inf  #: when a Request for Address Claimed was last seen or sent
+        self._restarted: list[int] = []  #: addresses whose known NAME claimed again unasked
+        self._claimed_pgn_bytes = self._pgn["ADDRESS_CLAIMED"].to_bytes(3, "little")
         self._now = 0.0
         self._next_dm1: float | None = None
 
@@ -115,6 +122,13 @@ class J1939Services:
         """The address of the node whose claimed NAME has ``function`` (default: the configured
         ``peer_function``), or ``None`` when no such claim was seen."""
         return self.claim.address_of(self.config.peer_function if function is None else function)
+
+    def restarted_peers(self) -> list[int]:
+        """Addresses whose node started again since the last call: a claim of the NAME already known
+        at that address that no Request for Address Claimed asked for (within
+        :data:`CLAIM_ANSWER_S`); a node claims its address at power-up (J1939-81)."""
+        out, self._restarted = self._restarted, []
+        return out
 
     def next_due(self) -> float | None:
         """The earliest time :meth:`poll` has something to send (``None``: only on a frame)."""
@@ -140,12 +154,16 @@ class J1939Services:
         }  # fmt: skip
 
     # -- frames in -------------------------------------------------------------------------------
-    def on_frame(self, msg: can.Message) -> bool:
-        """Handle a received frame; ``True`` when it was for the services (or addressed to another
-        node) and the node must not look at it."""
+    def on_frame(self, msg: can.Message, now: float | None = None) -> bool:
+        """Handle a received frame (``now``: the services' clock, default the last :meth:`poll`'s);
+        ``True`` when it was for the services (or addressed to another node) and the node must not
+        look at it."""
         if not msg.is_extended_id or msg.is_error_frame:
             return False
+        now = self._now if now is None else now
         frame = ids.unpack(msg.arbitration_id)
+        if frame.pgn == self._pgn["REQUEST"] and bytes(msg.data[:3]) == self._claimed_pgn_bytes:
+            self._claims_asked_at = now  # to any node: the claims that follow are answers
         if ids.is_pdu1(msg.arbitration_id) and frame.destination not in (ids.GLOBAL_ADDRESS, self.address):
             self.stats["to_other_nodes"] += 1  # the node counts these as frames not for it
             return True
@@ -156,10 +174,17 @@ class J1939Services:
         if name == "ADDRESS_CLAIMED" and len(data) == 8:
             self.stats["claims_received"] += 1
             other = int.from_bytes(data, "little")
-            self._claims += self.claim.on_claim(frame.source_address, other, self._now)
+            known = self.claim.table.get(frame.source_address) == other
+            if known and now - self._claims_asked_at > CLAIM_ANSWER_S:
+                self._restarted.append(frame.source_address)  # J1939-81: a node claims as it starts
+            self._claims += self.claim.on_claim(frame.source_address, other, now)
         elif name == "REQUEST" and len(data) >= 3:
+            pgn = int.from_bytes(data[:3], "little")
+            if pgn > ids.PGN_MAX:
+                self.stats["requests_malformed"] += 1  # no such parameter group: nothing to answer or NACK
+                return True
             addressed = frame.destination != ids.GLOBAL_ADDRESS
-            self._requests.append((int.from_bytes(data[:3], "little"), frame.source_address, addressed))
+            self._requests.append((pgn, frame.source_address, addressed))
         return True
 
     # -- frames out ------------------------------------------------------------------------------
@@ -193,6 +218,7 @@ class J1939Services:
         self._claims.clear()
         if starting:
             out.append(self._request(self._pgn["ADDRESS_CLAIMED"], now))  # learn the others' claims
+            self._claims_asked_at = now
         requests, self._requests = self._requests, []
         for pgn, requester, addressed in requests:
             out += self._answer(pgn, requester, addressed, now)

@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import can
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from dbc import Codec
 from dbc import j1939 as ids
-from j1939 import BamReassembler, J1939Services
+from j1939 import BamReassembler, Diagnostics, J1939Services
+from j1939.config import EngineJ1939
 
 from .conftest import request, settle
 from .test_claim import eec1
@@ -85,3 +89,35 @@ def test_identification_longer_than_8_bytes_goes_out_with_bam(
     reassembler = BamReassembler(codec)
     done = [r for r in map(reassembler.on_frame, frames) if r is not None]
     assert done == [(0x00, pgn, text)]
+
+
+@pytest.mark.parametrize("destination", [ids.GLOBAL_ADDRESS, 0x00])
+def test_a_request_for_a_pgn_beyond_18_bits_is_counted_malformed_and_not_answered(
+    codec: Codec, engine_services, destination
+) -> None:
+    settle(
+        engine_services
+    )  # a random frame on the Request PGN (found by a cangen flood: 0xB7FF18 crashed the NACK)
+    assert answers(engine_services, request(0xB7FF18, TOOL, destination)) == []
+    assert engine_services.stats["requests_malformed"] == 1
+
+
+@given(
+    pf=st.sampled_from([0xEA, 0xEE, 0xE8, 0xEC, 0xEB]),  # the service PGNs' PF bytes
+    destination=st.sampled_from([ids.GLOBAL_ADDRESS, 0x00]),
+    source=st.integers(0, 0xFF),
+    data=st.binary(min_size=0, max_size=8),
+)
+@settings(max_examples=300, deadline=None)
+def test_settled_services_answer_or_ignore_any_payload_on_a_service_pgn_and_never_raise(
+    pf: int, destination: int, source: int, data: bytes
+) -> None:
+    codec = Codec.default()
+    services = J1939Services(codec, EngineJ1939(), 0x00, transmits=("EEC1",), diagnostics=Diagnostics(codec))
+    settle(services)
+    msg = can.Message(
+        arbitration_id=ids.make_id(6, pf << 8, source, destination), data=data, is_extended_id=True
+    )
+    services.on_frame(msg, now=1.0)
+    for answer in services.poll(1.0):
+        assert codec.name_of(answer.arbitration_id) is not None
