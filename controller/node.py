@@ -19,7 +19,10 @@ next frame one slot or a few after it, or a single such frame after no COMBUSTIO
 came for :data:`ENGINE_SILENT_S` (then the E2E history of the old run is forgotten first, so that
 the new run's first frame is not rejected as a counter jump; a stream that keeps coming with a
 stuck counter is not silent and stays rejected). The controller then starts over as for a new
-engine: position, laws, E2E state and the firing-order check; cycle 3 is commanded again.
+engine: position, laws, E2E state and the firing-order check; cycle 3 is commanded again. With J1939
+services the restart is seen earlier still: an engine ECU claims its address as it starts (J1939-81),
+so a claim of the engine's NAME that no Request for Address Claimed asked for starts the controller
+over before the new run's first COMBUSTION frame.
 
 Ages are measured in engine time (firing slots times the slot duration at the measured speed), so
 realtime and lockstep runs behave the same. Equivalence ratio: the AIRPATH signal; when AIRPATH
@@ -145,7 +148,7 @@ class ControllerNode(ControllerServices):
         self._restart_slot: int | None = None  #: an unconfirmed jump back (a restarted engine?)
         self._commanded_cycle: dict[int, int] = {c: FIRST_COMMANDED_CYCLE - 1 for c in self.firing_order}
 
-    def _engine_restarted(self, keep_e2e: bool) -> None:
+    def _engine_restarted(self, keep_e2e: bool, sign: str = "cycle counter went back") -> None:
         """Start over for a restarted engine; what was received from it lately keeps its age."""
         e2e, old_slot = self._e2e, self._slot
         self._start_engine()
@@ -155,7 +158,7 @@ class ControllerNode(ControllerServices):
             entry.slot -= old_slot + 1  # relative to the new run's position (-1 before its first frame)
         self._ref_slot -= old_slot + 1
         self.stats.engine_restarts += 1
-        log.warning("controller: engine restart detected (cycle counter went back); starting over")
+        log.warning("controller: engine restart detected (%s); starting over", sign)
 
     # -- loop ------------------------------------------------------------------------------------
     def run(self) -> dict[str, Any]:
@@ -189,8 +192,10 @@ class ControllerNode(ControllerServices):
         t0 = self.clock()
         if self.listener is not None:
             self.listener.on_message_received(msg)
-        if self.j1939 is not None and self.j1939.on_frame(msg):
+        if self.j1939 is not None and self.j1939.on_frame(msg, self.j1939_clock()):
             self._j1939_due = -math.inf  # a request or a claim may want an answer
+            if self.engine_address() in self.j1939.restarted_peers():
+                self._engine_restarted(keep_e2e=False, sign="it claimed its address again, unasked")
             return  # a J1939 service frame, or a frame addressed to another node
         name = (
             self.codec.name_of(msg.arbitration_id) if msg.is_extended_id and not msg.is_error_frame else None

@@ -210,3 +210,70 @@ def test_the_controllers_dm1_carries_the_stale_ca50_of_its_cylinder() -> None:
     dm1 = [m for m in bus.sent if codec.name_of(m.arbitration_id) == "DM1"]
     _, dtcs = node.j1939.diagnostics.decode(bytes(dm1[-1].data))
     assert [(s, f) for s, f, _ in dtcs] == [(516190, 9)]  # ca50_stale of cylinder 1
+
+
+def _combustion_frames(codec: Codec, cycle: int, engine_address: int = 0x00) -> list[can.Message]:
+    """COMBUSTION of one engine cycle, every cylinder in firing order (base map SOI)."""
+    out = []
+    for cylinder in (1, 5, 3, 6, 2, 4):
+        values = {
+            "Cylinder": cylinder,
+            "Cycle": cycle,
+            "CA50": 8.0,
+            "SOI": -6.0,
+            "CA50Valid": 1,
+            "SoiSource": 4,
+        }
+        out.append(codec.encode("COMBUSTION", values, source_address=engine_address))
+    return out
+
+
+def _commanded_cycles(codec: Codec, sent: list[can.Message]) -> list[int]:
+    return [
+        int(codec.decode(m).signals["Cycle"]) for m in sent if codec.name_of(m.arbitration_id) == "SOI_CMD"
+    ]
+
+
+def _controller_commanding_a_running_engine(clock: FakeClock) -> tuple[ControllerNode, _ListBus, int]:
+    """A settled controller that knows the engine's claim and commands its cycles 3 to 11."""
+    codec = Codec()
+    node, bus = _controller(clock)
+    node.poll(0.0)
+    engine_name = EngineJ1939().name.value(codec)
+    node.on_frame(claim_frame(engine_name, 0x00))  # the answer to the controller's start-up request
+    clock.advance(0.3)
+    node.poll(0.0)
+    for frame in _engine_frames(0x00, codec):
+        node.on_frame(frame)
+    for cycle in range(3, 11):
+        clock.advance(0.1)
+        for frame in _combustion_frames(codec, cycle):
+            node.on_frame(frame)
+    assert _commanded_cycles(codec, bus.sent)[-6:] == [11] * 6
+    bus.sent.clear()
+    return node, bus, engine_name
+
+
+def test_an_unasked_claim_of_the_engine_restarts_the_controller_and_its_first_cycle_is_commanded() -> None:
+    clock = FakeClock()
+    node, bus, engine_name = _controller_commanding_a_running_engine(clock)
+    clock.advance(1.0)  # the engine ECU reboots: it claims its address at power-up (J1939-81)
+    node.on_frame(claim_frame(engine_name, 0x00))
+    assert node.summary(1.0)["engine_restarts"] == 1
+    clock.advance(0.3)
+    new_engine = Codec()  # a new engine process: its E2E alive counters start again
+    for frame in _combustion_frames(new_engine, 2):
+        node.on_frame(frame)
+    assert _commanded_cycles(new_engine, bus.sent) == [3] * 6  # at once: no frame spent on confirming
+
+
+def test_a_claim_answering_a_request_for_address_claimed_is_not_an_engine_restart() -> None:
+    from .conftest import request
+
+    clock = FakeClock()
+    node, bus, engine_name = _controller_commanding_a_running_engine(clock)
+    clock.advance(1.0)
+    node.on_frame(request(60928, source=0xF9))  # a service tool asks every node for its claim
+    clock.advance(0.05)
+    node.on_frame(claim_frame(engine_name, 0x00))
+    assert node.summary(1.0)["engine_restarts"] == 0
