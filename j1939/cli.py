@@ -37,19 +37,22 @@ def apply_j1939_arguments(args: argparse.Namespace, config: C) -> C:
 
     :raises J1939ArgumentError: ``"--j1939-address: expected 0..253, got 300"``.
     """
-    changes = {}
-    for option, key in (("j1939_address", "address"), ("j1939_identity", "identity_number")):
-        value = getattr(args, option, None)
-        if value is not None:
-            changes[key] = value
-    if not changes:
-        return config
-    try:
-        updated = dataclasses.replace(config, **changes)
-        check(updated)
-    except Invalid as exc:
-        option = "--j1939-address" if exc.key.startswith("address") else "--j1939-identity"
-        raise J1939ArgumentError(f"{option}: {exc.message}") from None
+    updated = config
+    given = (("--j1939-address", getattr(args, "j1939_address", None)),
+             ("--j1939-identity", getattr(args, "j1939_identity", None)))  # fmt: skip
+    for option, value in given:
+        if value is None:
+            continue
+        try:
+            if option == "--j1939-address":
+                updated = dataclasses.replace(updated, address=value)
+            else:
+                updated = dataclasses.replace(
+                    updated, name=dataclasses.replace(updated.name, identity_number=value)
+                )
+            check(updated)
+        except (Invalid, ValueError) as exc:
+            raise J1939ArgumentError(f"{option}: {getattr(exc, 'message', exc)}") from None
     return updated
 
 

@@ -88,7 +88,7 @@ class J1939Services:
         self.name_bytes = self.name.to_bytes(codec)
         preferred = address if config.address is None else config.address
         self.claim = AddressClaim(int.from_bytes(self.name_bytes, "little"), preferred,
-                                  config.arbitrary_address_capable, config.settle_s)  # fmt: skip
+                                  config.name.arbitrary_address_capable, config.settle_s)  # fmt: skip
         self.diagnostics = diagnostics
         self.engine_hours = engine_hours
         self.identification = Identification(config.component_id, config.software_id)

@@ -42,3 +42,35 @@ def test_a_name_round_trips_through_its_address_claim_frame(codec: Codec) -> Non
 def test_a_name_field_out_of_range_is_refused() -> None:
     with pytest.raises(ValueError, match="identity_number: expected 0..2097151"):
         Name(identity_number=1 << 21)
+
+
+def test_a_controller_file_that_sets_one_name_field_keeps_the_controllers_other_defaults(tmp_path) -> None:
+    from controller.config import load_controller_config
+
+    path = tmp_path / "controller.yaml"
+    path.write_text("j1939:\n  name:\n    identity_number: 7\n")
+    name = load_controller_config(path).j1939.name
+    assert (name.identity_number, name.function, name.arbitrary_address_capable) == (7, 130, True)
+
+
+def test_a_name_field_out_of_range_in_a_file_is_one_line_naming_its_path(tmp_path) -> None:
+    from controller.config import ConfigError, load_controller_config
+
+    path = tmp_path / "controller.yaml"
+    path.write_text("j1939:\n  name:\n    ecu_instance: 9\n")
+    with pytest.raises(ConfigError, match=r"j1939\.name\.ecu_instance: expected 0\.\.7") as err:
+        load_controller_config(path)
+    assert "\n" not in str(err.value)
+
+
+def test_the_identity_option_replaces_only_the_identity_of_the_nodes_name() -> None:
+    import argparse
+
+    from j1939.cli import J1939ArgumentError, apply_j1939_arguments
+
+    config = apply_j1939_arguments(
+        argparse.Namespace(j1939_address=None, j1939_identity=42), ControllerJ1939()
+    )
+    assert (config.name.identity_number, config.name.function) == (42, 130)
+    with pytest.raises(J1939ArgumentError, match="--j1939-identity: expected 0..2097151"):
+        apply_j1939_arguments(argparse.Namespace(j1939_address=None, j1939_identity=1 << 21), EngineJ1939())
