@@ -309,3 +309,16 @@ def test_sim_truth_page1_round_trips_an_event(codec: Codec) -> None:
     assert decoded["CA50"] == pytest.approx(8.21, abs=1e-9)
     assert decoded["EquivalenceRatio"] == pytest.approx(0.7123, abs=2.5e-4)
     assert decoded["EngineSpeed"] == 1437.5
+
+
+@pytest.mark.parametrize("speed_rpm", [500.0, 1200.5, 2100.0])
+def test_sim_truth_engine_speed_is_exact_over_the_speed_envelope(codec: Codec, speed_rpm: float) -> None:
+    values = {
+        "Page": 1,
+        "Cylinder": 1,
+        "SOC": 0.0,
+        "CA50": 8.0,
+        "EquivalenceRatio": 0.7,
+        "EngineSpeed": speed_rpm,
+    }
+    assert codec.decode(codec.encode("SIM_TRUTH", values)).signals["EngineSpeed"] == speed_rpm
