@@ -23,6 +23,7 @@ from dbc.e2e import counter_of, protect
 CHANNEL = "vcan0"
 REPO = Path(__file__).resolve().parents[2]
 BUS = ["--interface", "socketcan", "--channel", CHANNEL]
+BUS_FRAMES = Path(f"/sys/class/net/{CHANNEL}/statistics/tx_packets")  #: frames vcan0 carried
 OWN_IDS = ("0CFF2000", "0CEF0027", "18FF40F9")  # COMBUSTION, SOI_CMD, BENCH_CMD
 SPOOF_SOI = 4.75
 CASE1 = str(REPO / "scenarios" / "case1.yaml")
@@ -66,6 +67,7 @@ def _assert_applied_soi_in_window(log: Path, codec: Codec) -> list[dict]:
 @needs_can_utils
 def test_cangen_flood_during_a_lockstep_run(tmp_path: Path) -> None:
     """Random IDs/DLCs/payloads plus random payloads on our own IDs, during `hil run`."""
+    frames_before = int(BUS_FRAMES.read_text())
     floods = [subprocess.Popen(["cangen", CHANNEL, "-g", "2", "-e", "-I", "r", "-L", "r", "-D", "r"])]
     floods += [
         subprocess.Popen(["cangen", CHANNEL, "-g", "40", "-e", "-I", can_id, "-L", "r", "-D", "r"])
@@ -101,8 +103,13 @@ def test_cangen_flood_during_a_lockstep_run(tmp_path: Path) -> None:
     assert proc.returncode == 0, proc.stderr[-3000:]
     emulator = json.loads((out / "emulator.json").read_text())
     controller = json.loads((out / "controller.json").read_text())
-    # the engine: foreign frames and every rejected SOI_CMD counted, only window-valid SOIs applied
-    assert emulator["foreign_frames"] > 100
+    # the engine: the random-id flood kept out by its acceptance filter (only ids that hit a DBC
+    # parameter group pass), every rejected SOI_CMD counted, only window-valid SOIs applied
+    carried = int(BUS_FRAMES.read_text()) - frames_before
+    assert carried > 1000 and emulator["foreign_frames"] < 0.05 * carried, (
+        carried,
+        emulator["foreign_frames"],
+    )
     rejected = emulator["commands_rejected"]
     assert sum(rejected.values()) > 5, rejected
     assert set(rejected) <= {
