@@ -44,7 +44,7 @@ from .yamlfile import read_yaml
 
 __all__ = [
     "Bounds", "Invalid", "Rule", "bounds", "check", "check_text", "convert", "load", "load_file", "param",
-    "spelling",
+    "spelling", "unit_of",
 ]  # fmt: skip
 
 T = TypeVar("T")
@@ -152,6 +152,12 @@ def param(
     Without ``default``/``default_factory`` the key is required in the file.
     """
     return field(default=default, default_factory=default_factory, metadata=bounds(lo, hi, unit, **rule))
+
+
+def unit_of(cls: type, name: str) -> str:
+    """The unit :func:`param` declared for field ``name`` of dataclass ``cls`` (``""`` if none)."""
+    rule = next(f for f in dataclasses.fields(cls) if f.name == name).metadata.get(_META, _NO_RULE)
+    return rule.bounds.unit if rule.bounds is not None else ""
 
 
 def check_text(key: str, value: str, what: str = "a name", max_chars: int = 80) -> None:

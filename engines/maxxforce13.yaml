@@ -218,3 +218,11 @@ cylinders:                      # spread, cylinder 1..6 (estimates, sum ~0; refe
   intake_cd_rel_offset: [0.02, -0.01, -0.03, 0.015, 0.0, 0.01]  # port/runner flow differences
   pulse_rel_gain: [1.15, 0.90, 1.00, 0.95, 1.10, 0.90]          # branch pulse at the valve (runner length/junction)
   coolant_offset_K: [-3.0, -2.0, -0.5, 0.5, 2.0, 3.0]           # estimate: coolant warms front to rear along the block (5-8 K on inline sixes)
+
+envelope:                       # the operating envelope the model is sized for: targets and SOI outside it are refused
+  speed_rpm: [500.0, 2100.0]    # up to the rated speed of the class (2100 rpm)
+  charge_temp_K: [280.0, 360.0]
+  boost_bar: [1.0, 3.2]         # absolute intake manifold pressure
+  phi: [0.2, 1.0]
+  egr: [0.0, 0.6]
+  soi_cad: [-30.0, 10.0]        # CAD aTDC

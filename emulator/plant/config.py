@@ -19,6 +19,7 @@ from common.config import Invalid, check_text, load, param
 from common.text import excerpt
 from engines import EngineFileError, read_engine_data
 
+from .envelope import Envelope
 from .errors import PlantConfigError
 
 Floats = tuple[float, ...]
@@ -430,6 +431,7 @@ class EngineConfig:
     injection: Injection
     combustion: Combustion
     cylinders: Cylinders
+    envelope: Envelope
 
     def validate(self) -> None:
         """The rules that need the number of cylinders: orders are permutations, one value per cylinder."""

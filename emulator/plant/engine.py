@@ -21,16 +21,6 @@ from .intake_mixing import IntakeMixing
 from .sensors import SensorModels
 
 DIESEL_DENSITY_KG_L = 0.832
-ENVELOPE = {  # name: (lo, hi, unit)
-    "speed_rpm": (500.0, 2100.0, "rpm"),  # up to the rated speed of the class (2100 rpm)
-    "charge_temp_K": (280.0, 360.0, "K"),
-    "boost_bar": (1.0, 3.2, "bar"),
-    "phi": (0.2, 1.0, "-"),
-    "egr": (0.0, 0.6, "-"),
-    "soi_cad": (-30.0, 10.0, "CAD aTDC"),
-}
-
-
 @dataclass(frozen=True)
 class Targets:
     """Operating-point targets set by a scenario (validated by :meth:`Engine.set_targets`).
@@ -196,7 +186,7 @@ class Engine:
             If a target lies outside the model envelope (message names input and range).
         """
         for name in ("speed_rpm", "charge_temp_K", "boost_bar", "phi", "egr"):
-            lo, hi, unit = ENVELOPE[name]
+            lo, hi, unit = self.cfg.envelope.range_of(name)
             check_range(name, getattr(t, name), lo, hi, unit)
         self.targets = t
         a = self.air
@@ -414,7 +404,7 @@ class Engine:
         n_cyl = self.cfg.geometry.n_cyl
         if not (isinstance(cylinder, int) and 1 <= cylinder <= n_cyl):
             raise PlantInputError(f"cylinder: expected 1..{n_cyl}, got {cylinder!r}")
-        lo, hi, unit = ENVELOPE["soi_cad"]
+        lo, hi, unit = self.cfg.envelope.range_of("soi_cad")
         soi = check_range("soi_cad", soi_cad, lo, hi, unit)
         i = cylinder - 1
         self._fueled[i] = bool(fueled)
