@@ -234,6 +234,10 @@ class AirPath:
         (n_e, kcyl, phi_fuel, W_f_fix, p_tg, x_tg, T_tg, ol_v, ol_e, ff_v, ff_e, pem_ff,
          Jvp, Jvx, Jep, Jex) = self._tgt
         hKt, bsr_max, cpaT = 0.5 * Kt, 2.0 * BSRopt, cpa * T_amb
+        # loop invariants (exact: the same products, formed once)
+        closed = ol_v is None or ol_e is None
+        nce2, ce1x2, ce1x4 = -ce2, 2.0 * ce1, 4.0 * ce1
+        effUA, effUAe, h_kmix, h_kim = eff_g * UA, eff_ge * UAe, h * kmix, h * kim
         pem_lim = pem_ff * self.ctl.pem_limit_ratio if pem_ff > 0.0 else 1e9
         if pem_ff > self.ctl.boost_sched_pr * p_tg:  # gain schedule: weaker boost loop near the turbine limit
             g_s = (self.ctl.boost_sched_pr * p_tg / pem_ff) ** self.ctl.boost_sched_exp
@@ -266,7 +270,7 @@ class AirPath:
             xf += (x_tg - xf) * a_f
             fef += (ff_e - fef) * a_f
             pf += (pf1 - pf) * a_b  # ... and the boost setpoint also through the expected turbo lag
-            if ol_v is None or ol_e is None:
+            if closed:
                 # decoupled PI: the two loops produce target offsets (Pa, -) that the inverse Jacobian of the
                 # static model maps to ln(turbine area) and EGR valve area changes
                 e_p = pf - p_im
@@ -290,7 +294,7 @@ class AirPath:
                 elif fe <= 0.0:
                     ue_cmd, se = 0.0, -1
                 else:
-                    ue_cmd = (-ce2 + sqrt(ce_d + 4.0 * ce1 * fe)) / (2.0 * ce1)
+                    ue_cmd = (nce2 + sqrt(ce_d + ce1x4 * fe)) / ce1x2
                     if ue_cmd > ue_max:
                         ue_cmd, se = ue_max, 1
                 # conditional integration: an integrator stops when it pushes a saturated actuator further
@@ -395,8 +399,8 @@ class AirPath:
             iw = 1.0 / (wa + we)
             G = eff_g * wa
             Ge = eff_ge * we
-            eps_ss = eff_g * UA / (G + UA)  # steady CAC effectiveness toward the coolant
-            eps_e = eff_ge * UAe / (Ge + UAe)  # steady EGR cooler effectiveness toward the coolant
+            eps_ss = effUA / (G + UA)  # steady CAC effectiveness toward the coolant
+            eps_e = effUAe / (Ge + UAe)  # steady EGR cooler effectiveness toward the coolant
             B = (wa * eps_ss + we * eps_e) * iw  # steady T_mix = A + B T_cool (linear in the coolant)
             A = (wa * (1.0 - eps_ss) * T_c + we * (1.0 - eps_e) * T_em) * iw
             e_T = T_tg - T_im
@@ -411,13 +415,13 @@ class AirPath:
             T_egr = T_em - eff_ge * (T_em - T_ecore)
             T_mix = (wa * T_cac + we * T_egr) * iw
             # ---- state update ----
-            kT = h * kmix * T_im / p_im  # mixing zone downstream of the EGR mixer
+            kT = h_kmix * T_im / p_im  # mixing zone downstream of the EGR mixer
             X_Oim += kT * ((X_Oem - X_Oim) * W_egr + (X_Oc - X_Oim) * W_c)
             x_mz += kT * ((1.0 - x_mz) * W_egr - x_mz * W_c)
-            p_im += h * kim * T_im * (W_c + W_egr - W_ei)
-            kE = kem * T_em
-            X_Oem += h * kE / p_em * (X_Oe - X_Oem) * W_eo
-            p_em += h * kE * (W_eo - W_t - W_egr) / (1.0 + h * kE * dWt)
+            p_im += h_kim * T_im * (W_c + W_egr - W_ei)
+            hkE = h * (kem * T_em)
+            X_Oem += hkE / p_em * (X_Oe - X_Oem) * W_eo
+            p_em += hkE * (W_eo - W_t - W_egr) / (1.0 + hkE * dWt)
             w_t += h * (P_t - P_c) * iJ / w_t
             if w_t < 500.0:
                 w_t = 500.0

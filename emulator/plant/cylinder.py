@@ -20,7 +20,7 @@ Evaluation:
   from SOC; diffusion dQd/dt = a (F - P - Qd) from SOC (Chmela-Orthaber on the fuel not in the pool). Both
   linear ODEs are integrated exactly for a piecewise-constant rate per step. For b <= 1,
   dQ(t)/dSOC = a (F - P) [b (W - 1) + (b - 1) e^-A] - P W' <= 0: CA50 is later for any later SOC.
-  CA10/50/90 by cubic Hermite interpolation (dQ/dt known exactly at the nodes).
+  CA10/50/90 by cubic Hermite interpolation (dQ/dt known exactly at the nodes; ``burn_angles.py``).
 * Pass 4 Woschni is factorised as ``K' P^0.25 (P V^0.45 A - T_wall V^-0.55 A) z^0.8`` with
   ``z = 1 + C2 V_d max(P3 - P_mot, 0) / w`` (1 before SOC/gamma switch); one (7, 2n) matrix product
   yields both P3 and 1 - g P_mot.
@@ -34,11 +34,9 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .burn_angles import burn_angles
 from .config import Combustion, Geometry, Injection
 from .ignition import KnockIntegral
-
-_LEVELS_L = (0.1, 0.5, 0.9)  # burned-fraction crossings reported (CA10, CA50, CA90)
-_NEWTON = 3  # (at most) Newton steps on the cubic Hermite interpolant of the heat release, per crossing
 
 
 class CycleOut(NamedTuple):
@@ -157,6 +155,26 @@ class CylinderModel:
         self._M7[:3, :n] = self._M_f
         self._M7[3:6, n:] = self._M_m
         self._M7[6, n:] = 1.0
+        # per-call constants of cycle(), packed once (config values and exact products of them)
+        self._cc = (comb.tau_phi_exp, comb.o2_ref, comb.tau_o2_exp, comb.tau_Ea_K, 0.5 * comb.c_turb,
+                    comb.mix_air_ratio, comb.lst_o2_exp, comb.c_rate_s, comb.o2_rate_exp, comb.p_ref_pa,
+                    comb.p_exp, comb.premix_prep_frac, comb.comb_eff, comb.lhv_J_per_kg, comb.woschni_z_max,
+                    comb.gamma_motored - 1.0, comb.gamma_burned - 1.0)
+        self._mdot_k = inj.nozzle_cd * self._a_nozzle * inj.fuel_density_kg_m3  # mdot = this x v_th
+        self._soc_max = self._evo - 2.0 * self._hb  # SOC later than this: misfire
+        self._soi_cache: dict[float, tuple] = {}
+        # tails of the fixed grids (views), indexed by their first point
+        self._th_tail = [th[i:] for i in range(n)]
+        self._Bf1_tail = [self._Bf1[i:] for i in range(n)]
+        self._Cf_tail = [self._Cf[i:] for i in range(n)]
+        # work buffers of the pressure-grid passes and their fixed views (cycle() returns only floats)
+        self._both = np.empty(2 * n)
+        self._p3, self._u, self._t1, self._t2 = self._both[:n], np.empty(n), np.empty(n), np.empty(n)
+        self._u1, self._u0 = self._u[1:], self._u[:-1]
+        self._step, self._acc = np.empty(n - 1), np.empty(n - 1)
+        ig = self._i_gamma
+        self._p3_sw, self._pm_sw, self._u_sw = self._p3[ig:], self._both[n + ig :], self._u[ig:]
+        self._z_sw = np.empty(n - ig)
 
     def _factors(self, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Recurrence factors C (n,) and B (n,) for a gamma profile per step ``g`` (n-1,)."""
@@ -208,40 +226,46 @@ class CylinderModel:
         CycleOut
             SOC/CA10/CA50/CA90 in CAD aTDC (None if not fired), IMEP and peak pressure in bar, EVO state.
         """
-        c = self.c
-        n, dth = self.n, self.dth
+        n = self.n
         rc = self._rpm_cache.get(n_rpm)
         if rc is None:
             rc = self._rpm_consts(n_rpm)
-        w, wa, ms_cad, k_rpm, cd, h1s, e1s, g, loss_k, ln_mix = rc
+        wa, ms_cad_s, k_rpm, cd, h1s, e1s, g, loss_k, ln_mix = rc
         s_mr = t_ivc_k / (p_ivc_pa * self._V0)  # 1 / (m R), K/(Pa m^3); p s_mr = T / V
         a_s = wa * p_ivc_pa**0.8 * t_ivc_k**-0.55
         c0, c1, c2 = p_ivc_pa, a_s * t_ivc_k, a_s * t_wall_k  # motored trace = c0 M0 + c1 M1 + c2 M2
         if m_fuel_kg <= 0.0:
             return self._motored(c0, c1, c2, s_mr)
+        (tau_phi_exp, o2_ref, tau_o2_exp, tau_ea, c_turb_h, mix_air_ratio, lst_o2_exp, c_rate, o2_rate_exp,
+         p_ref, p_exp, bp, comb_eff, lhv, z_max, gm1_m, gm1_b) = self._cc
+        sc = self._soi_cache.get(soi_cad)
+        if sc is None:
+            sc = self._soi_consts(soi_cad)
+        i0, fs, p0i, p1i, p2i, p0j, p1j, p2j, nb, tau, tau_th, v13 = sc
         # ignition delay: knock integral of 1/tau over the dynamic motored-with-loss trace from SOI
         # 1/tau = k p^tau_p exp(-Ea/T)
-        k_scale = k_rpm * phi**c.tau_phi_exp * (x_o2 / c.o2_ref) ** c.tau_o2_exp
-        i0 = min(max(int((soi_cad - self.th0) / dth), 0), n - 2)
-        hit = self._ignition.soc(i0, soi_cad, c0, c1, c2, k_scale * 0.5 * dth, c.tau_Ea_K / s_mr)
-        if hit is None or hit > self._evo - 2.0 * self._hb:  # no ignition before EVO: misfire
+        xr = x_o2 / o2_ref
+        k_scale = k_rpm * phi**tau_phi_exp * xr**tau_o2_exp
+        dth = self.dth
+        hit = self._ignition.soc(i0, soi_cad, c0, c1, c2, k_scale * 0.5 * dth, tau_ea / s_mr)
+        if hit is None or hit > self._soc_max:  # no ignition before EVO: misfire
             return self._motored(c0, c1, c2, s_mr)
-        soc = max(hit, soi_cad)
+        soc = soi_cad if soi_cad > hit else hit
         # injection: top-hat rate from the nozzle flow at rail minus cylinder pressure at SOI
-        fs = (soi_cad - self._th_l[i0]) / dth
-        p_soi = (1.0 - fs) * (c0 * self._m0_l[i0] + c1 * self._m1_l[i0] + c2 * self._m2_l[i0]) + fs * (
-            c0 * self._m0_l[i0 + 1] + c1 * self._m1_l[i0 + 1] + c2 * self._m2_l[i0 + 1])
+        p_soi = (1.0 - fs) * (c0 * p0i + c1 * p1i + c2 * p2i) + fs * (c0 * p0j + c1 * p1j + c2 * p2j)
         inj = self.inj
         p_rail = inj.rail_pressure_bar * (m_fuel_kg * 1e6 / inj.rail_ref_fuel_mg) ** inj.rail_fuel_exp
-        p_rail = min(max(p_rail, inj.rail_min_bar), inj.rail_max_bar) * 1e5
-        v_th = math.sqrt(2.0 * max(p_rail - p_soi, 1e6) / inj.fuel_density_kg_m3)
-        mdot = inj.nozzle_cd * self._a_nozzle * inj.fuel_density_kg_m3 * v_th  # kg/s
-        dur = m_fuel_kg / mdot / (ms_cad * 1e-3)  # injection duration, CAD
+        lim = inj.rail_min_bar
+        p_rail = lim if lim > p_rail else p_rail
+        lim = inj.rail_max_bar
+        p_rail = (lim if lim < p_rail else p_rail) * 1e5
+        dp = p_rail - p_soi
+        v_th = math.sqrt(2.0 * (1e6 if 1e6 > dp else dp) / inj.fuel_density_kg_m3)
+        mdot = self._mdot_k * v_th  # kg/s
+        dur = m_fuel_kg / mdot / ms_cad_s  # injection duration, CAD
         v_inj = inj.nozzle_cd * v_th
         # burn grid from SOI: tau (CAD after SOI)
         hb = self._hb
-        nb = min(int((self._evo - soi_cad) / hb) + 2, self._tau_b.size)
-        tau = self._tau_b[:nb]
         fh = np.minimum(tau, dur)
         fh *= 0.5 / dur  # half the injected fraction of the fuel (the 0.5 of the step averages)
         # injection turbulence (Chmela-Orthaber): dE/dt = 0.5 C_turb mdot v^2 - C_diss E, k = E/(m_inj(1+lL)):
@@ -252,16 +276,16 @@ class CylinderModel:
         if jd > nb:
             jd = nb
         # stoichiometric gas/fuel ratio of the diluted charge: L_st ~ 1/x_O2 (more gas to entrain per fuel)
-        k0 = 0.5 * c.c_turb * v_inj * v_inj / (1.0 + c.mix_air_ratio * (c.o2_ref / x_o2) ** c.lst_o2_exp)
+        k0 = c_turb_h * v_inj * v_inj / (1.0 + mix_air_ratio * (o2_ref / x_o2) ** lst_o2_exp)
         # mixing rate a = C_mod (x_O2/x_ref)^e (p_IVC/p_ref)^e2 exp(C_rate sqrt(k) / V^(1/3)), per burn step
-        kr = c.c_rate_s * math.sqrt(k0)
+        kr = c_rate * math.sqrt(k0)
         a = np.empty(nb)
         np.multiply(h1s[:jd], kr, out=a[:jd])
         cdd = cd * dur
         np.multiply(e1s[jd:nb], kr * math.sqrt(math.expm1(cdd) / cdd), out=a[jd:])
-        a *= self._v13(soi_cad, nb)
+        a *= v13
         # half rate: a[1:] + a[:-1] is the step mean
-        a += ln_mix + math.log((x_o2 / c.o2_ref) ** c.o2_rate_exp * (p_ivc_pa / c.p_ref_pa) ** c.p_exp)
+        a += ln_mix + math.log(xr**o2_rate_exp * (p_ivc_pa / p_ref) ** p_exp)
         np.exp(a, out=a)
         # Chmela-Orthaber integrating factor, rate a piecewise constant per step: A_j = int_0^tau_j a,
         # J_j = int_0^tau_j a e^A F (exact for the step means of F)
@@ -282,29 +306,29 @@ class CylinderModel:
         fk = fm.item(ks)
         # premixed pool P: fuel prepared during the delay, dM/dt = b a (F - M) from SOI (b <= 1), at SOC
         # M_ks = sum_j (e^(b A_j+1) - e^(b A_j)) Fm_j / e^(b A_ks) over the few steps SOI..SOC (scalar loop)
-        bp = c.premix_prep_frac
+        exp = math.exp
         jb_sum, e_prev = 0.0, 1.0
         if ks > 0:
-            exp = math.exp
             for a_j, f_j in zip(A[1 : ks + 1].tolist(), fm[:ks].tolist(), strict=True):
                 e_j = exp(bp * a_j)
                 jb_sum += (e_j - e_prev) * f_j
                 e_prev = e_j
         m_k = jb_sum / e_prev  # M at the start of the SOC cell
-        premix = fk + (m_k - fk) * math.exp(-bp * ak * fr)
+        premix = fk + (m_k - fk) * exp(-bp * ak * fr)
         # diffusion burn from SOC on the fuel not in the pool: dQd/dt = a (F - P - Qd), Qd(SOC) = 0:
         # Qd_j = (J_j - J_soc - P (e^A_j - e^A_soc)) / e^A_j; with the premixed burn P W(tau - tau_SOC),
         # W = 1 - exp(-a_w (x/dur)^(m+1)) (Wiebe):
         # Q = P + Qd - P (1 - W) = (J - J_soc + P e^A_soc) / e^A - P (1 - W)
-        e_soc = math.exp(A.item(ks) + ak * fr)
+        e_soc = exp(A.item(ks) + ak * fr)
         j_soc = J.item(ks) + (e_soc - eA.item(ks)) * fk
         Q = np.zeros(nb)
-        Qt = Q[ks + 1 :]
-        np.subtract(J[ks + 1 :], j_soc - premix * e_soc, out=Qt)
-        Qt /= eA[ks + 1 :]
+        j_lo = ks + 1
+        Qt = Q[j_lo:]
+        np.subtract(J[j_lo:], j_soc - premix * e_soc, out=Qt)
+        Qt /= eA[j_lo:]
         w_s, w_m1 = self._w_scale, self._w_m1
         tws = ts * w_s
-        pe = self._jbs[ks + 1 : nb] - tws  # x w_scale (Wiebe argument), then P (1 - W)
+        pe = self._jbs[j_lo:nb] - tws  # x w_scale (Wiebe argument), then P (1 - W)
         if w_m1 == 2.0:
             pe *= pe
         else:
@@ -314,100 +338,93 @@ class CylinderModel:
         pe *= premix
         Qt -= pe
         # heat release onto the pressure grid (points k-1 .. n-1, k = first point after SOC)
-        mp = min(bisect_right(self._th_l, soc), n - 1)
-        q_s = c.comb_eff * m_fuel_kg * c.lhv_J_per_kg * s_mr
-        xq = np.interp(self.th[mp - 1 :], tau + soi_cad, Q)
+        k = bisect_right(self._th_l, soc)
+        if k > n - 1:
+            k = n - 1
+        q_s = comb_eff * m_fuel_kg * lhv * s_mr
+        xq = np.interp(self._th_tail[k - 1], tau_th, Q)
         xq[0] = 0.0  # point k-1 is at or before SOC: no heat yet (interpolated from SOC's cell, it was lost)
         x_end = xq.item(xq.size - 1)
-        k = mp
         # everything below in scaled pressure P = p s_mr (= T/V), so T = P V needs no extra pass
         bdq = xq[1:] - xq[:-1]
         bdq *= q_s
-        bdq *= self._Bf1[k - 1 :]  # B dQ of steps k-1 .. n-2
+        bdq *= self._Bf1_tail[k - 1]  # B dQ of steps k-1 .. n-2
         cp = np.add.accumulate(bdq)
-        cp *= self._Cf[k:]  # pressure rise from the heat release, points k .. n-1
+        cp *= self._Cf_tail[k]  # pressure rise from the heat release, points k .. n-1
         # pass 3: fired gamma, motored loss (precomputed basis) + heat release from SOC
         # one matrix product gives P3 (rows 0..n-1) and 1 - g P_mot (rows n..2n-1), g = C2 vd / w
         gs = g * s_mr
-        coef = np.array((c0 * s_mr, c1 * s_mr, c2 * s_mr, -gs * c0, -gs * c1, -gs * c2, 1.0))
-        both = np.dot(coef, self._M7)
-        p3 = both[:n]
+        both, p3, u, t1, t2 = self._both, self._p3, self._u, self._t1, self._t2  # work buffers (n points)
+        np.dot(np.array((c0 * s_mr, c1 * s_mr, c2 * s_mr, -gs * c0, -gs * c1, -gs * c2, 1.0)), self._M7,
+               out=both)
         p3[k:] += cp
         # pass 4: fired with Woschni incl. the combustion term C2 vd T_ivc/(p_ivc V_ivc) (p - p_mot):
         # h ~ (w + dp_c)^0.8 = w^0.8 z^0.8 with z = 1 + g max(P3 - P_mot, 0), only from where P3 can differ;
         # z <= woschni_z_max: P3 has no loss, so the explicit term overshoots at low speed / early combustion
-        u = np.sqrt(p3)
+        np.sqrt(p3, out=u)
         np.sqrt(u, out=u)
-        u *= p3 * self._av1 - t_wall_k * self._av0
-        wl = min(k, self._i_gamma)
-        z = p3[wl:] * g
-        z += both[n + wl :]
+        np.multiply(p3, self._av1, out=t1)
+        np.multiply(self._av0, t_wall_k, out=t2)
+        np.subtract(t1, t2, out=t1)
+        u *= t1
+        if k < self._i_gamma:
+            z = p3[k:] * g
+            z += both[n + k :]
+            uz = u[k:]
+        else:  # the usual case: SOC after the gamma switch
+            z = np.multiply(self._p3_sw, g, out=self._z_sw)
+            z += self._pm_sw
+            uz = self._u_sw
         np.maximum(z, 1.0, out=z)
-        np.minimum(z, c.woschni_z_max, out=z)
+        np.minimum(z, z_max, out=z)
         np.power(z, 0.8, out=z)
-        u[wl:] *= z
+        uz *= z
         loss = loss_k * s_mr**0.2
-        step = u[1:] + u[:-1]
+        step = np.add(self._u1, self._u0, out=self._step)
         q_wall = -loss * float(np.add.reduce(step)) / s_mr  # J
         step *= self._Bf1
         step *= loss
         step[k - 1 :] += bdq
         p0 = p_ivc_pa * s_mr
         step[0] += p0
-        acc = np.add.accumulate(step)  # P / C at points 1 .. n-1 (point 0 is the IVC state p0)
+        acc = np.add.accumulate(step, out=self._acc)  # P / C at points 1 .. n-1 (point 0: the IVC state p0)
         acc *= self._Cf1
         p_max = acc.item(acc.argmax()) / s_mr
         if not math.isfinite(p_max):
             raise ArithmeticError("cylinder pressure became non-finite")
         imep = (float(np.dot(acc, self._w_imep1)) + p0 * self._w_imep0) / s_mr
-        p_end = acc.item(acc.size - 1)
-        # CA10/50/90 of the heat release (normalised by its value at EVO): cubic Hermite in the burn cell,
-        # h(t) = y0 + d0 t + c2 t^2 + c3 t^3 on [0, 1] with the exact slopes d0, d1 (per burn step):
-        # dQ/dj = 2 a (F - Qd - P) + P W' = 2 a (F - Q - P (1 - W)) + P m1 w_s x^(m1-1) (1 - W) from SOC,
-        # 0 before
-        qn = x_end  # Q at EVO (not at the last burn node, whose position jumps with SOI)
-        brk = Q.searchsorted(np.multiply(_LEVELS_L, qn)).tolist()
-        cas = [0.0, 0.0, 0.0]
-        j_lo, j_hi = ks + 1, nb - 1
-        mws, m1m = w_m1 * w_s, w_m1 - 1.0
-        for m_, j in enumerate(brk):
-            j = j_lo if j < j_lo else (j_hi if j > j_hi else j)
-            lev = _LEVELS_L[m_] * qn
-            y0, y1 = Q.item(j - 1), Q.item(j)
-            pj = pe.item(j - j_lo)
-            d1 = 2.0 * a.item(j) * (2.0 * fh.item(j) - y1 - pj) + mws * (j * w_s - tws) ** m1m * pj
-            if j > j_lo:
-                pj = pe.item(j - 1 - j_lo)
-                d0 = (2.0 * a.item(j - 1) * (2.0 * fh.item(j - 1) - y0 - pj)
-                      + mws * ((j - 1) * w_s - tws) ** m1m * pj)
-                lo = 0.0
-            else:
-                d0 = 0.0
-                lo = fr  # Q is 0 up to SOC inside the first cell
-            dy = y1 - y0
-            c2 = 3.0 * dy - 2.0 * d0 - d1
-            c3 = d0 + d1 - 2.0 * dy
-            c2x2, c3x3 = 2.0 * c2, 3.0 * c3
-            eps_h = 1e-12 * (dy + 1e-30)
-            t = (lev - y0) / dy if dy > 0.0 else 1.0
-            t = lo if t < lo else (1.0 if t > 1.0 else t)
-            for _ in range(_NEWTON):
-                hd = d0 + t * (c2x2 + c3x3 * t)
-                if hd <= eps_h:
-                    break
-                t -= (y0 + t * (d0 + t * (c2 + c3 * t)) - lev) / hd
-                t = lo if t < lo else (1.0 if t > 1.0 else t)
-            cas[m_] = soi_cad + (j - 1 + t) * hb
+        p_end = acc.item(n - 2)
+        ca10, ca50, ca90 = burn_angles(Q, pe, a, fh, x_end, j_lo, nb - 1, tws, fr, soi_cad, w_s, w_m1, hb)
         j_sw = self._i_gamma - 1  # m c_v = 1 / (s_mr (g - 1)); T = P V
         t_sw = (acc.item(j_sw - 1) if j_sw > 0 else p0) * self._V_sw
         t_evo = p_end * self._V_end
-        du = ((t_sw - t_ivc_k) / (c.gamma_motored - 1.0) + (t_evo - t_sw) / (c.gamma_burned - 1.0)) / s_mr
-        return CycleOut(soc, cas[0], cas[1], cas[2], imep, p_max * 1e-5, p_end / s_mr,
-                        t_evo, q_wall, c.comb_eff * x_end, premix, du)
+        du = ((t_sw - t_ivc_k) / gm1_m + (t_evo - t_sw) / gm1_b) / s_mr
+        return CycleOut(soc, ca10, ca50, ca90, imep, p_max * 1e-5, p_end / s_mr,
+                        t_evo, q_wall, comb_eff * x_end, premix, du)
+
+    def _soi_consts(self, soi_cad: float) -> tuple:
+        """SOI-only quantities of :meth:`cycle` (cached per SOI value): the grid cell i0 holding SOI, SOI's
+        fraction of it, the motored basis at its two points, the burn-node count, the burn grid (CAD after
+        SOI and CAD aTDC) and V^(-1/3) on it."""
+        if len(self._soi_cache) > 256:
+            self._soi_cache.clear()
+        n, dth = self.n, self.dth
+        i0 = int((soi_cad - self.th0) / dth)
+        i0 = 0 if 0 > i0 else i0
+        i0 = n - 2 if n - 2 < i0 else i0
+        fs = (soi_cad - self._th_l[i0]) / dth
+        nb = int((self._evo - soi_cad) / self._hb) + 2
+        nb = self._tau_b.size if self._tau_b.size < nb else nb
+        tau = self._tau_b[:nb]
+        m0, m1, m2 = self._m0_l, self._m1_l, self._m2_l
+        sc = (i0, fs, m0[i0], m1[i0], m2[i0], m0[i0 + 1], m1[i0 + 1], m2[i0 + 1], nb, tau, tau + soi_cad,
+              self._v13(soi_cad, nb))
+        self._soi_cache[soi_cad] = sc
+        return sc
 
     def _rpm_consts(self, n_rpm: float) -> tuple:
-        """Speed-only factors of :meth:`cycle` (cached per speed): Woschni velocity w, the motored loss
-        factor (a_s = . p_ivc^0.8 T_ivc^-0.55), ms per CAD, the knock-integral factor, the turbulence decay
+        """Speed-only factors of :meth:`cycle` (cached per speed): the motored loss factor (a_s = .
+        p_ivc^0.8 T_ivc^-0.55), s per CAD, the knock-integral factor, the turbulence decay
         rate per CAD and its tables, the combustion-term factor g = C2 V_d / w, the fired loss factor
         (x s_mr^0.2) and ln of the mixing-rate factor's speed part."""
         if len(self._rpm_cache) > 64:
@@ -420,7 +437,7 @@ class CylinderModel:
         h1s, e1s = self._turb_tables(cd)
         wk = self._woschni_k * (1e-3 * w) ** 0.8
         ln_mix = math.log(0.5 * self._hb * c.c_mod_per_ms * ms_cad)
-        rc = (w, wk * dts, ms_cad, ms_cad / c.tau_A_ms * 1e-5**c.tau_p_exp, cd, h1s, e1s,
+        rc = (wk * dts, ms_cad * 1e-3, ms_cad / c.tau_A_ms * 1e-5**c.tau_p_exp, cd, h1s, e1s,
               c.woschni_c2 * self.vd / w, -(wk * 0.5 * dts), ln_mix)
         self._rpm_cache[n_rpm] = rc
         return rc
