@@ -29,6 +29,7 @@ ENVELOPE = {  # name: (lo, hi, unit)
     "egr": (0.0, 0.6, "-"),
     "soi_cad": (-30.0, 10.0, "CAD aTDC"),
 }
+_SOI_LO, _SOI_HI = ENVELOPE["soi_cad"][:2]
 
 
 @dataclass(frozen=True)
@@ -183,6 +184,14 @@ class Engine:
         self._t_wall_time = [0.0] * n  #: engine time of the last wall update, s
         self._q_wall_w = [0.0] * n  #: gas-to-wall heat flow of the last cycle, W
         self._fueled = [False] * cfg.geometry.n_cyl
+        # per-event constants (config values and exact products of them, formed once)
+        self._n_cyl = n
+        self._stale_120 = cfg.gas_exchange.stale_cycles * 120.0  #: stale age x engine speed, s rpm
+        self._afx = cfg.airpath.AFs * cfg.airpath.X_Oc
+        self._fuel_factor = [1.0 + off for off in cfg.cylinders.fuel_rel_offset]
+        self._coolant = [cfg.walls.coolant_K + off for off in cfg.cylinders.coolant_offset_K]
+        self._wall_rc = cfg.walls.resistance_K_per_W * cfg.walls.capacity_J_per_K  #: wall time constant, s
+        self._mates_other = [tuple(m[1:]) for m in self.gx.mates]  #: branch-mates after the own cylinder
         self.targets = Targets()
         self.set_targets(self.targets)
         self.air.fuel_frac = 0.0
@@ -319,7 +328,7 @@ class Engine:
         e = self._evo[i]
         if e is None:
             return None
-        if self.time_s - e[3] > self.cfg.gas_exchange.stale_cycles * 120.0 / self.air.n_e:
+        if self.time_s - e[3] > self._stale_120 / self.air.n_e:
             return None
         return e[0], e[1], e[2]
 
@@ -329,13 +338,14 @@ class Engine:
         i = cylinder - 1
         p_em, t_em = a.p_em, a.out.T_em
         own = gx.blowdown_mass(evo[0], evo[1], p_em)
-        stale = self.time_s - self.cfg.gas_exchange.stale_cycles * 120.0 / a.n_e
+        stale = self.time_s - self._stale_120 / a.n_e
         m_bd = [own]
-        for j in gx.mates[i][1:]:  # branch-mates: blowdown mass stored at their last EVO (own if stale)
-            e = self._evo[j]
+        evos = self._evo
+        for j in self._mates_other[i]:  # branch-mates: blowdown mass stored at their last EVO (own if stale)
+            e = evos[j]
             m_bd.append(e[4] if e is not None and e[3] >= stale else own)
         p_b = gx.branch_pressure(cylinder, p_em, t_em, self._branch_tau_cad(), m_bd)
-        egr = self._runner_egr(cylinder)
+        egr = self.mixing.runner_egr(i)  # = self._runner_egr(cylinder)
         x_chg = (1.0 - egr) * p.X_Oc + egr * a.X_Oem
         out = gx.run(cylinder, evo[0], evo[1], evo[2], p_b, a.p_im, self._runner_temperature(egr), x_chg,
                      t_em, a.X_Oem, a.n_e, self._t_wall[i])
@@ -343,10 +353,9 @@ class Engine:
 
     def _fuel_kg(self, cylinder: int) -> float:
         """Fuel delivered to ``cylinder`` this cycle (the air path's command x the injector drift), kg."""
-        a, p = self.air, self.cfg.airpath
-        n_cyl = self.cfg.geometry.n_cyl
-        m = self._phi_true() * a.out.W_ei * a.X_Oim / (p.AFs * p.X_Oc) * 120.0 / (a.n_e * n_cyl)
-        return m * (1.0 + self.cfg.cylinders.fuel_rel_offset[cylinder - 1])
+        a = self.air
+        m = self._phi_true() * a.out.W_ei * a.X_Oim / self._afx * 120.0 / (a.n_e * self._n_cyl)
+        return m * self._fuel_factor[cylinder - 1]
 
     def _cycle(self, cylinder: int, soi_cmd: float, m_f: float, evo: tuple[float, float, float]
                ) -> tuple[GasExchangeOut, float, float, CycleOut, tuple[float, float, float]]:
@@ -366,12 +375,10 @@ class Engine:
 
     def _update_wall(self, i: int) -> None:
         """Advance cylinder i's (0-based) wall temperature to now with its last cycle's heat flow."""
-        w = self.cfg.walls
         dt = self.time_s - self._t_wall_time[i]
         if dt > 0.0:
-            coolant = w.coolant_K + self.cfg.cylinders.coolant_offset_K[i]
-            t_ss = coolant + w.resistance_K_per_W * self._q_wall_w[i]
-            f = math.exp(-dt / (w.resistance_K_per_W * w.capacity_J_per_K))
+            t_ss = self._coolant[i] + self.cfg.walls.resistance_K_per_W * self._q_wall_w[i]
+            f = math.exp(-dt / self._wall_rc)
             self._t_wall[i] = t_ss + (self._t_wall[i] - t_ss) * f
         self._t_wall_time[i] = self.time_s
 
@@ -411,15 +418,16 @@ class Engine:
         PlantInputError
             If the cylinder number or SOI is out of range.
         """
-        n_cyl = self.cfg.geometry.n_cyl
+        n_cyl = self._n_cyl
         if not (isinstance(cylinder, int) and 1 <= cylinder <= n_cyl):
             raise PlantInputError(f"cylinder: expected 1..{n_cyl}, got {cylinder!r}")
-        lo, hi, unit = ENVELOPE["soi_cad"]
-        soi = check_range("soi_cad", soi_cad, lo, hi, unit)
+        soi = float(soi_cad)
+        if not (_SOI_LO <= soi <= _SOI_HI):  # also rejects NaN
+            check_range("soi_cad", soi_cad, *ENVELOPE["soi_cad"])  # raises, naming the range
         i = cylinder - 1
         self._fueled[i] = bool(fueled)
-        self.air.fuel_frac = sum(self._fueled) / n_cyl
         a = self.air
+        a.fuel_frac = sum(self._fueled) / n_cyl
         self._update_wall(i)
         m_f = self._fuel_kg(cylinder) if fueled else 0.0
         evo = self._evo_state(i)

@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from functools import partial
 from typing import NamedTuple
 
 import numpy as np
@@ -66,6 +67,10 @@ class GasExchangeOut(NamedTuple):
     h_ex_j: float  #: net enthalpy through the exhaust valve, J
     work_j: float  #: work done by the gas on the piston, J
     port_kg: float  #: gas left in the intake-port buffer at IVC (counted in m_in), kg
+
+
+_make_out = partial(tuple.__new__, GasExchangeOut)  # GasExchangeOut._make without its length check
+_F64 = np.dtype(np.float64)
 
 
 def cylinder_volume(geo: Geometry, theta_cad: np.ndarray) -> np.ndarray:
@@ -170,6 +175,7 @@ class GasExchangeModel:
         # scalar constants of the kernel, in its order
         self._gc = np.array([self.R, g, self.cv, self._c1, self._pr_crit, self._psi_crit, self._psi_lin,
                              self.v_evo, self.v_ivc])
+        self._speed_factors: dict[float, tuple[float, float]] = {}  # per rpm: s per CAD, Woschni factor
         # first call of the compiled kernels here, not in a node's real-time loop: numba loads them from its
         # cache (~0.15 s once per process), or compiles them (~1.5 s, once after a change of _kernels.py)
         p_b = self.branch_pressure(1, 2.0e5, 800.0, 100.0, [0.0] * len(self._phase[0]))
@@ -221,9 +227,15 @@ class GasExchangeModel:
         if len(p_b) != self.n_steps:
             raise ValueError(f"p_b: expected {self.n_steps} values, got {len(p_b)}")
         i = cylinder - 1
-        dts = 1.0 / (6.0 * n_rpm)  # s per CAD
-        wq = (self.gx.woschni_c1 * self._sp_coef * n_rpm) ** 0.8 * dts  # hA wq p^0.8 T^-0.55: J/K per step
-        return GasExchangeOut._make(_kernels.gas_exchange(
-            self._kind[i], self._tab[i], np.asarray(p_b, dtype=np.float64), self._gc, float(p_evo),
-            float(t_evo), float(x_o2_evo), float(p_im), float(t_im), float(x_o2_im), float(t_em),
-            float(x_o2_em), float(t_wall), dts, wq))
+        sf = self._speed_factors.get(n_rpm)
+        if sf is None:
+            if len(self._speed_factors) > 64:
+                self._speed_factors.clear()
+            dts = 1.0 / (6.0 * n_rpm)  # s per CAD
+            wq = (self.gx.woschni_c1 * self._sp_coef * n_rpm) ** 0.8 * dts  # hA wq p^0.8 T^-0.55: J/K/step
+            sf = self._speed_factors[n_rpm] = (dts, wq)
+        if type(p_b) is not np.ndarray or p_b.dtype is not _F64:
+            p_b = np.asarray(p_b, dtype=np.float64)
+        return _make_out(_kernels.gas_exchange(
+            self._kind[i], self._tab[i], p_b, self._gc, float(p_evo), float(t_evo), float(x_o2_evo),
+            float(p_im), float(t_im), float(x_o2_im), float(t_em), float(x_o2_em), float(t_wall), *sf))
