@@ -163,6 +163,7 @@ class CylinderModel:
         self._mdot_k = inj.nozzle_cd * self._a_nozzle * inj.fuel_density_kg_m3  # mdot = this x v_th
         self._soc_max = self._evo - 2.0 * self._hb  # SOC later than this: misfire
         self._soi_cache: dict[float, tuple] = {}
+        self._nb_bufs: dict[int, tuple[np.ndarray, ...]] = {}  # burn-grid work buffers per node count
         # tails of the fixed grids (views), indexed by their first point
         self._th_tail = [th[i:] for i in range(n)]
         self._Bf1_tail = [self._Bf1[i:] for i in range(n)]
@@ -241,7 +242,8 @@ class CylinderModel:
         sc = self._soi_cache.get(soi_cad)
         if sc is None:
             sc = self._soi_consts(soi_cad)
-        i0, fs, p0i, p1i, p2i, p0j, p1j, p2j, nb, tau, tau_th, v13 = sc
+        i0, fs, p0i, p1i, p2i, p0j, p1j, p2j, nb, tau, tau_th, v13, bufs = sc
+        a, a1, a0, am, A, A1, eA, eA1, eA0, fh, fh1, fh0, fm, inc, J, J1 = bufs  # work buffers (nb nodes)
         # ignition delay: knock integral of 1/tau over the dynamic motored-with-loss trace from SOI
         # 1/tau = k p^tau_p exp(-Ea/T)
         xr = x_o2 / o2_ref
@@ -266,7 +268,7 @@ class CylinderModel:
         v_inj = inj.nozzle_cd * v_th
         # burn grid from SOI: tau (CAD after SOI)
         hb = self._hb
-        fh = np.minimum(tau, dur)
+        np.minimum(tau, dur, out=fh)
         fh *= 0.5 / dur  # half the injected fraction of the fuel (the 0.5 of the step averages)
         # injection turbulence (Chmela-Orthaber): dE/dt = 0.5 C_turb mdot v^2 - C_diss E, k = E/(m_inj(1+lL)):
         # k/k0 = g = (exp(-c max(tau - D, 0)) - exp(-c tau)) / (c min(tau, D)), g(0) = 1 (closed form), i.e.
@@ -279,7 +281,6 @@ class CylinderModel:
         k0 = c_turb_h * v_inj * v_inj / (1.0 + mix_air_ratio * (o2_ref / x_o2) ** lst_o2_exp)
         # mixing rate a = C_mod (x_O2/x_ref)^e (p_IVC/p_ref)^e2 exp(C_rate sqrt(k) / V^(1/3)), per burn step
         kr = c_rate * math.sqrt(k0)
-        a = np.empty(nb)
         np.multiply(h1s[:jd], kr, out=a[:jd])
         cdd = cd * dur
         np.multiply(e1s[jd:nb], kr * math.sqrt(math.expm1(cdd) / cdd), out=a[jd:])
@@ -289,16 +290,13 @@ class CylinderModel:
         np.exp(a, out=a)
         # Chmela-Orthaber integrating factor, rate a piecewise constant per step: A_j = int_0^tau_j a,
         # J_j = int_0^tau_j a e^A F (exact for the step means of F)
-        A = np.empty(nb)
-        A[0] = 0.0
-        np.add.accumulate(a[1:] + a[:-1], out=A[1:])
-        eA = np.exp(A)
-        fm = fh[1:] + fh[:-1]  # injected fraction, step means
-        inc = eA[1:] - eA[:-1]
+        np.add(a1, a0, out=am)
+        np.add.accumulate(am, out=A1)  # A[0] = 0
+        np.exp(A, out=eA)
+        np.add(fh1, fh0, out=fm)  # injected fraction, step means
+        np.subtract(eA1, eA0, out=inc)
         inc *= fm
-        J = np.empty(nb)
-        J[0] = 0.0
-        np.add.accumulate(inc, out=J[1:])
+        np.add.accumulate(inc, out=J1)  # J[0] = 0
         ts = (soc - soi_cad) / hb  # SOC in burn steps after SOI
         ks = int(ts)
         fr = ts - ks
@@ -417,8 +415,13 @@ class CylinderModel:
         nb = self._tau_b.size if self._tau_b.size < nb else nb
         tau = self._tau_b[:nb]
         m0, m1, m2 = self._m0_l, self._m1_l, self._m2_l
+        bufs = self._nb_bufs.get(nb)
+        if bufs is None:  # per burn-node count: a, A, e^A, fh, their step sums and J (A[0] = J[0] = 0)
+            a, A, eA, fh, J = np.empty(nb), np.zeros(nb), np.empty(nb), np.empty(nb), np.zeros(nb)
+            bufs = self._nb_bufs[nb] = (a, a[1:], a[:-1], np.empty(nb - 1), A, A[1:], eA, eA[1:], eA[:-1],
+                                        fh, fh[1:], fh[:-1], np.empty(nb - 1), np.empty(nb - 1), J, J[1:])
         sc = (i0, fs, m0[i0], m1[i0], m2[i0], m0[i0 + 1], m1[i0 + 1], m2[i0 + 1], nb, tau, tau + soi_cad,
-              self._v13(soi_cad, nb))
+              self._v13(soi_cad, nb), bufs)
         self._soi_cache[soi_cad] = sc
         return sc
 
