@@ -447,10 +447,16 @@ class AirPath:
         o = self.out
         o.W_c, o.W_egr, o.W_ei, o.W_f, o.W_t, o.x_egr = W_c, W_egr, W_ei, W_f, W_t, x_egr
         o.T_em, o.T_e, o.x_r, o.X_Oe, o.P_c, o.P_t, o.w_t = T_em, T_e, x_r, X_Oe, P_c, P_t, w_t
-        o.lambda_o = min(100.0, W_ei * X_Oim / max(1e-12, W_f * AFs * X_Oc))
+        # min(a, b) / max(a, b) as the same comparisons (b if b < a else a): no builtin calls
+        v = W_f * AFs * X_Oc
+        v = W_ei * X_Oim / (v if v > 1e-12 else 1e-12)
+        o.lambda_o = v if v < 100.0 else 100.0
         o.u_delta_mg = W_f * 120.0 / (1e-6 * n_e * self.n_cyl)
-        o.u_egr_pct = min(100.0, max(0.0, Kegr * u1 - (Kegr - 1.0) * u2))
-        o.u_vgt_pct = min(100.0, max(uvmin, uv))
+        v = Kegr * u1 - (Kegr - 1.0) * u2
+        v = v if v > 0.0 else 0.0
+        o.u_egr_pct = v if v < 100.0 else 100.0
+        v = uv if uv > uvmin else uvmin
+        o.u_vgt_pct = v if v < 100.0 else 100.0
         o.u_egr_cmd_pct, o.u_vgt_cmd_pct = ue_cmd, uv_cmd
 
     def torque_Nm(self) -> float:

@@ -26,17 +26,23 @@ def burn_angles(Q: np.ndarray, pe: np.ndarray, a: np.ndarray, fh: np.ndarray, qn
     """
     brk = Q.searchsorted(_LEVELS * qn).tolist()
     mws, m1m = w_m1 * w_s, w_m1 - 1.0
+    lin = m1m == 1.0  # Wiebe m = 1 (the shipped engines): x^(m1-1) = x, no pow
     cas = []
     for m_, j in enumerate(brk):
         j = j_lo if j < j_lo else (j_hi if j > j_hi else j)
         lev = LEVELS[m_] * qn
         y0, y1 = Q.item(j - 1), Q.item(j)
         pj = pe.item(j - j_lo)
-        d1 = 2.0 * a.item(j) * (2.0 * fh.item(j) - y1 - pj) + mws * (j * w_s - tws) ** m1m * pj
+        x = j * w_s - tws
+        if not lin:
+            x = x**m1m
+        d1 = 2.0 * a.item(j) * (2.0 * fh.item(j) - y1 - pj) + mws * x * pj
         if j > j_lo:
             pj = pe.item(j - 1 - j_lo)
-            d0 = (2.0 * a.item(j - 1) * (2.0 * fh.item(j - 1) - y0 - pj)
-                  + mws * ((j - 1) * w_s - tws) ** m1m * pj)
+            x = (j - 1) * w_s - tws
+            if not lin:
+                x = x**m1m
+            d0 = 2.0 * a.item(j - 1) * (2.0 * fh.item(j - 1) - y0 - pj) + mws * x * pj
             lo = 0.0
         else:
             d0 = 0.0
