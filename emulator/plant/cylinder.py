@@ -60,6 +60,10 @@ class CycleOut(NamedTuple):
 class CylinderModel:
     """Geometry, grid and all precomputed first-law / Woschni factors shared by all cylinders.
 
+    :meth:`cycle` caches what depends only on the speed or only on the SOI value (bounded) and writes into
+    work buffers kept per burn-node count and for the pressure grid; it returns only floats, so a result
+    never depends on earlier calls, but one model must not run two cycles at once (threads).
+
     Parameters
     ----------
     geo : Geometry
