@@ -18,13 +18,14 @@ import signal
 import socket
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
 import can
 import can.cli
 import can.util
+from can.interfaces.socketcand.socketcand import convert_can_message_to_ascii_message
 
 from .hub import DEFAULT_CHANNEL, DEFAULT_HOST, DEFAULT_PORT
 
@@ -282,7 +283,7 @@ def _stream_ended(sock: socket.socket) -> bool:
 class ResilientBus:
     """A bus that survives its interface going down and coming back.
 
-    ``send`` and ``recv`` never raise for transport faults: a failed send is counted and the frame
+    ``send``, ``send_many`` and ``recv`` never raise for transport faults: a failed send is counted and the frame
     dropped (as a CAN controller in bus-off drops it); a broken connection (an error, or for
     socketcand the end of the TCP stream, which python-can's client reports as "no frame") is
     re-opened after ``retry_s`` seconds, the wait doubling up to ``max_retry_s`` while it stays down
@@ -314,6 +315,7 @@ class ResilientBus:
         self._backoff_s = retry_s
         self._bus: can.BusABC | None = None
         self._stream: socket.socket | None = None
+        self._write_text: Any = None  #: socketcand: python-can's own text writer (see send_many)
         self._attach(open_bus(self.config))
         self._next_try = 0.0
 
@@ -323,7 +325,9 @@ class ResilientBus:
 
     def _attach(self, bus: can.BusABC) -> None:
         self._bus = bus
-        self._stream = _stream_socket(bus) if self.config.get("interface") == "socketcand" else None
+        socketcand = self.config.get("interface") == "socketcand"
+        self._stream = _stream_socket(bus) if socketcand else None
+        self._write_text = getattr(bus, "_tcp_send", None) if socketcand else None
 
     def _open(self) -> can.BusABC:
         """One attempt to open the bus (no waiting: the caller's schedule goes on)."""
@@ -339,6 +343,7 @@ class ResilientBus:
                 pass
             self._bus = None
             self._stream = None
+            self._write_text = None
             self._next_try = self._clock() + self._backoff_s
 
     def _ensure(self) -> can.BusABC | None:
@@ -377,6 +382,28 @@ class ResilientBus:
             self._fail(exc)
             return False
 
+    def send_many(self, msgs: Sequence[can.Message]) -> list[bool]:
+        """Send frames in order; per frame whether the transport took it, as :meth:`send` says.
+
+        On ``socketcand`` the frames go out in one write: python-can's own command text per frame
+        (``convert_can_message_to_ascii_message``, what its ``send`` writes), joined and written by
+        its own writer (one ``sendall``), so the server reads one burst instead of one per frame.
+        That write is all or nothing: when it fails, every frame of it counts as a failed send (as
+        per-frame sends would, each refused once the broken connection is dropped) and the
+        connection is re-opened later, as after a failed :meth:`send`. Every other interface gets
+        one :meth:`send` per frame (python-can offers no batch write for them).
+        """
+        write = self._write_text
+        if write is None or len(msgs) < 2:  # down (send counts and re-opens), or nothing to join
+            return [self.send(msg) for msg in msgs]
+        try:
+            write("".join(map(convert_can_message_to_ascii_message, msgs)))
+        except (can.CanError, OSError) as exc:
+            self.send_errors += len(msgs)
+            self._fail(exc)
+            return [False] * len(msgs)
+        return [True] * len(msgs)
+
     def recv(self, timeout: float | None) -> can.Message | None:
         """Receive one frame or ``None`` after ``timeout`` seconds (also while the transport is down)."""
         bus = self._ensure()
@@ -409,6 +436,7 @@ class ResilientBus:
             finally:
                 self._bus = None
                 self._stream = None
+                self._write_text = None
 
     def __enter__(self) -> ResilientBus:
         return self
