@@ -293,17 +293,30 @@ class EngineNode(ReceivePath, EngineServices):
     def _put(self, name: str, msg: can.Message, key: tuple[int, int] | None) -> None:
         """Send one frame now; the log records it only when the transport took it."""
         if self.bus.send(msg):
-            self.stats.sent[name] += 1
-            if self.listener is not None:
-                self.listener.on_message_received(msg)
-            if key is not None:
-                self._report_sent_wall[key] = self.clock()
-                if len(self._report_sent_wall) > 64:
-                    self._report_sent_wall.pop(next(iter(self._report_sent_wall)))
+            self._sent(name, msg, key)
+
+    def _sent(self, name: str, msg: can.Message, key: tuple[int, int] | None) -> None:
+        self.stats.sent[name] += 1
+        if self.listener is not None:
+            self.listener.on_message_received(msg)
+        if key is not None:
+            self._report_sent_wall[key] = self.clock()
+            if len(self._report_sent_wall) > 64:
+                self._report_sent_wall.pop(next(iter(self._report_sent_wall)))
 
     def _flush(self) -> None:
-        for name, msg, key in self._txq:
-            self._put(name, msg, key)
+        """Send the queued frames in order: in one write where the transport can
+        (:meth:`transport.ResilientBus.send_many`), else one ``send`` each (a bus with ``send`` only)."""
+        if not self._txq:
+            return
+        send_many = getattr(self.bus, "send_many", None)
+        if send_many is None:
+            taken = [self.bus.send(msg) for _, msg, _ in self._txq]
+        else:
+            taken = send_many([msg for _, msg, _ in self._txq])
+        for (name, msg, key), ok in zip(self._txq, taken, strict=True):
+            if ok:
+                self._sent(name, msg, key)
         self._txq.clear()
 
     def _lateness(self) -> float:
