@@ -58,6 +58,7 @@ class _Client:
     outbuf: bytearray = field(default_factory=bytearray)
     held: bytearray = field(default_factory=bytearray)  #: frames for it while it settles in
     settle_until: float = 0.0  #: monotonic time until which frames for it are held (0: none held)
+    writing: bool = False  #: registered for EVENT_WRITE (output waits for the socket)
 
 
 class Hub:
@@ -83,6 +84,7 @@ class Hub:
         self._spare_fd: int | None = None  #: a descriptor held back to refuse connections when out of them
         self._accept_paused_until = 0.0
         self._settling: dict[socket.socket, float] = {}  #: clients whose frames are held, until when
+        self._batch: dict[socket.socket, _Client] | None = None  #: clients to write to after a read
         self.frames_forwarded = 0
         self.connections_refused = 0  #: connections closed at once for want of descriptors
         self.client_errors = 0  #: per-client socket errors survived (the client was dropped)
@@ -196,6 +198,8 @@ class Hub:
             self._release(client) if client is not None else self._settling.pop(sock, None)
 
     def _release(self, client: _Client) -> None:
+        if self._batch is not None and self._batch.pop(client.sock, None) is not None:
+            self._flush(client)  # its answers so far go out first (as without the batch)
         if client.outbuf:  # the rawmode reply has not gone out whole yet: wait for it
             client.settle_until = self._settling[client.sock] = time.monotonic() + 0.001
             return
@@ -294,7 +298,7 @@ class Hub:
 
     def _handle_departed(self) -> None:
         while self._departed:
-            self._commands(self._departed.pop(0))
+            self._commands_batched(self._departed.pop(0))
 
     def _read(self, client: _Client) -> None:
         try:
@@ -316,7 +320,19 @@ class Hub:
             self._drop(client)
             return
         client.inbuf += data
-        self._commands(client)
+        self._commands_batched(client)
+
+    def _commands_batched(self, client: _Client) -> None:
+        """Handle the client's commands, then write once to each client with output: the frames and
+        answers of one read go out in one ``send`` per client, in order (not one per frame)."""
+        self._batch = {}
+        try:
+            self._commands(client)
+        finally:
+            batch, self._batch = self._batch, None
+            for receiver in batch.values():
+                if receiver.sock in self._clients:
+                    self._flush(receiver)
 
     def _commands(self, client: _Client) -> None:
         """Handle every complete command in the client's input buffer."""
@@ -378,8 +394,11 @@ class Hub:
             self._drop(client)  # it stopped reading: a bus would not wait for it either
             return
         client.outbuf += data
-        if not flushing:
-            self._flush(client)
+        if not flushing:  # else it waits already: for the socket (EVENT_WRITE) or the batch's end
+            if self._batch is None:
+                self._flush(client)
+            else:
+                self._batch[client.sock] = client
 
     def _flush(self, client: _Client) -> None:
         try:
@@ -390,7 +409,10 @@ class Hub:
             self._drop(client)
             return
         del client.outbuf[:sent]
-        events = selectors.EVENT_READ | (selectors.EVENT_WRITE if client.outbuf else 0)
+        if bool(client.outbuf) == client.writing:
+            return  # registered as it should be: no system call
+        client.writing = bool(client.outbuf)
+        events = selectors.EVENT_READ | (selectors.EVENT_WRITE if client.writing else 0)
         try:
             self._selector.modify(client.sock, events, "client")
         except (KeyError, ValueError):
