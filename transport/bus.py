@@ -283,8 +283,8 @@ def _stream_ended(sock: socket.socket) -> bool:
 class ResilientBus:
     """A bus that survives its interface going down and coming back.
 
-    ``send``, ``send_many`` and ``recv`` never raise for transport faults: a failed send is counted and the frame
-    dropped (as a CAN controller in bus-off drops it); a broken connection (an error, or for
+    ``send``, ``send_many`` and ``recv`` never raise for transport faults: a failed send is counted
+    and the frame dropped (as a CAN controller in bus-off drops it); a broken connection (an error, or for
     socketcand the end of the TCP stream, which python-can's client reports as "no frame") is
     re-opened after ``retry_s`` seconds, the wait doubling up to ``max_retry_s`` while it stays down
     and reset once it is back. Waits are never spun on. Counters: :attr:`send_errors`,
