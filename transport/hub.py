@@ -443,13 +443,11 @@ def parse_send(command: list[bytes]) -> tuple[bytes, bytes] | None:
     dlc = _hex(command[2], (1,), 8)
     if dlc is None or len(command) - 3 != dlc:
         return None
-    data = bytearray()
-    for token in command[3:]:
-        byte = _hex(token, (1, 2), 0xFF)
-        if byte is None:
-            return None
-        data.append(byte)
-    return can_id, bytes(data)
+    pairs = [t if len(t) == 2 else b"0" + t if len(t) == 1 else b"?" for t in command[3:]]
+    try:  # one C call checks and converts every byte (tokens hold no whitespace: split() took it)
+        return can_id, bytes.fromhex(b"".join(pairs).decode("ascii"))
+    except ValueError:  # a sign, prefix, underscore, non-ASCII digit or a token of 3+ digits
+        return None
 
 
 def _port(text: str) -> int:
