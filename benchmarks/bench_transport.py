@@ -8,10 +8,12 @@ frame (load on the machine moves CPU time much less than wall time):
   ``sendall`` and a ``TCP_QUICKACK`` ``setsockopt``, an eagerly formatted debug log line);
 - ``send_sendall``: the same text, one ``sendall`` per frame on the same connection (no setsockopt);
 - ``send_batched``: the same frames joined, one ``sendall`` per 64 frames (lockstep's flush batch);
+- ``send_many``: :meth:`transport.ResilientBus.send_many` per 64 frames (what a lockstep flush of the
+  engine node does: python-can's text per frame, joined, one write);
 - ``recv_python_can``: ``SocketCanDaemonBus.recv(0.05)`` per frame on the receiving client
   (a ``select`` whenever its buffer is empty, ``recv(1024)``, a ``setsockopt``, parse);
 - ``hub_per_frame`` for per-frame and for batched sends: the hub thread's CPU per frame forwarded
-  (parse, format, one ``send`` per frame and receiver).
+  (parse, format, and one ``send`` per receiver for what one read brought).
 
 Usage: python benchmarks/bench_transport.py [--frames 20000] [--json]
 """
@@ -26,7 +28,7 @@ import time
 
 import can
 
-from transport import hub_config
+from transport import ResilientBus, hub_config
 from transport.hub import Hub
 
 FRAME = can.Message(arbitration_id=0x0CF00400, is_extended_id=True, data=bytes(range(8)))
@@ -57,6 +59,7 @@ def _one(kind: str, frames: int) -> dict:
     try:
         config = hub_config(hub.port)
         tx = can.Bus(**config, tcp_tune=True)
+        resilient = ResilientBus(config) if kind == "send_many" else None
         rx = can.Bus(**config, tcp_tune=True)
         text = b"< send 0CF00400 8 0 1 2 3 4 5 6 7 >"
         sock = _raw_socket(tx)
@@ -71,6 +74,11 @@ def _one(kind: str, frames: int) -> dict:
         elif kind == "send_sendall":
             for _ in range(frames):
                 sock.sendall(text)
+        elif resilient is not None:
+            burst = [FRAME] * BATCH
+            for _ in range(frames // BATCH):
+                resilient.send_many(burst)
+            resilient.send_many([FRAME] * (frames % BATCH))
         else:
             chunk = text * BATCH
             for _ in range(frames // BATCH):
@@ -81,6 +89,8 @@ def _one(kind: str, frames: int) -> dict:
         hub_cpu = _thread_cpu(hub._thread) - hub0  # noqa: SLF001
         tx.shutdown()
         rx.shutdown()
+        if resilient is not None:
+            resilient.shutdown()
     finally:
         hub.stop()
     return {
@@ -100,7 +110,7 @@ def main(argv: list[str] | None = None) -> None:
     a = ap.parse_args(argv)
     logging.getLogger("can.interfaces.socketcand").setLevel(logging.ERROR)  # as transport.open_bus does
     out: dict = {}
-    for kind in ("send_python_can", "send_sendall", "send_batched"):
+    for kind in ("send_python_can", "send_sendall", "send_batched", "send_many"):
         rows = [_one(kind, a.frames) for _ in range(a.repeats)]
         out[kind] = {k: sorted(r[k] for r in rows)[len(rows) // 2] for k in rows[0]}  # medians
     if a.json:
