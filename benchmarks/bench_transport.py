@@ -4,7 +4,7 @@ Measured with the real hub (:class:`transport.hub.Hub`, in this process's thread
 ``socketcand`` client, CPU time of this process's sending/receiving thread and of the hub's thread per
 frame (load on the machine moves CPU time much less than wall time):
 
-- ``send_python_can``: ``SocketCanDaemonBus.send`` per frame (what the nodes do today: text formatting,
+- ``send_python_can``: ``SocketCanDaemonBus.send`` per frame (what a node's single sends do: text formatting,
   ``sendall`` and a ``TCP_QUICKACK`` ``setsockopt``, an eagerly formatted debug log line);
 - ``send_sendall``: the same text, one ``sendall`` per frame on the same connection (no setsockopt);
 - ``send_batched``: the same frames joined, one ``sendall`` per 64 frames (lockstep's flush batch);

@@ -296,6 +296,7 @@ class EngineNode(ReceivePath, EngineServices):
             self._sent(name, msg, key)
 
     def _sent(self, name: str, msg: can.Message, key: tuple[int, int] | None) -> None:
+        """A frame the transport took: counted, logged, and a COMBUSTION's send time kept."""
         self.stats.sent[name] += 1
         if self.listener is not None:
             self.listener.on_message_received(msg)

@@ -3,7 +3,8 @@
 For machines without a kernel CAN stack. Nodes join it with python-can's built-in ``socketcand``
 interface (``interface=socketcand, channel=hil0, host=127.0.0.1, port=29536``), so the same nodes
 run unchanged on ``socketcan vcan0`` or a real adapter. Every frame a client sends is delivered to
-every *other* client that opened the same channel, like a CAN bus (the sender gets no echo).
+every *other* client that opened the same channel, like a CAN bus (the sender gets no echo). What one
+read of a client brings (a lockstep node's burst) goes out in one write per receiver, in order.
 
 Protocol subset (socketcand rawmode): server ``< hi >``; client ``< open CH >`` -> ``< ok >``;
 client ``< rawmode >`` -> ``< ok >``; client ``< send ID DLC B0 .. Bn >``; server to the others
