@@ -16,6 +16,9 @@ Structure (the test cell's boost / EGR controller, paper Fig. 11 and Case 4):
   saturated actuator further) and an exhaust-pressure limiter. 2-DOF prefilters shape target steps. The PI
   arithmetic runs inside the air-path integrator loop (``AirPath._run``) for speed; this module owns the
   integrator and prefilter states and the feedforward cache.
+
+The compressor map and the cylinder inflow are compiled (defined in :mod:`._air_kernels`, one implementation
+for the integrator and the static inverse) and re-exported here.
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from ._air_kernels import compressor_map, cylinder_inflow
 from .config import AirPathControl, AirPathParams
 
 
@@ -51,25 +55,6 @@ def compressor_constants(p: AirPathParams) -> tuple[float, ...]:
             q11, 2.0 * q12, q22)
 
 
-def compressor_map(w_t: float, Pi_c: float, k: tuple[float, ...]) -> tuple[float, float, float]:
-    """W-E compressor map: (mass flow kg/s, efficiency -, Pi_c^(1-1/gamma_a) - 1) at turbo speed ``w_t``
-    (rad/s) and pressure ratio ``Pi_c`` (>= 1); ``k`` from :func:`compressor_constants`.
-
-    One implementation for the air-path integrator and the static inverse.
-    """
-    kin, kPsi, a0, a1, a2, b0, b1, b2, kWc, Wcopt, picopt, cpi, eta_cmax, q11, q12x2, q22 = k
-    pc = Pi_c**kin - 1.0
-    psi = kPsi * pc / (w_t * w_t)
-    arg = 1.0 - ((a0 * w_t + a1) * w_t + a2) * psi * psi
-    W_c = kWc * w_t * math.sqrt(arg / ((b0 * w_t + b1) * w_t + b2)) if arg > 0.0 else 0.0
-    if W_c < 1e-4:
-        W_c = 1e-4
-    x1 = W_c - Wcopt
-    x2 = (Pi_c - 1.0) ** cpi - picopt
-    eta_c = eta_cmax - (q11 * x1 * x1 + q12x2 * x1 * x2 + q22 * x2 * x2)
-    return W_c, (0.2 if eta_c < 0.2 else eta_c), pc
-
-
 def compressor(p: AirPathParams, w_t: float, Pi_c: float) -> tuple[float, float]:
     """W-E compressor map: mass flow (kg/s) and efficiency (-) at turbo speed ``w_t`` (rad/s), ratio Pi_c."""
     w_c, eta_c, _pc = compressor_map(w_t, Pi_c, compressor_constants(p))
@@ -80,13 +65,6 @@ def cylinder_flow_constants(p: AirPathParams, n_e: float) -> tuple[float, float,
     """Constants of :func:`cylinder_inflow` at engine speed ``n_e`` (rpm)."""
     cv1, cv2, cv3 = p.c_vol
     return cv1, cv2 * math.sqrt(n_e) + cv3, n_e * p.V_d / (120.0 * p.R_a)
-
-
-def cylinder_inflow(p_im: float, T_im: float, k: tuple[float, float, float]) -> float:
-    """W-E cylinder inflow W_ei = eta_vol p_im n_e V_d / (120 R_a T_im), kg/s, with
-    eta_vol = c_vol1 sqrt(p_im) + c_vol2 sqrt(n_e) + c_vol3; ``k`` from :func:`cylinder_flow_constants`."""
-    cv1, cv23, k_ei = k
-    return (cv1 * math.sqrt(p_im) + cv23) * p_im * k_ei / T_im
 
 
 def turbine_power(p: AirPathParams, w_t: float, p_em: float, T_em: float, W_t: float) -> float:

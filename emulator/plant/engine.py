@@ -160,7 +160,7 @@ class Engine:
                            compression_ratio=cfg.geometry.compression_ratio)
         self.mixing = IntakeMixing(cfg.intake_mixing, cfg.geometry.n_cyl, cfg.airpath.R_a)
         self.sens = SensorModels(cfg.sensors, cfg.airpath, cfg.airpath.substep_s)
-        self.air.substep_hooks = [self.mixing.step, self.sens.step]  # both advance only inside advance()
+        self.air.substep_hooks = [self.mixing.run, self.sens.run]  # both advance only inside advance()
         self.cyl = CylinderModel(cfg.geometry, cfg.combustion, cfg.injection)
         self.gx = GasExchangeModel(cfg.geometry, cfg.valves, cfg.gas_exchange, cfg.cylinders)
         self.time_s = 0.0

@@ -27,14 +27,21 @@ mixing-zone EGR fraction and, in steady state, W_egr / (W_c + W_egr)):
 
 Both amplitudes are stored with the composition in the transport history, so a runner sees the mixing state
 of the gas it receives (during an EGR step the near runners change first).
+
+The substeps and the history reads run compiled (:func:`~._air_kernels.mixing_substeps`,
+:func:`~._air_kernels.history_read`) on the history kept in float64 arrays.
 """
 
 from __future__ import annotations
 
 import math
-from bisect import bisect_left
 
+import numpy as np
+
+from ._air_kernels import amplitudes, history_read, make_room, mixing_substeps
 from .config import IntakeMixing as IntakeMixingParams
+
+_CAP = 4096  #: initial entries of the transport history
 
 
 class IntakeMixing:
@@ -51,7 +58,7 @@ class IntakeMixing:
     """
 
     __slots__ = ("m", "n", "R_a", "v_eq", "v_max", "near_pattern", "jet_pattern", "_ar4", "_iJopt", "_iw",
-                 "V", "Q", "_vc", "_hist", "_k")
+                 "V", "Q", "_vc", "_hist", "_ix", "_k", "_x")
 
     def __init__(self, m: IntakeMixingParams, n_cyl: int, R_a: float) -> None:
         self.m, self.n, self.R_a = m, n_cyl, R_a
@@ -70,49 +77,52 @@ class IntakeMixing:
         self._iw = 1.0 / m.jet_J_width
         self.V = 0.0  #: cumulative intake volume through the rail, m3
         self.Q = 0.0  #: last intake volume flow, m3/s
-        self._vc = [-1e30, 0.0]
-        self._hist = [(0.0, 0.0, -m.jet_amp), (0.0, 0.0, -m.jet_amp)]  #: (x_mz, a_near, a_jet) per entry
-        self._k = (m.near_amp, m.near_ref_flow_m3_s, m.near_flow_exp, m.near_amp_max, m.jet_amp, self._ar4,
-                   self._iJopt, self._iw)
+        #: transport history: cumulative volume (m3) and (x_mz, a_near, a_jet) per entry, entries ix[0]:ix[1]
+        self._vc = np.empty(_CAP)
+        self._hist = np.empty((_CAP, 3))
+        self._vc[:2] = (-1e30, 0.0)
+        self._hist[:2] = (0.0, 0.0, -m.jet_amp)
+        self._ix = np.array([0, 2], dtype=np.int64)
+        self._k = np.array((m.near_amp, m.near_ref_flow_m3_s, m.near_flow_exp, m.near_amp_max, m.jet_amp,
+                            self._ar4, self._iJopt, self._iw), dtype=float)
+        self._x = np.empty(2)
 
     def amplitudes(self, Q: float, W_c: float, W_egr: float, T_air: float,
                    T_egr: float) -> tuple[float, float]:
         """Maldistribution amplitudes (a_near, a_jet), -, at intake volume flow ``Q`` (m3/s), fresh-air and
         EGR flows (kg/s) and cooled air / cooled EGR temperatures (K); what :meth:`step` stores."""
-        return _amplitudes(self._k, Q, W_c, W_egr, T_air, T_egr)
+        return amplitudes(self._k, Q, W_c, W_egr, T_air, T_egr)
 
     def step(self, h: float, p_im: float, T_im: float, W_c: float, W_egr: float, W_ei: float, W_t: float,
              T_em: float, X_Oim: float, X_Oem: float, x_mz: float, T_cac: float, T_egr: float,
              p_em: float | None = None) -> None:
         """Air-path substep observer: advance the transport history by ``h`` seconds (SI arguments;
         ``p_em`` is part of the hooks' common signature and not used here)."""
-        Q = W_ei * self.R_a * T_im / p_im
-        self.Q = Q
-        V = self.V + Q * h
-        self.V = V
-        a_near, a_jet = _amplitudes(self._k, Q, W_c, W_egr, T_cac, T_egr)
-        vc = self._vc
-        vc.append(V)
-        self._hist.append((x_mz, a_near, a_jet))
-        if len(vc) > 2048:
-            cut = bisect_left(vc, V - 1.5 * self.v_max) - 2
-            if cut > 0:
-                del vc[:cut], self._hist[:cut]
+        self.run(h, np.array([[p_im, T_im, W_c, W_egr, W_ei, W_t, T_em, X_Oim, X_Oem, x_mz, T_cac, T_egr,
+                               0.0 if p_em is None else p_em]]))
+
+    def run(self, h: float, trace: np.ndarray) -> None:
+        """Air-path hook: :meth:`step` for every row of ``trace`` (columns
+        :data:`~._air_kernels.TRACE_COLUMNS`), in order: the intake volume flow Q = W_ei R_a T_im / p_im
+        integrated into V, the entry (V, x_mz, amplitudes at the cooled air / EGR temperatures) appended;
+        beyond 2048 entries those more than 1.5 v_max behind are dropped."""
+        n = trace.shape[0]
+        if self._ix[1] + n > self._vc.shape[0]:
+            self._vc, self._hist = make_room(self._ix, n, self._vc, self._hist)
+        x = self._x
+        x[0], x[1] = self.V, self.Q
+        mixing_substeps(h, trace, self._k, self.R_a, self.v_max, x, self._vc, self._hist, self._ix)
+        self.V, self.Q = x.tolist()
+
+    def history(self) -> tuple[np.ndarray, np.ndarray]:
+        """The stored transport history (views): cumulative volume per entry (m3) and (x_mz, a_near,
+        a_jet) rows, oldest first."""
+        lo, hi = self._ix
+        return self._vc[lo:hi], self._hist[lo:hi]
 
     def _read(self, v_back: float) -> tuple[float, float, float]:
         """(x, a_near, a_jet) of the gas that left the mixing zone ``v_back`` m3 of intake flow ago."""
-        vc = self._vc
-        tgt = self.V - v_back
-        k = bisect_left(vc, tgt)
-        if k >= len(vc):
-            k = len(vc) - 1
-        if k == 0:
-            return self._hist[0]
-        v0, v1 = vc[k - 1], vc[k]
-        f = (tgt - v0) / (v1 - v0) if v1 > v0 else 1.0
-        x0, an0, aj0 = self._hist[k - 1]
-        x1, an1, aj1 = self._hist[k]
-        return x0 + f * (x1 - x0), an0 + f * (an1 - an0), aj0 + f * (aj1 - aj0)
+        return history_read(self._vc, self._hist, self._ix, self.V - v_back)
 
     def runner_egr(self, i: int) -> float:
         """EGR mass fraction of the gas entering runner ``i`` (0-based cylinder index) now, -."""
@@ -124,22 +134,3 @@ class IntakeMixing:
         """Transport delay from the mixing zone to runner ``i`` (0-based) at the last intake flow, s."""
         return self.v_eq[i] / self.Q if self.Q > 0.0 else math.inf
 
-
-def _amplitudes(k: tuple[float, ...], Q: float, W_c: float, W_egr: float, T_air: float,
-                T_egr: float) -> tuple[float, float]:
-    """(a_near, a_jet) with the constants ``k`` of :class:`IntakeMixing` (a plain function: it runs every
-    air-path substep). a_near = near_amp (Q_ref / Q)^k <= near_amp_max; a_jet = jet_amp tanh(ln(J/J_opt)/w),
-    -jet_amp without EGR, +jet_amp (the J -> inf limit) for EGR into stalled fresh air (W_c <= 0: the
-    compressor map gives W_c = 0 off its map)."""
-    near_amp, Q_ref, k_near, near_max, jet_amp, ar4, iJopt, iw = k
-    a_near = near_amp * (Q_ref / Q) ** k_near if Q > 1e-6 else near_max
-    if a_near > near_max:
-        a_near = near_max
-    if W_egr <= 1e-9:
-        a_jet = -jet_amp
-    elif W_c <= 0.0:
-        a_jet = jet_amp
-    else:
-        r = W_egr / W_c
-        a_jet = jet_amp * math.tanh(math.log(r * r * (T_egr / T_air) * ar4 * iJopt) * iw)
-    return a_near, a_jet

@@ -25,23 +25,41 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
+from ._air_kernels import make_room, sensor_substeps
 from .config import AirPathParams, SensorParams
+
+_CAP = 4096  #: initial entries of a transport line's history
 
 
 class _DelayLine:
-    """Plug-flow transport: value history against cumulative volume; one monotonic reader."""
+    """Plug-flow transport: value history against cumulative volume; one monotonic reader.
 
-    __slots__ = ("vc", "val", "k", "V")
+    The history is ``vc[lo:hi]`` (cumulative volume, m3) / ``val[lo:hi]`` with ``ix`` = (lo, hi, k), the
+    reader at entry ``lo + k``; ``V`` the cumulative volume so far, m3.
+    """
+
+    __slots__ = ("vc", "val", "ix", "V")
 
     def __init__(self, v0: float) -> None:
-        self.vc = [-1e30, 0.0]
-        self.val = [v0, v0]
-        self.k = 0
+        self.vc = np.empty(_CAP)
+        self.val = np.empty(_CAP)
+        self.vc[:2] = (-1e30, 0.0)
+        self.val[:2] = v0
+        self.ix = np.array([0, 2, 0], dtype=np.int64)
         self.V = 0.0
+
+    def room(self, n: int) -> None:
+        """Make room for ``n`` more entries."""
+        if self.ix[1] + n > self.vc.shape[0]:
+            self.vc, self.val = make_room(self.ix, n, self.vc, self.val)
 
 
 class SensorModels:
     """Lagged, delayed sensor readings (true values in, unbiased readings out; SI units).
+
+    The substeps run compiled (:func:`~._air_kernels.sensor_substeps`) on the state packed into an array.
 
     Parameters
     ----------
@@ -54,7 +72,7 @@ class SensorModels:
     """
 
     __slots__ = ("s", "p", "map_sensor_Pa", "map_Pa", "maf_kg_s", "tim_K", "o2_im", "o2_em", "tim_tau_s",
-                 "Q_im", "Q_em", "pem_Pa", "_di", "_de", "_h", "_a")
+                 "Q_im", "Q_em", "pem_Pa", "_di", "_de", "_h", "_a", "_x")
 
     def __init__(self, s: SensorParams, p: AirPathParams, h: float) -> None:
         self.s, self.p = s, p
@@ -70,6 +88,7 @@ class SensorModels:
         self.Q_em = 0.0  #: last exhaust volume flow at the sensor, m3/s
         self._di = _DelayLine(p.X_Oc)
         self._de = _DelayLine(p.X_Oc)
+        self._x = np.empty(12)
         self._h = -1.0
         self._set_h(h)
 
@@ -77,57 +96,38 @@ class SensorModels:
         s = self.s
         self._h = h
         p = self.p
-        self._a = (*(1.0 - math.exp(-h / tau) for tau in (s.map_tau_s, s.map_ecu_filter_s, s.maf_tau_s,
-                                                           s.o2_im_t63_s, s.o2_em_t63_s, s.pem_tau_s)),
-                   s.tim_tau_ref_s, s.tim_ref_flow_kg_s, s.tim_flow_exp, s.tim_tau_min_s, s.tim_tau_max_s,
-                   p.R_a, p.R_e / p.p_amb, s.o2_im_transport_m3, s.o2_em_transport_m3)
-
-    @staticmethod
-    def _advance(d: _DelayLine, dV: float, v_s: float, value: float) -> float:
-        """Append ``value`` after ``dV`` m3 of flow and return the value ``v_s`` m3 upstream in the flow."""
-        V = d.V + dV
-        d.V = V
-        vc, val = d.vc, d.val
-        vc.append(V)
-        val.append(value)
-        tgt = V - v_s
-        k = d.k
-        while vc[k + 1] < tgt:
-            k += 1
-        v0, v1 = vc[k], vc[k + 1]
-        out = val[k] + (tgt - v0) / (v1 - v0) * (val[k + 1] - val[k]) if v1 > v0 and tgt > v0 else val[k]
-        if k > 1024:
-            del vc[:k], val[:k]
-            k = 0
-        d.k = k
-        return out
+        self._a = np.array((*(1.0 - math.exp(-h / tau) for tau in (
+            s.map_tau_s, s.map_ecu_filter_s, s.maf_tau_s, s.o2_im_t63_s, s.o2_em_t63_s, s.pem_tau_s)),
+            s.tim_tau_ref_s, s.tim_ref_flow_kg_s, s.tim_flow_exp, s.tim_tau_min_s, s.tim_tau_max_s,
+            p.R_a, p.R_e / p.p_amb, s.o2_im_transport_m3, s.o2_em_transport_m3), dtype=float)
 
     def step(self, h: float, p_im: float, T_im: float, W_c: float, W_egr: float, W_ei: float, W_t: float,
              T_em: float, X_Oim: float, X_Oem: float, x_mz: float, T_cac: float, T_egr: float,
              p_em: float | None = None) -> None:
         """Air-path substep observer: advance every sensor by ``h`` seconds with the true values (SI);
         without ``p_em`` the exhaust pressure reading holds."""
+        tr = np.array([[p_im, T_im, W_c, W_egr, W_ei, W_t, T_em, X_Oim, X_Oem, x_mz, T_cac, T_egr,
+                        0.0 if p_em is None else p_em]])
+        self.run(h, tr, p_em is not None)
+
+    def run(self, h: float, trace: np.ndarray, with_pem: bool = True) -> None:
+        """Air-path hook: :meth:`step` for every row of ``trace`` (columns
+        :data:`~._air_kernels.TRACE_COLUMNS`), in order.
+
+        MAP: element lag then the ECU filter; MAF lag; thermocouple lag with the flow-dependent time
+        constant; UEGOs: transport line (volume flow x h per substep) then the cell lag; exhaust pressure lag.
+        """
         if h != self._h:
             self._set_h(h)
-        (a_map, a_ecu, a_maf, a_oi, a_oe, a_pem,
-         tc_ref, tc_W, tc_exp, tc_lo, tc_hi, R_a, kQe, v_i, v_e) = self._a
-        m = self.map_sensor_Pa + (p_im - self.map_sensor_Pa) * a_map
-        self.map_sensor_Pa = m
-        self.map_Pa += (m - self.map_Pa) * a_ecu
-        self.maf_kg_s += (W_c - self.maf_kg_s) * a_maf
-        if p_em is not None:
-            self.pem_Pa += (p_em - self.pem_Pa) * a_pem
-        tau = tc_ref * (tc_W / W_ei) ** tc_exp if W_ei > 1e-6 else tc_hi
-        tau = tc_lo if tau < tc_lo else (tc_hi if tau > tc_hi else tau)
-        self.tim_tau_s = tau
-        x = h / tau  # <= h / tim_tau_min_s << 1: 1 - exp(-x) to O(x^3)
-        self.tim_K += (T_im - self.tim_K) * (x - 0.5 * x * x)
-        Q = W_ei * R_a * T_im / p_im
-        self.Q_im = Q
-        self.o2_im += (self._advance(self._di, Q * h, v_i, X_Oim) - self.o2_im) * a_oi
-        Q = W_t * kQe * T_em
-        self.Q_em = Q
-        self.o2_em += (self._advance(self._de, Q * h, v_e, X_Oem) - self.o2_em) * a_oe
+        n = trace.shape[0]
+        di, de, x = self._di, self._de, self._x
+        di.room(n)
+        de.room(n)
+        x[:] = (self.map_sensor_Pa, self.map_Pa, self.maf_kg_s, self.tim_K, self.o2_im, self.o2_em,
+                self.pem_Pa, self.tim_tau_s, self.Q_im, self.Q_em, di.V, de.V)
+        sensor_substeps(h, trace, with_pem, self._a, x, di.vc, di.val, di.ix, de.vc, de.val, de.ix)
+        (self.map_sensor_Pa, self.map_Pa, self.maf_kg_s, self.tim_K, self.o2_im, self.o2_em, self.pem_Pa,
+         self.tim_tau_s, self.Q_im, self.Q_em, di.V, de.V) = x.tolist()
 
     def delays_s(self) -> tuple[float, float]:
         """Transport delays (intake UEGO, exhaust UEGO) at the last volume flows, s."""

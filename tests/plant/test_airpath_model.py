@@ -178,11 +178,11 @@ def test_intake_temperature_rises_then_returns_to_target_after_the_case4_egr_ste
 
 
 def test_compressor_map_is_one_function_for_integrator_and_static_inverse():
-    import emulator.plant.airpath as ap
+    import emulator.plant._air_kernels as kernels
     from emulator.plant.airpath_control import compressor, compressor_constants, compressor_map
 
     p = load_engine_config().airpath
-    assert ap.compressor_map is compressor_map
+    assert kernels.compressor_map is compressor_map  # the compiled substep loop calls this one
     w, eta, _pc = compressor_map(8000.0, 1.8, compressor_constants(p))
     assert (w, eta) == compressor(p, 8000.0, 1.8)
     assert 0.05 < w < 0.6 and 0.2 <= eta < 0.8

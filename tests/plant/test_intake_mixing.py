@@ -147,7 +147,7 @@ def test_the_jet_amplitude_stored_by_step_is_the_one_amplitudes_gives_even_with_
     m = _mix(cfg)
     f = dict(_flows(cfg), W_c=w_c)
     m.step(H, x_mz=0.3, **f)
-    _, a_near, a_jet = m._hist[-1]
+    _, a_near, a_jet = m.history()[1][-1]
     ref = m.amplitudes(m.Q, f["W_c"], f["W_egr"], f["T_cac"], f["T_egr"])
     assert (a_near, a_jet) == ref  # one function serves both
     assert 0.0 <= m.runner_egr(0) <= 0.95
