@@ -134,7 +134,8 @@ def test_a_huge_bad_value_is_quoted_as_a_short_excerpt(tmp_path, capsys) -> None
 
 @pytest.mark.parametrize("text,failure", [
     ("airpath: {c_f1: 0.0}", "ZeroDivisionError: float division by zero"),  # the VGT area map's slope
-    ("airpath: {c_vol: [10.0, 10.0, 10.0]}", "ValueError: math domain error"),  # volumetric efficiency
+    # volumetric efficiency ~10: the turbo runs off the compressor map (sqrt < 0: NaN in the compiled loop)
+    ("airpath: {c_vol: [10.0, 10.0, 10.0]}", "PlantStateError: air-path state became non-finite"),
     ("injection: {hole_diameter_m: 1.0e-7}", "OverflowError: math range error"),
 ])  # fmt: skip
 def test_values_each_in_range_that_the_plant_cannot_run_are_refused_before_the_bus(
