@@ -210,3 +210,22 @@ def test_exhaust_pressure_reading_trails_the_manifold_while_the_boost_rises_kpa(
     eng.set_targets(Targets(speed_rpm=1200, boost_bar=2.5, phi=0.7, egr=0.25))
     eng.advance(0.5)
     assert eng.sensors().p_em_sensor_kpa < eng.air.p_em * 1e-3
+
+
+def test_a_trace_of_substeps_reads_exactly_as_the_same_substeps_one_at_a_time_past_the_history_size(cfg):
+    """The air path hands its substeps as one array (``run``); the readings are ``step``'s, bit for bit,
+    also when a nearly stopped flow keeps 6000 entries in the UEGO transport lines (more than they start
+    with, so the history grows)."""
+    import numpy as np
+
+    from emulator.plant._air_kernels import TRACE_COLUMNS
+
+    rows = [_true(cfg.airpath, W_ei=1e-7 if k < 6000 else 0.25, W_t=1e-7 if k < 6000 else 0.2,
+                  X_Oim=0.15 + 1e-5 * k, p_em=2.4e5) for k in range(7000)]
+    one, many = (SensorModels(cfg.sensors, cfg.airpath, H) for _ in range(2))
+    for v in rows:
+        one.step(H, **v)
+    many.run(H, np.array([[v[c] for c in TRACE_COLUMNS] for v in rows]))
+    names = ("map_Pa", "maf_kg_s", "tim_K", "o2_im", "o2_em", "pem_Pa", "Q_im", "Q_em")
+    assert [getattr(many, a) for a in names] == [getattr(one, a) for a in names]
+    assert many.o2_im > 0.19  # the transport line delivered the late (higher) values
