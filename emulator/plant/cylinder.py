@@ -36,6 +36,7 @@ import numpy as np
 
 from .burn_angles import burn_angles
 from .config import Combustion, Geometry, Injection
+from .cylinder_buffers import WorkBuffers
 from .ignition import KnockIntegral
 
 
@@ -57,7 +58,7 @@ class CycleOut(NamedTuple):
     du_j: float
 
 
-class CylinderModel:
+class CylinderModel(WorkBuffers):
     """Geometry, grid and all precomputed first-law / Woschni factors shared by all cylinders.
 
     :meth:`cycle` caches what depends only on the speed or only on the SOI value (bounded) and writes into
@@ -172,14 +173,7 @@ class CylinderModel:
         self._th_tail = [th[i:] for i in range(n)]
         self._Bf1_tail = [self._Bf1[i:] for i in range(n)]
         self._Cf_tail = [self._Cf[i:] for i in range(n)]
-        # work buffers of the pressure-grid passes and their fixed views (cycle() returns only floats)
-        self._both = np.empty(2 * n)
-        self._p3, self._u, self._t1, self._t2 = self._both[:n], np.empty(n), np.empty(n), np.empty(n)
-        self._u1, self._u0 = self._u[1:], self._u[:-1]
-        self._step, self._acc = np.empty(n - 1), np.empty(n - 1)
-        ig = self._i_gamma
-        self._p3_sw, self._pm_sw, self._u_sw = self._p3[ig:], self._both[n + ig :], self._u[ig:]
-        self._z_sw = np.empty(n - ig)
+        self._make_work_buffers()
 
     def _factors(self, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Recurrence factors C (n,) and B (n,) for a gamma profile per step ``g`` (n-1,)."""
