@@ -5,6 +5,7 @@ from __future__ import annotations
 import can
 import pytest
 
+from tests.helpers import join_stepped
 from transport import TransportError, open_bus
 from transport.hub import Hub
 
@@ -114,24 +115,12 @@ def test_a_frame_sent_just_before_the_sender_leaves_is_still_delivered() -> None
     """The flaky-spoofer case: a client sends a frame and closes its socket with frames of ours
     unread (so the connection is reset); the hub's next write to it fails before it has read that
     last frame. Driven step by step, without the hub's thread, so the order is the failing one."""
-    import socket
 
     hub = Hub(port=0)
     hub.bind()
     socks = []
     try:
-        for _ in range(3):  # listener, talker, leaver
-            sock = socket.create_connection(("127.0.0.1", hub.port), timeout=2.0)
-            socks.append(sock)
-            hub._accept()
-            client = list(hub._clients.values())[-1]
-            assert sock.recv(64) == b"< hi >"
-            for command in (b"< open hil0 >", b"< rawmode >"):
-                sock.sendall(command)
-                _settle()
-                hub._read(client)
-                assert sock.recv(64) == b"< ok >"
-            hub._release(client)  # settled in: frames for it go out from now on
+        join_stepped(hub, 3, socks)  # listener, talker, leaver, settled in
         listener, talker, leaver = socks
         clients = dict(zip(("listener", "talker", "leaver"), hub._clients.values(), strict=True))
 

@@ -11,6 +11,7 @@ from collections.abc import Iterator
 
 import pytest
 
+from tests.helpers import join_stepped
 from transport.hub import Hub
 
 #: The hub's ``send`` calls per client socket (by file descriptor).
@@ -39,18 +40,7 @@ def stepped_hub() -> Iterator[tuple[Hub, list[socket.socket], list]]:
     hub.bind()
     socks: list[socket.socket] = []
     try:
-        for _ in range(3):
-            sock = socket.create_connection(("127.0.0.1", hub.port), timeout=2.0)
-            socks.append(sock)
-            hub._accept()
-            client = list(hub._clients.values())[-1]
-            assert sock.recv(64) == b"< hi >"
-            for command in (b"< open hil0 >", b"< rawmode >"):
-                sock.sendall(command)
-                _settle()
-                hub._read(client)
-                assert sock.recv(64) == b"< ok >"
-            hub._release(client)
+        join_stepped(hub, 3, socks)
         clients = list(hub._clients.values())
         for client in clients:
             client.sock.__class__ = CountingSocket
