@@ -59,13 +59,15 @@ class EngineServices:
         assert self.j1939 is not None
         self._wall_key = self.clock()
         self._services()
+        self._flush()
         if self.mode.name == "LOCKSTEP":
-            self._flush()
             self._drain()
             self._j1939_base = -self.j1939.config.settle_s  # the plant's t = 0 is the end of the wait
         else:
             self._receive_until(self._wall_key + self.j1939.config.settle_s)
         self._services()
+        if self.mode.name != "LOCKSTEP":
+            self._flush()  # realtime: what the wait brought an answer to goes out now, not at t = 0
 
     def _services(self) -> None:
         """Send what the J1939 services have due (the diagnosis sampled first)."""

@@ -1,8 +1,9 @@
 """The engine CAN node: one scheduler for every frame, SOI command intake, realtime and lockstep.
 
 Simulated time ``t`` (s) is the plant's clock. In *realtime* mode the node sleeps (receiving) until
-the wall-clock instant of each event, ``wall0 + t / time_scale``. In *lockstep* mode it never
-sleeps, except before a cylinder's injection is latched, where it waits (bounded by
+the wall-clock instant of each event, ``wall0 + t / time_scale``: a latch at that instant, any
+other event a little before it, its frames then sent at the instant (:mod:`emulator.txpath`). In
+*lockstep* mode it never sleeps, except before a cylinder's injection is latched, where it waits (bounded by
 ``EcuConfig.lockstep_wait_s``) for that cylinder's SOI_CMD of that cycle; a miss is treated exactly
 as in realtime. Lockstep results depend only on the seed as long as no wait runs out: once a
 cylinder is on its base map (its controller silent for ``cmd_timeout_cycles``) the node stops
@@ -50,8 +51,8 @@ from .netservices import EngineServices
 from .plant import CombustionResult, Engine, Targets
 from .rxpath import ReceivePath, SimMode
 from .scenario import Scenario
+from .txpath import PREPARE_LEAD_S, TransmitPath, _Queued
 
-TX_BATCH = 64  #: lockstep: frames queued before a flush (a wait for a command always flushes first)
 SILENT_WAIT_S = 0.05  #: lockstep: the wait for a command while the controller counts as silent, s
 FOREIGN_LOG_PER_TICK = 32  #: foreign frames handled (logged) per scheduler tick; more are shed
 
@@ -77,7 +78,7 @@ class NodeStats:
     lockstep_wait_s: float = 0.0
 
 
-class EngineNode(ReceivePath, EngineServices):
+class EngineNode(ReceivePath, TransmitPath, EngineServices):
     """Runs a scenario on the plant and the bus.
 
     :param bus: the transport (faults of the interface are absorbed by :class:`ResilientBus`).
@@ -136,7 +137,7 @@ class EngineNode(ReceivePath, EngineServices):
         self._report_sent_wall: dict[tuple[int, int], float] = {}
         self._cycle = 0
         self._targets: dict[str, float] = {}
-        self._txq: list[tuple[str, can.Message, tuple[int, int] | None]] = []
+        self._txq: list[_Queued] = []
         self._controller_silent = False
         self._run_state = 0
         self._foreign_this_tick = 0
@@ -168,7 +169,8 @@ class EngineNode(ReceivePath, EngineServices):
             t_next = min(t_crank, self._due[name])
             if t_next > self.duration_s:
                 break
-            self._wait_until(t_next)
+            latch = t_crank <= self._due[name] and event.kind is crank.Kind.LATCH
+            self._wait_until(t_next, lead_s=0.0 if latch else PREPARE_LEAD_S)
             if self.stop.is_set():
                 break
             self._foreign_this_tick = 0
@@ -187,6 +189,8 @@ class EngineNode(ReceivePath, EngineServices):
             else:
                 self._send_cyclic(name)
                 self._due[name] += self._periods[name]
+            if self.mode is SimMode.REALTIME and self._txq:
+                self._release(t_next)
             if self.progress is not None and self.t - last_progress >= 1.0:
                 last_progress = self.t
                 self.progress(self.t, self.duration_s)
@@ -262,9 +266,16 @@ class EngineNode(ReceivePath, EngineServices):
             )
 
     # -- frames out -------------------------------------------------------------------------------
-    def _send(self, name: str, values: dict[str, float], key: tuple[int, int] | None = None) -> None:
-        """Encode and send (lockstep: queue) one frame; ``key`` = (cylinder, cycle) of a COMBUSTION
-        frame, whose actual send time starts the loop-latency clock."""
+    def _send(
+        self,
+        name: str,
+        values: dict[str, float],
+        key: tuple[int, int] | None = None,
+        lateness: list[float] | None = None,
+    ) -> None:
+        """Encode and queue one frame; ``key`` = (cylinder, cycle) of a COMBUSTION frame, whose actual
+        send time starts the loop-latency clock; ``lateness``: in realtime, where the frame's actual
+        send time past its deadline goes."""
         if self.faults is not None:
             values = self.faults.signals(name, values, self.t)
             if self.j1939 is not None:
@@ -278,57 +289,12 @@ class EngineNode(ReceivePath, EngineServices):
             msg = self.faults.frame(name, msg, self.t)
             if msg is None:
                 return
-        self._transmit(name, msg, key)
-
-    def _transmit(self, name: str, msg: can.Message, key: tuple[int, int] | None) -> None:
-        if self.mode is SimMode.LOCKSTEP:
-            # Lockstep batches frames (order kept) and flushes before every wait: a burst of sends
-            # costs a fraction of the same sends spread out (each would wake the receiver).
-            self._txq.append((name, msg, key))
-            if len(self._txq) >= TX_BATCH:
-                self._flush()
-        else:
-            self._put(name, msg, key)
-
-    def _put(self, name: str, msg: can.Message, key: tuple[int, int] | None) -> None:
-        """Send one frame now; the log records it only when the transport took it."""
-        if self.bus.send(msg):
-            self._sent(name, msg, key)
-
-    def _sent(self, name: str, msg: can.Message, key: tuple[int, int] | None) -> None:
-        """A frame the transport took: counted, logged, and a COMBUSTION's send time kept."""
-        self.stats.sent[name] += 1
-        if self.listener is not None:
-            self.listener.on_message_received(msg)
-        if key is not None:
-            self._report_sent_wall[key] = self.clock()
-            if len(self._report_sent_wall) > 64:
-                self._report_sent_wall.pop(next(iter(self._report_sent_wall)))
-
-    def _flush(self) -> None:
-        """Send the queued frames in order: in one write where the transport can
-        (:meth:`transport.ResilientBus.send_many`), else one ``send`` each (a bus with ``send`` only)."""
-        if not self._txq:
-            return
-        send_many = getattr(self.bus, "send_many", None)
-        if send_many is None:
-            taken = [self.bus.send(msg) for _, msg, _ in self._txq]
-        else:
-            taken = send_many([msg for _, msg, _ in self._txq])
-        for (name, msg, key), ok in zip(self._txq, taken, strict=True):
-            if ok:
-                self._sent(name, msg, key)
-        self._txq.clear()
-
-    def _lateness(self) -> float:
-        return self.clock() - self._wall_deadline(self.t)
+        self._transmit(name, msg, key, lateness)
 
     def _send_cyclic(self, name: str) -> None:
         sensors = self.engine.sensors()
         extra = self._extra(name, sensors)
-        self._send(name, self.frames.cyclic(name, sensors, extra))
-        if self.mode is SimMode.REALTIME:
-            self.stats.lateness_cyclic_s.append(self._lateness())
+        self._send(name, self.frames.cyclic(name, sensors, extra), lateness=self.stats.lateness_cyclic_s)
 
     def _extra(self, name: str, sensors: Any) -> dict[str, float]:
         if name == "EEC1":
@@ -431,10 +397,11 @@ class EngineNode(ReceivePath, EngineServices):
         latched = self._latched[slot]
         assert latched.result is not None
         self._send(
-            "COMBUSTION", self.frames.combustion(latched.result, cycle, latched.source), (cylinder, cycle)
+            "COMBUSTION",
+            self.frames.combustion(latched.result, cycle, latched.source),
+            (cylinder, cycle),
+            self.stats.lateness_combustion_s,
         )
-        if self.mode is SimMode.REALTIME:
-            self.stats.lateness_combustion_s.append(self._lateness())
         self._send("COMBUSTION_DETAIL", self.frames.detail(latched.result, cycle))
         for page in self.frames.truth_pages(latched.result):
             self._send("SIM_TRUTH", page)

@@ -37,10 +37,11 @@ class ReceivePath:
     def _wall_deadline(self, t_sim: float) -> float:
         return self._wall0 + t_sim / self.time_scale
 
-    def _wait_until(self, t_sim: float) -> None:
+    def _wait_until(self, t_sim: float, lead_s: float = 0.0) -> None:
+        """Realtime: receive until ``lead_s`` wall seconds before the deadline of ``t_sim``."""
         if self.mode is SimMode.LOCKSTEP:
             return  # lockstep reads the bus at each latch (the only place a received frame matters)
-        if self._receive_until(self._wall_deadline(t_sim), keep_time=True) == 0:
+        if self._receive_until(self._wall_deadline(t_sim) - lead_s, keep_time=True) == 0:
             self._drain(RX_LATE_MAX)  # late already: still take what came, but only a little
 
     def _receive_until(
@@ -66,6 +67,25 @@ class ReceivePath:
                     if cost < 0.5 * remaining:
                         self._rx_cost_s += RX_COST_GAIN * (cost - self._rx_cost_s)
         return handled
+
+    def _poll_until(self, deadline_wall: float) -> None:
+        """Realtime: until the deadline, handle frames as they come without sleeping (each check is a
+        ``recv(0)``); no frame is started that would not be done by the deadline. A clock that does
+        not move (a test's) ends it, as in :meth:`_wait_out`."""
+        last, still = self.clock(), 0
+        while not self.stop.is_set() and still < 100:
+            now = self.clock()
+            remaining = deadline_wall - now
+            if remaining <= 0:
+                return
+            if remaining < 1.5 * self._rx_cost_s:
+                self._wait_out(deadline_wall)
+                return
+            still = still + 1 if now == last else 0
+            last = now
+            msg = self.bus.recv(0.0)
+            if msg is not None:
+                self._on_frame(msg)
 
     def _wait_out(self, deadline_wall: float) -> None:
         """Spin until the deadline (at most :data:`RX_GUARD_MAX_S`: a sleep this short overshoots by

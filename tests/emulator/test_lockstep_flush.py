@@ -10,8 +10,9 @@ import can
 
 from dbc import Codec
 from emulator.config import load_engine_file
-from emulator.node import TX_BATCH, EngineNode
+from emulator.node import EngineNode
 from emulator.plant import Engine
+from emulator.txpath import TX_BATCH
 
 from .conftest import Commander, FakeBus, FakeClock, Recorder, make_scenario
 

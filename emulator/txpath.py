@@ -1,0 +1,102 @@
+"""The engine node's transmit path (a mixin of :class:`emulator.node.EngineNode`): every frame is
+queued, in order; lockstep flushes before each wait for a command (and every :data:`TX_BATCH`
+frames), realtime at the deadline of the event that produced the frames.
+
+Realtime computes an event that is not a latch :data:`PREPARE_LEAD_S` before its deadline (the plant's
+state at simulated time t does not depend on what the bus brings: received commands act only at a
+latch), then sends its frames at the deadline, the last :data:`RELEASE_SPIN_S` of the wait polling the
+bus instead of sleeping. A frame's lateness is its actual send time past its deadline. A latch waits for
+its own deadline, so a command may come until then.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import can
+
+from .rxpath import SimMode
+
+TX_BATCH = 64  #: lockstep: frames queued before a flush (a wait for a command always flushes first)
+#: realtime: an event that is not a latch is computed this many wall seconds before its deadline and
+#: its frames sent at the deadline (a latch waits for its deadline: a command may come until then)
+PREPARE_LEAD_S = 0.0005
+#: realtime: the last wall seconds before a release are spent polling the bus instead of sleeping in
+#: ``select`` (which wakes 40-180 us late on this VM's timer even under SCHED_FIFO)
+RELEASE_SPIN_S = 0.0002
+
+#: (message name, frame, (cylinder, cycle) of a COMBUSTION frame, the lateness list the frame's send
+#: time goes to in realtime)
+_Queued = tuple[str, can.Message, "tuple[int, int] | None", "list[float] | None"]
+
+
+class TransmitPath:
+    """The queue of frames to send, its flushes and the realtime release (see the module docstring)."""
+
+    bus: Any
+    mode: SimMode
+    clock: Callable[[], float]
+    listener: can.Listener | None
+    stats: Any
+    _txq: list[_Queued]
+    _report_sent_wall: dict[tuple[int, int], float]
+    _wall_deadline: Callable[[float], float]
+    _receive_until: Callable[..., int]
+    _poll_until: Callable[[float], None]
+
+    def _transmit(
+        self,
+        name: str,
+        msg: can.Message,
+        key: tuple[int, int] | None,
+        lateness: list[float] | None = None,
+    ) -> None:
+        """Queue a frame (order kept). Lockstep flushes before every wait (a burst of sends costs a
+        fraction of the same sends spread out: each would wake the receiver); realtime at the
+        deadline of the event that produced it (:meth:`_release`)."""
+        self._txq.append((name, msg, key, lateness if self.mode is SimMode.REALTIME else None))
+        if self.mode is SimMode.LOCKSTEP and len(self._txq) >= TX_BATCH:
+            self._flush()
+
+    def _release(self, t_sim: float) -> None:
+        """Realtime: the frames an event computed ahead (:data:`PREPARE_LEAD_S`) go out at its
+        deadline, in one write where the transport can; frames received meanwhile are handled."""
+        deadline = self._wall_deadline(t_sim)
+        self._receive_until(deadline - RELEASE_SPIN_S, keep_time=True)
+        self._poll_until(deadline)
+        self._flush()
+
+    def _sent(
+        self, name: str, msg: can.Message, key: tuple[int, int] | None, lateness: list[float] | None
+    ) -> None:
+        """A frame the transport took: counted, logged, its lateness and a COMBUSTION's send time
+        kept; the log records only what the transport took."""
+        if lateness is not None:
+            lateness.append(self._lateness(msg.timestamp))
+        self.stats.sent[name] += 1
+        if self.listener is not None:
+            self.listener.on_message_received(msg)
+        if key is not None:
+            self._report_sent_wall[key] = self.clock()
+            if len(self._report_sent_wall) > 64:
+                self._report_sent_wall.pop(next(iter(self._report_sent_wall)))
+
+    def _flush(self) -> None:
+        """Send the queued frames in order: in one write where the transport can
+        (:meth:`transport.ResilientBus.send_many`), else one ``send`` each (a bus with ``send`` only)."""
+        if not self._txq:
+            return
+        send_many = getattr(self.bus, "send_many", None)
+        if send_many is None:
+            taken = [self.bus.send(msg) for _, msg, _, _ in self._txq]
+        else:
+            taken = send_many([msg for _, msg, _, _ in self._txq])
+        for (name, msg, key, lateness), ok in zip(self._txq, taken, strict=True):
+            if ok:
+                self._sent(name, msg, key, lateness)
+        self._txq.clear()
+
+    def _lateness(self, t_sim: float) -> float:
+        """Wall seconds now is past the deadline of simulated time ``t_sim``."""
+        return self.clock() - self._wall_deadline(t_sim)

@@ -1,0 +1,103 @@
+"""Realtime: an event that is not a latch is computed ahead of its deadline and its frames leave at the
+deadline; a latch is never taken before its deadline (a command may come until then); lateness is the
+frame's actual send time past its deadline. A fake clock where a poll of the bus costs a little time."""
+
+from __future__ import annotations
+
+import can
+
+from emulator import crank
+from emulator.config import load_engine_file
+from emulator.node import EngineNode, SimMode
+from emulator.plant import Engine
+from emulator.txpath import PREPARE_LEAD_S
+from tests.emulator.conftest import Commander, FakeBus, FakeClock, Recorder, make_scenario
+
+POLL_COST_S = 5e-6  #: wall time one poll of an empty bus (``recv(0)``) costs on the fake clock
+COMPUTE_COST_S = 100e-6  #: wall time one advance of the plant costs on the fake clock
+
+
+class PolledBus(FakeBus):
+    """The fake bus, where a poll of an empty inbox costs :data:`POLL_COST_S`; keeps each frame's send
+    time on the fake clock."""
+
+    def __init__(self, clock: FakeClock, responder) -> None:
+        super().__init__(clock, responder)
+        self.sent_at: list[float] = []
+
+    def send(self, msg: can.Message) -> bool:
+        assert self.clock is not None
+        self.sent_at.append(self.clock.now)
+        return super().send(msg)
+
+    def recv(self, timeout: float | None = None) -> can.Message | None:
+        if not self.inbox and not timeout and self.clock is not None:
+            self.clock.advance(POLL_COST_S)
+        return super().recv(timeout)
+
+
+def _realtime_node(codec, duration_s: float = 0.5) -> tuple[EngineNode, PolledBus, FakeClock]:
+    """A realtime node on the polled bus whose plant costs :data:`COMPUTE_COST_S` per advance."""
+    plant, ecu = load_engine_file()
+    clock = FakeClock()
+    bus = PolledBus(clock, Commander(codec))
+    engine = Engine(plant, seed=0)
+    advance = engine.advance
+
+    def costly_advance(dt_s: float) -> None:
+        advance(dt_s)
+        clock.advance(COMPUTE_COST_S)
+
+    engine.advance = costly_advance  # type: ignore[method-assign]
+    node = EngineNode(bus, codec, engine, make_scenario(duration_s), ecu,
+                      mode=SimMode.REALTIME, listener=Recorder(), clock=clock)  # fmt: skip
+    return node, bus, clock
+
+
+def test_realtime_frames_leave_at_their_deadline_not_before(codec) -> None:
+    node, bus, _ = _realtime_node(codec)
+    node.run()
+    late_s = [at - node._wall_deadline(msg.timestamp) for msg, at in zip(bus.sent, bus.sent_at, strict=True)]
+    assert len(late_s) > 100
+    assert min(late_s) >= 0.0
+    assert max(late_s) < 2 * POLL_COST_S  # released at the first poll past the deadline
+
+
+def test_realtime_plant_is_advanced_before_the_deadline_of_the_frame_it_feeds(codec) -> None:
+    node, _, clock = _realtime_node(codec)
+    advanced: list[tuple[float, float]] = []  # (simulated s reached, fake wall s when it was computed)
+    advance = node.engine.advance
+
+    def recording_advance(dt_s: float) -> None:
+        advance(dt_s)  # costs COMPUTE_COST_S
+        advanced.append((node.t + dt_s, clock.now))
+
+    node.engine.advance = recording_advance  # type: ignore[method-assign]
+    node.run()
+    ahead_s = [node._wall_deadline(t) - wall for t, wall in advanced]
+    assert sum(1 for a in ahead_s if a > 0.5 * PREPARE_LEAD_S - COMPUTE_COST_S) > 0.5 * len(ahead_s)
+
+
+def test_realtime_latch_is_never_taken_before_its_deadline(codec) -> None:
+    node, _, clock = _realtime_node(codec)
+    early_s: list[float] = []
+    on_crank = node._on_crank
+
+    def recording(event: crank.CrankEvent) -> None:
+        if event.kind is crank.Kind.LATCH:
+            early_s.append(node._wall_deadline(node.t) - clock.now)
+        on_crank(event)
+
+    node._on_crank = recording  # type: ignore[method-assign]
+    node.run()
+    assert len(early_s) >= 20  # 0.5 s at 1200 rpm: 30 latches
+    assert max(early_s) <= 0.0
+
+
+def test_realtime_lateness_is_measured_when_the_frame_is_sent(codec) -> None:
+    node, _, _ = _realtime_node(codec)
+    summary = node.run()
+    for kind in ("cyclic", "combustion"):
+        lateness_ms = summary["lateness_ms"][kind]
+        # the plant's cost was paid before the deadline: the frames are late by one poll at most
+        assert 0.0 <= lateness_ms["p50"] <= lateness_ms["max"] < 2e3 * POLL_COST_S, (kind, lateness_ms)
