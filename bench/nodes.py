@@ -60,6 +60,7 @@ class RunSpec:
     seed: int | None = None
     duration_s: float | None = None
     extra_emulator_args: tuple[str, ...] = ()
+    extra_controller_args: tuple[str, ...] = ()
     log_name: str = LOG_NAME  #: the bus log's file name in ``out`` (its extension picks the format)
 
     @property
@@ -72,7 +73,7 @@ class RunSpec:
         argv = ["--law", self.law] + (["--summary", str(self.out / "controller.json")] if outputs else [])
         argv += ["--model", self.model_file] if self.model_file else []
         argv += ["--config", self.controller_config] if self.controller_config else []
-        return argv
+        return argv + list(self.extra_controller_args)
 
     def emulator_argv(self, outputs: bool = True) -> list[str]:
         """``python -m emulator`` arguments, without the bus and the status channel (and without

@@ -82,6 +82,11 @@ def build_parser() -> argparse.ArgumentParser:
     )  # fmt: skip
     add_j1939_arguments(parser, "the controller's (default: the config's j1939.address, else source_address)")
     add_scheduling_arguments(parser, "the controller")
+    parser.add_argument(
+        "--busy-poll", action="store_true",
+        help="poll the bus without sleeping from 1 ms before each COMBUSTION frame is due until it "
+        "comes (no wake-up on the frame's path; a few %% of a CPU)",
+    )  # fmt: skip
     add_bus_arguments(parser, node=True)
     return parser
 
@@ -99,13 +104,14 @@ class ControllerSetup:
     model: ControlModel
     law: LawName
     bus_config: dict[str, Any]
+    busy_poll: bool = False  #: ``--busy-poll`` (see :class:`controller.node.ControllerNode`)
 
     def node(
         self, bus: Any, *, listener: can.Listener | None = None, stop: threading.Event | None = None
     ) -> ControllerNode:
         """The controller node on ``bus``."""
         return ControllerNode(bus, Codec.default(), self.model, self.config, self.law, listener=listener,
-                              stop=stop, j1939=self.config.j1939)  # fmt: skip
+                              stop=stop, j1939=self.config.j1939, busy_poll=self.busy_poll)  # fmt: skip
 
     def banner(self) -> str:
         """The human line printed when the node starts."""
@@ -175,7 +181,7 @@ def prepare(args: argparse.Namespace) -> ControllerSetup:
     except (ConfigError, ModelFileError, BusConfigError, StatusFdError, J1939ArgumentError,
             SchedulingError) as exc:  # fmt: skip
         raise UsageError(str(exc)) from None
-    return ControllerSetup(config, model, law, bus_config)
+    return ControllerSetup(config, model, law, bus_config, busy_poll=args.busy_poll)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -55,6 +55,7 @@ from .laws import Ca50Feedback, Measurements
 from .model import X_O2_AMB, ControlModel
 from .modes import Fault
 from .netservices import ControllerServices
+from .pacing import Pacing
 from .supervisor import Ca50Input, ControllerConfig, CylinderCommand, CylinderController, LawName
 
 AFR_STOICH = 14.57  #: stoichiometric air/fuel mass ratio of diesel
@@ -90,11 +91,17 @@ class ControllerStats:
     held_before_claim: int = 0
 
 
-class ControllerNode(ControllerServices):
+class ControllerNode(ControllerServices, Pacing):
     """Crank-synchronous controller on a bus (see module docstring).
 
     :param bus: any object with python-can's ``send``/``recv`` (e.g. :class:`transport.ResilientBus`).
     :param listener: optional log writer that sees every frame received and sent.
+    :param busy_poll: :meth:`run` polls the bus without sleeping from :data:`POLL_AHEAD_S` before the
+        next COMBUSTION frame is due (the last one's arrival plus a firing slot at the EEC1 speed)
+        until it comes, or half a slot after it was due: the frame meets a running node, not one
+        the kernel must wake (40-180 us on a VM, the largest part of the loop latency). The node
+        sleeps the rest of the slot, so a few per cent of a CPU, and realtime scheduling is
+        never throttled.
     """
 
     def __init__(
@@ -110,8 +117,10 @@ class ControllerNode(ControllerServices):
         clock: Callable[[], float] = time.perf_counter,
         j1939: J1939Config | None = None,
         dtc_table: DtcTable | None = None,
+        busy_poll: bool = False,
     ) -> None:
         self.bus = bus
+        self.busy_poll = busy_poll
         self.codec = codec
         self.config = config
         self.law = law
@@ -165,8 +174,7 @@ class ControllerNode(ControllerServices):
         """Serve until :attr:`stop` is set; returns the summary."""
         start = self.clock()
         while not self.stop.is_set():
-            due = self._j1939_due if self.j1939 is not None else math.inf
-            self.poll(min(0.1, max(0.0, due - self.j1939_clock())))
+            self.poll(self._wait_s())
         return self.summary(self.clock() - start)
 
     def poll(self, timeout_s: float = 0.0) -> bool:
@@ -390,15 +398,8 @@ class ControllerNode(ControllerServices):
         )
         if self.firing_check.mismatch:
             command = dataclasses.replace(command, faults=command.faults | Fault.FIRING_ORDER)
-        if self.j1939 is not None:
-            self._diagnose(cylinder, command.faults)
         self._commanded_cycle[cylinder] = cycle
-        self.last_commands[cylinder] = command
-        self.stats.commands[command.mode.name] += 1
-        for bit in type(command.faults):
-            if bit and bit in command.faults:
-                self.stats.faults[bit.name or str(int(bit))] += 1
-        self._send(
+        self._send(  # first: the engine waits for it; the bookkeeping below does not
             "SOI_CMD",
             {
                 "Cylinder": cylinder,
@@ -407,6 +408,13 @@ class ControllerNode(ControllerServices):
                 "Mode": int(command.mode),
             },
         )
+        if self.j1939 is not None:
+            self._diagnose(cylinder, command.faults)
+        self.last_commands[cylinder] = command
+        self.stats.commands[command.mode.name] += 1
+        for bit in type(command.faults):
+            if bit and bit in command.faults:
+                self.stats.faults[bit.name or str(int(bit))] += 1
         self._send(
             "CTRL_STATUS",
             self.codec.saturate(
@@ -454,6 +462,7 @@ class ControllerNode(ControllerServices):
         return {
             "law": str(self.law),
             "wall_time_s": round(wall_s, 3),
+            "busy_poll": self.busy_poll,
             "frames_received": dict(sorted(stats.received.items())),
             "frames_ignored": dict(sorted((stats.ignored + self._to_others()).items())),
             "e2e_rejected": dict(sorted(stats.e2e_rejected.items())),

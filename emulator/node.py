@@ -141,6 +141,7 @@ class EngineNode(ReceivePath, TransmitPath, EngineServices):
         self._controller_silent = False
         self._run_state = 0
         self._foreign_this_tick = 0
+        self._command_poll_until = 0.0
         self._rx_cost_s = 0.0  #: running estimate of the wall time one received frame costs (realtime)
         periods = {name: codec.spec(name).cycle_time_s for name in CYCLIC_MESSAGES}
         for name, period in periods.items():
@@ -444,3 +445,4 @@ class EngineNode(ReceivePath, TransmitPath, EngineServices):
             sent = self._report_sent_wall.pop((command.cylinder, command.cycle - 1), None)
             if sent is not None:
                 self.stats.loop_latency_s.append(wall - sent)
+                self._command_poll_until = 0.0  # what the last COMBUSTION frame asked for came

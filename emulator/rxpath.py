@@ -5,6 +5,7 @@ so a flood cannot delay the next frame), and the bounded drain lockstep reads at
 from __future__ import annotations
 
 import enum
+import math
 from collections.abc import Callable
 from typing import Any
 
@@ -14,6 +15,9 @@ RX_DRAIN_MAX = 8  #: lockstep: frames read at most at a latch before it waits fo
 RX_LATE_MAX = 2  #: realtime: frames read after the deadline by a tick that had no time to read
 RX_COST_GAIN = 0.05  #: weight of a new sample in the running estimate of one received frame's cost
 RX_GUARD_MAX_S = 0.002  #: the most a tick stops reading before its deadline, s
+#: realtime: after a COMBUSTION frame is sent, the bus is polled (not slept on) this long, s, or until
+#: the command it asks for comes: the command meets a running node, not one the kernel must wake
+COMMAND_POLL_S = 0.001
 
 
 class SimMode(enum.IntEnum):
@@ -31,6 +35,7 @@ class ReceivePath:
     time_scale: float
     _wall0: float
     _rx_cost_s: float
+    _command_poll_until: float  #: realtime: poll for the command a COMBUSTION frame asks for until then
     _on_frame: Callable[[can.Message], None]
 
     # -- time ------------------------------------------------------------------------------------
@@ -48,17 +53,21 @@ class ReceivePath:
         self, deadline_wall: float, done: Callable[[], bool] = lambda: False, *, keep_time: bool = False
     ) -> int:
         """Handle received frames until the wall-clock deadline, ``done()`` or a stop request; returns
-        how many. ``keep_time``: start no frame that would not be done by the deadline."""
-        handled = 0
+        how many. ``keep_time``: start no frame that would not be done by the deadline. Until
+        ``_command_poll_until`` (realtime, :data:`COMMAND_POLL_S` after a COMBUSTION frame, or until
+        its command came) it polls instead of sleeping."""
+        handled, last, still = 0, -math.inf, 0
         while not done() and not self.stop.is_set():
             start = self.clock()
+            still, last = (still + 1 if start == last else 0), start  # a clock that does not move: sleep
             remaining = deadline_wall - start
             if remaining <= 0:
                 break
             if keep_time and handled and remaining < min(1.5 * self._rx_cost_s, RX_GUARD_MAX_S):
                 self._wait_out(deadline_wall)
                 break
-            msg = self.bus.recv(min(remaining, 0.05))
+            poll = start < self._command_poll_until and still < 100
+            msg = self.bus.recv(0.0 if poll else min(remaining, 0.05))
             if msg is not None:
                 self._on_frame(msg)
                 handled += 1

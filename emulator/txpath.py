@@ -16,7 +16,7 @@ from typing import Any
 
 import can
 
-from .rxpath import SimMode
+from .rxpath import COMMAND_POLL_S, SimMode
 
 TX_BATCH = 64  #: lockstep: frames queued before a flush (a wait for a command always flushes first)
 #: realtime: an event that is not a latch is computed this many wall seconds before its deadline and
@@ -41,6 +41,7 @@ class TransmitPath:
     stats: Any
     _txq: list[_Queued]
     _report_sent_wall: dict[tuple[int, int], float]
+    _command_poll_until: float
     _wall_deadline: Callable[[float], float]
     _receive_until: Callable[..., int]
     _poll_until: Callable[[float], None]
@@ -78,7 +79,9 @@ class TransmitPath:
         if self.listener is not None:
             self.listener.on_message_received(msg)
         if key is not None:
-            self._report_sent_wall[key] = self.clock()
+            self._report_sent_wall[key] = now = self.clock()
+            if self.mode is SimMode.REALTIME:
+                self._command_poll_until = now + COMMAND_POLL_S
             if len(self._report_sent_wall) > 64:
                 self._report_sent_wall.pop(next(iter(self._report_sent_wall)))
 

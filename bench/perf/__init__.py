@@ -70,6 +70,7 @@ class BenchOptions:
     engine_file: str | None = None
     affinity: tuple[int, ...] | None = None
     rt_priority: int | None = None
+    busy_poll: bool = False  #: realtime runs: the controller polls its bus (``--busy-poll``)
 
 
 #: ``--quick``: the same rounds and figures, shorter repeats.
@@ -111,8 +112,8 @@ def _fifo(priority: int | None, hub: Hub | None) -> Iterator[None]:
     hub_thread = getattr(hub, "_thread", None)
     tids = [0] + ([hub_thread.native_id] if hub_thread is not None and hub_thread.native_id else [])
     before = [(tid, os.sched_getscheduler(tid), os.sched_getparam(tid)) for tid in tids]
-    for tid in tids:
-        os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
+    for tid in tids:  # the hub one above the nodes: it plays the wire, which no node's work delays
+        os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority + (tid != 0)))
     try:
         yield
     finally:
@@ -159,8 +160,9 @@ def _round(
                     say(f"round {k + 1}: {tr}: realtime {opts.realtime_s:g} s at {n:g} rpm")
                     scen = runs.steady_scenario(work, n, opts.realtime_s)
                     r = runs.bus_run(
-                        scen, work / f"{tr}-rt-{n:g}-{k}", "realtime", bus, hub, opts.engine_file
-                    )
+                        scen, work / f"{tr}-rt-{n:g}-{k}", "realtime", bus, hub, opts.engine_file,
+                        ("--busy-poll",) if opts.busy_poll else (),
+                    )  # fmt: skip
                     rec = {**runs.realtime_figures(r), "meter": r["meter"]}
                     if k == 0 and n == opts.speeds_rpm[0]:
                         out.setdefault("bus_load", []).append(runs.bus_load(r["emulator"]))

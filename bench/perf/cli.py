@@ -36,6 +36,10 @@ def add_bench_arguments(bench: argparse.ArgumentParser, engine_help: str) -> Non
         "--rt-priority", type=int, metavar="N",
         help="realtime runs under SCHED_FIFO priority N (nodes and hub; needs root or CAP_SYS_NICE)",
     )  # fmt: skip
+    bench.add_argument(
+        "--busy-poll", action="store_true",
+        help="realtime runs: the controller polls its bus instead of sleeping (one CPU; normal policy)",
+    )  # fmt: skip
 
 
 def bench_command(args: argparse.Namespace) -> str:
@@ -46,6 +50,7 @@ def bench_command(args: argparse.Namespace) -> str:
     words += [f"--engine {args.engine}"] if args.engine else []
     words += [f"--affinity {','.join(map(str, args.affinity))}"] if args.affinity else []
     words += [f"--rt-priority {args.rt_priority}"] if args.rt_priority is not None else []
+    words += ["--busy-poll"] if args.busy_poll else []
     return " ".join(words + [f"--out {args.out}"])
 
 
@@ -71,7 +76,7 @@ def run_bench_command(args: argparse.Namespace) -> int:
     try:
         opts = options_for(
             quick=args.quick, transports=transports, repeats=args.repeats, engine_file=args.engine,
-            affinity=args.affinity, rt_priority=args.rt_priority,
+            affinity=args.affinity, rt_priority=args.rt_priority, busy_poll=args.busy_poll or None,
         )  # fmt: skip
     except ValueError as exc:
         raise BenchUsageError(str(exc)) from None

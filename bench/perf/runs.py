@@ -76,9 +76,16 @@ def _thread_cpu_s(thread: threading.Thread | None) -> float | None:
 
 
 def bus_run(
-    scenario: Path, out: Path, mode: str, bus: dict[str, Any], hub: Any, engine_file: str | None
+    scenario: Path,
+    out: Path,
+    mode: str,
+    bus: dict[str, Any],
+    hub: Any,
+    engine_file: str | None,
+    controller_args: tuple[str, ...] = (),
 ) -> dict[str, Any]:
-    """Both nodes as processes on ``bus``, with the controller (adaptive law); no scoring, no plots.
+    """Both nodes as processes on ``bus``, with the controller (adaptive law, ``controller_args``
+    added to its command line); no scoring, no plots.
 
     Returns the emulator's and the controller's summaries and the meter record, with the hub thread's
     CPU seconds when the bus is the embedded hub.
@@ -86,7 +93,7 @@ def bus_run(
     from .. import run as bench_run
     from ..nodes import RunSpec, prepare_nodes
 
-    spec = RunSpec(scenario, "adaptive", out, mode, engine_file)
+    spec = RunSpec(scenario, "adaptive", out, mode, engine_file, extra_controller_args=controller_args)
     prepare_nodes(spec, outputs=False)
     out.mkdir(parents=True, exist_ok=True)
     hub_thread = getattr(hub, "_thread", None)

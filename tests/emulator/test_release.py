@@ -5,12 +5,14 @@ frame's actual send time past its deadline. A fake clock where a poll of the bus
 from __future__ import annotations
 
 import can
+import pytest
 
 from emulator import crank
 from emulator.config import load_engine_file
 from emulator.node import EngineNode, SimMode
 from emulator.plant import Engine
-from emulator.txpath import PREPARE_LEAD_S
+from emulator.rxpath import COMMAND_POLL_S
+from emulator.txpath import PREPARE_LEAD_S, RELEASE_SPIN_S
 from tests.emulator.conftest import Commander, FakeBus, FakeClock, Recorder, make_scenario
 
 POLL_COST_S = 5e-6  #: wall time one poll of an empty bus (``recv(0)``) costs on the fake clock
@@ -101,3 +103,67 @@ def test_realtime_lateness_is_measured_when_the_frame_is_sent(codec) -> None:
         lateness_ms = summary["lateness_ms"][kind]
         # the plant's cost was paid before the deadline: the frames are late by one poll at most
         assert 0.0 <= lateness_ms["p50"] <= lateness_ms["max"] < 2e3 * POLL_COST_S, (kind, lateness_ms)
+
+
+class DelayedAnswerBus(PolledBus):
+    """The polled bus whose peer's answers arrive ``delay_s`` after the frame they answer; keeps every
+    ``recv`` as (fake wall s, timeout)."""
+
+    def __init__(self, clock: FakeClock, responder, delay_s: float | None) -> None:
+        super().__init__(clock, responder)
+        self.delay_s = delay_s
+        self.pending: list[tuple[float, can.Message]] = []
+        self.recvs: list[tuple[float, float | None]] = []
+
+    def send(self, msg: can.Message) -> bool:
+        assert self.clock is not None and self.responder is not None
+        self.sent_at.append(self.clock.now)
+        self.sent.append(msg)
+        if self.delay_s is not None:
+            self.pending += [(self.clock.now + self.delay_s, m) for m in self.responder(msg) or ()]
+        return True
+
+    def recv(self, timeout: float | None = None) -> can.Message | None:
+        assert self.clock is not None
+        self.recvs.append((self.clock.now, timeout))
+        if self.pending and self.pending[0][0] <= self.clock.now + (timeout or 0.0):
+            due, msg = self.pending.pop(0)
+            self.clock.now = max(self.clock.now, due)
+            return msg
+        return super().recv(timeout)
+
+
+def _delayed_run(codec, delay_s: float | None) -> tuple[EngineNode, DelayedAnswerBus, dict]:
+    plant, ecu = load_engine_file()
+    clock = FakeClock()
+    bus = DelayedAnswerBus(clock, Commander(codec), delay_s)
+    node = EngineNode(bus, codec, Engine(plant, seed=0), make_scenario(0.5), ecu,
+                      mode=SimMode.REALTIME, listener=Recorder(), clock=clock)  # fmt: skip
+    return node, bus, node.run()
+
+
+def _combustion_sent_at(codec, bus: PolledBus) -> list[float]:
+    return [
+        at
+        for msg, at in zip(bus.sent, bus.sent_at, strict=True)
+        if codec.name_of(msg.arbitration_id) == "COMBUSTION"
+    ]
+
+
+def test_realtime_engine_polls_for_the_command_a_combustion_frame_asks_for(codec) -> None:
+    node, bus, summary = _delayed_run(codec, delay_s=0.3e-3)
+    assert summary["commands_accepted"] >= 15
+    assert summary["loop_latency_ms"]["p50"] == pytest.approx(0.3, abs=0.02)  # met at once, not woken
+    for sent in _combustion_sent_at(codec, bus)[3:]:
+        waits = [timeout for at, timeout in bus.recvs if sent <= at < sent + 0.3e-3]
+        assert waits and set(waits) == {0.0}
+
+
+def test_realtime_engine_stops_polling_for_a_command_that_does_not_come(codec) -> None:
+    node, bus, _ = _delayed_run(codec, delay_s=None)  # the controller never answers
+    polled_s = POLL_COST_S * sum(1 for _, timeout in bus.recvs if timeout == 0.0)
+    releases = len(set(bus.sent_at))
+    n_combustion = len(_combustion_sent_at(codec, bus))
+    # polling: COMMAND_POLL_S after each COMBUSTION frame and RELEASE_SPIN_S before each release, no more
+    assert polled_s <= n_combustion * COMMAND_POLL_S + releases * (RELEASE_SPIN_S + POLL_COST_S)
+    assert polled_s >= 0.5 * n_combustion * COMMAND_POLL_S
