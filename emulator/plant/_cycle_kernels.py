@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 
 import numba
+import numpy as np
 
 _INF = math.inf
 
@@ -260,3 +261,28 @@ def pressure_trace(step, bf1, loss, bdq, k, p0, cf1, acc):
         elif v != v:
             return v
     return best
+
+
+def load() -> None:
+    """Call every kernel once on a tiny problem with the argument types ``cycle`` uses: numba loads them
+    from its cache here (~0.1 s once per process, ~2 s to compile after a change of this file), not at
+    the first cycle of a real-time loop."""
+    from .burn_angles import burn_angles  # the CA10/50/90 kernel (its own file), loaded here too
+
+    n = 8
+    one, zero = np.ones(n), np.zeros(n)
+    m = np.ones((3, n))
+    knock_window(m, one, 0, 0.5, 1.0, 0.0, 0.0, 0.5, 0.0, 1.0, n - 1)
+    a, big_a, e_a, fh, fm, big_j, q, pe = (np.zeros(n) for _ in range(8))
+    mixing_rate_log(a, fh, np.arange(n, dtype=np.float64), one, one, one, n, 2.0, 0.25, 1.0, 1.0, 0.0)
+    rate_integral(a, big_a, n)
+    premix, ks, fr, tws = heat_release_burn_grid(fh, a, big_a, one, fm, big_j, q, pe, zero, n, 0.5, 0.0, 1.0,
+                                                 0.4, 1.0, 2.0)
+    both, bdq, u, z = np.ones(2 * n), np.zeros(n - 1), np.zeros(n), np.ones(n)
+    th = np.arange(n, dtype=np.float64)
+    x_end = heat_onto_pressure_grid(pe, q, premix, ks + 1, n, th, th, one, one, both, bdq, 1, 1.0, one, one,
+                                    1.0, u, 1.0, z, 0, 2.0)
+    step, acc = np.zeros(n - 1), np.zeros(n - 1)
+    wall_steps(u, z, 0, step)
+    pressure_trace(step, one, 1.0, bdq, 1, 1.0, one, acc)
+    burn_angles(q, pe, a, fh, x_end, ks + 1, n - 1, tws, fr, 0.0, 1.0, 2.0, 1.0)

@@ -24,6 +24,9 @@ Evaluation:
 * Pass 4 Woschni is factorised as ``K' P^0.25 (P V^0.45 A - T_wall V^-0.55 A) z^0.8`` with
   ``z = 1 + C2 V_d max(P3 - P_mot, 0) / w`` (1 before SOC/gamma switch); one (7, 2n) matrix product
   yields both P3 and 1 - g P_mot.
+* The elementwise passes, running sums and scalar loops between numpy's array exp / power, the wall heat's
+  pairwise sum and the two dot products are compiled (``_cycle_kernels.py``: the same operations in the
+  same order, so bit-identical to the numpy / Python passes they replace; ``burn_angles.py`` likewise).
 """
 
 from __future__ import annotations
@@ -34,6 +37,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from . import _cycle_kernels as ck
 from .burn_angles import burn_angles
 from .config import Combustion, Geometry, Injection
 from .cylinder_buffers import WorkBuffers
@@ -169,11 +173,8 @@ class CylinderModel(WorkBuffers):
         self._soc_max = self._evo - 2.0 * self._hb  # SOC later than this: misfire
         self._soi_cache: dict[float, tuple] = {}
         self._nb_bufs: dict[int, tuple[np.ndarray, ...]] = {}  # burn-grid work buffers per node count
-        # tails of the fixed grids (views), indexed by their first point
-        self._th_tail = [th[i:] for i in range(n)]
-        self._Bf1_tail = [self._Bf1[i:] for i in range(n)]
-        self._Cf_tail = [self._Cf[i:] for i in range(n)]
         self._make_work_buffers()
+        ck.load()  # the compiled loops, from numba's cache: here, not in a real-time loop's first cycle
 
     def _factors(self, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Recurrence factors C (n,) and B (n,) for a gamma profile per step ``g`` (n-1,)."""
@@ -241,7 +242,6 @@ class CylinderModel(WorkBuffers):
         if sc is None:
             sc = self._soi_consts(soi_cad)
         i0, fs, p0i, p1i, p2i, p0j, p1j, p2j, nb, tau, tau_th, v13, bufs = sc
-        a, a1, a0, am, A, A1, eA, eA1, eA0, fh, fh1, fh0, fm, inc, J, J1 = bufs  # work buffers (nb nodes)
         # ignition delay: knock integral of 1/tau over the dynamic motored-with-loss trace from SOI
         # 1/tau = k p^tau_p exp(-Ea/T)
         xr = x_o2 / o2_ref
@@ -264,133 +264,83 @@ class CylinderModel(WorkBuffers):
         mdot = self._mdot_k * v_th  # kg/s
         dur = m_fuel_kg / mdot / ms_cad_s  # injection duration, CAD
         v_inj = inj.nozzle_cd * v_th
-        # burn grid from SOI: tau (CAD after SOI)
+        # burn grid from SOI: tau (CAD after SOI); fh: half the injected fraction of the fuel (the 0.5 of the
+        # step averages)
         hb = self._hb
-        np.minimum(tau, dur, out=fh)
-        fh *= 0.5 / dur  # half the injected fraction of the fuel (the 0.5 of the step averages)
+        half_per_dur = 0.5 / dur
         # injection turbulence (Chmela-Orthaber): dE/dt = 0.5 C_turb mdot v^2 - C_diss E, k = E/(m_inj(1+lL)):
         # k/k0 = g = (exp(-c max(tau - D, 0)) - exp(-c tau)) / (c min(tau, D)), g(0) = 1 (closed form), i.e.
         # sqrt(g) = sqrt((1 - e^-c tau) / (c tau)) while injecting (tau <= D),
         # e^(-c tau / 2) sqrt((e^cD - 1) / cD) after; both tables cached per decay rate c
-        jd = bisect_right(self._tau_l, dur)  # burn nodes with tau <= D
-        if jd > nb:
-            jd = nb
         # stoichiometric gas/fuel ratio of the diluted charge: L_st ~ 1/x_O2 (more gas to entrain per fuel)
         k0 = c_turb_h * v_inj * v_inj / (1.0 + mix_air_ratio * (o2_ref / x_o2) ** lst_o2_exp)
         # mixing rate a = C_mod (x_O2/x_ref)^e (p_IVC/p_ref)^e2 exp(C_rate sqrt(k) / V^(1/3)), per burn step
         kr = c_rate * math.sqrt(k0)
-        np.multiply(h1s[:jd], kr, out=a[:jd])
         cdd = cd * dur
-        np.multiply(e1s[jd:nb], kr * math.sqrt(math.expm1(cdd) / cdd), out=a[jd:])
-        a *= v13
+        kr_after = kr * math.sqrt(math.expm1(cdd) / cdd)
         # half rate: a[1:] + a[:-1] is the step mean
-        a += ln_mix + math.log(xr**o2_rate_exp * (p_ivc_pa / p_ref) ** p_exp)
+        ln_a = ln_mix + math.log(xr**o2_rate_exp * (p_ivc_pa / p_ref) ** p_exp)
+        a, A, eA, fh, fm, J, Q, pe_buf = bufs  # work buffers (nb nodes; A[0] = J[0] = 0)
+        ck.mixing_rate_log(a, fh, tau, h1s, e1s, v13, nb, dur, half_per_dur, kr, kr_after, ln_a)
         np.exp(a, out=a)
         # Chmela-Orthaber integrating factor, rate a piecewise constant per step: A_j = int_0^tau_j a,
         # J_j = int_0^tau_j a e^A F (exact for the step means of F)
-        np.add(a1, a0, out=am)
-        np.add.accumulate(am, out=A1)  # A[0] = 0
+        ck.rate_integral(a, A, nb)
         np.exp(A, out=eA)
-        np.add(fh1, fh0, out=fm)  # injected fraction, step means
-        np.subtract(eA1, eA0, out=inc)
-        inc *= fm
-        np.add.accumulate(inc, out=J1)  # J[0] = 0
-        ts = (soc - soi_cad) / hb  # SOC in burn steps after SOI
-        ks = int(ts)
-        fr = ts - ks
-        ak = a.item(ks) + a.item(ks + 1)  # rate x step of the SOC cell
-        fk = fm.item(ks)
         # premixed pool P: fuel prepared during the delay, dM/dt = b a (F - M) from SOI (b <= 1), at SOC
-        # M_ks = sum_j (e^(b A_j+1) - e^(b A_j)) Fm_j / e^(b A_ks) over the few steps SOI..SOC (scalar loop)
-        exp = math.exp
-        jb_sum, e_prev = 0.0, 1.0
-        if ks > 0:
-            for a_j, f_j in zip(A[1 : ks + 1].tolist(), fm[:ks].tolist(), strict=True):
-                e_j = exp(bp * a_j)
-                jb_sum += (e_j - e_prev) * f_j
-                e_prev = e_j
-        m_k = jb_sum / e_prev  # M at the start of the SOC cell
-        premix = fk + (m_k - fk) * exp(-bp * ak * fr)
+        # M_ks = sum_j (e^(b A_j+1) - e^(b A_j)) Fm_j / e^(b A_ks) over the few steps SOI..SOC;
         # diffusion burn from SOC on the fuel not in the pool: dQd/dt = a (F - P - Qd), Qd(SOC) = 0:
         # Qd_j = (J_j - J_soc - P (e^A_j - e^A_soc)) / e^A_j; with the premixed burn P W(tau - tau_SOC),
         # W = 1 - exp(-a_w (x/dur)^(m+1)) (Wiebe):
         # Q = P + Qd - P (1 - W) = (J - J_soc + P e^A_soc) / e^A - P (1 - W)
-        e_soc = exp(A.item(ks) + ak * fr)
-        j_soc = J.item(ks) + (e_soc - eA.item(ks)) * fk
-        Q = np.zeros(nb)
-        j_lo = ks + 1
-        Qt = Q[j_lo:]
-        np.subtract(J[j_lo:], j_soc - premix * e_soc, out=Qt)
-        Qt /= eA[j_lo:]
         w_s, w_m1 = self._w_scale, self._w_m1
-        tws = ts * w_s
-        pe = self._jbs[j_lo:nb] - tws  # x w_scale (Wiebe argument), then P (1 - W)
-        if w_m1 == 2.0:
-            pe *= pe
-        else:
+        soc = float(soc)
+        premix, ks, fr, tws = ck.heat_release_burn_grid(fh, a, A, eA, fm, J, Q, pe_buf, self._jbs, nb, soc,
+                                                        float(soi_cad), hb, bp, w_s, w_m1)
+        j_lo = ks + 1
+        pe = pe_buf[: nb - j_lo]  # x w_scale (Wiebe argument), then P (1 - W)
+        if w_m1 != 2.0:
             np.power(pe, w_m1, out=pe)
-        np.negative(pe, out=pe)
+            np.negative(pe, out=pe)
         np.exp(pe, out=pe)
-        pe *= premix
-        Qt -= pe
         # heat release onto the pressure grid (points k-1 .. n-1, k = first point after SOC)
         k = bisect_right(self._th_l, soc)
         if k > n - 1:
             k = n - 1
         q_s = comb_eff * m_fuel_kg * lhv * s_mr
-        xq = np.interp(self._th_tail[k - 1], tau_th, Q)
-        xq[0] = 0.0  # point k-1 is at or before SOC: no heat yet (interpolated from SOC's cell, it was lost)
-        x_end = xq.item(xq.size - 1)
         # everything below in scaled pressure P = p s_mr (= T/V), so T = P V needs no extra pass
-        bdq = xq[1:] - xq[:-1]
-        bdq *= q_s
-        bdq *= self._Bf1_tail[k - 1]  # B dQ of steps k-1 .. n-2
-        cp = np.add.accumulate(bdq)
-        cp *= self._Cf_tail[k]  # pressure rise from the heat release, points k .. n-1
         # pass 3: fired gamma, motored loss (precomputed basis) + heat release from SOC
         # one matrix product gives P3 (rows 0..n-1) and 1 - g P_mot (rows n..2n-1), g = C2 vd / w
         gs = g * s_mr
-        both, p3, u, t1, t2 = self._both, self._p3, self._u, self._t1, self._t2  # work buffers (n points)
+        both = self._both  # work buffer (2n points)
         np.dot(np.array((c0 * s_mr, c1 * s_mr, c2 * s_mr, -gs * c0, -gs * c1, -gs * c2, 1.0)), self._M7,
                out=both)
-        p3[k:] += cp
         # pass 4: fired with Woschni incl. the combustion term C2 vd T_ivc/(p_ivc V_ivc) (p - p_mot):
         # h ~ (w + dp_c)^0.8 = w^0.8 z^0.8 with z = 1 + g max(P3 - P_mot, 0), only from where P3 can differ;
         # z <= woschni_z_max: P3 has no loss, so the explicit term overshoots at low speed / early combustion
-        np.sqrt(p3, out=u)
-        np.sqrt(u, out=u)
-        np.multiply(p3, self._av1, out=t1)
-        np.multiply(self._av0, t_wall_k, out=t2)
-        np.subtract(t1, t2, out=t1)
-        u *= t1
-        if k < self._i_gamma:
-            z = p3[k:] * g
-            z += both[n + k :]
-            uz = u[k:]
+        i_g = self._i_gamma
+        if k < i_g:
+            s_z, z = k, np.empty(n - k)
         else:  # the usual case: SOC after the gamma switch
-            z = np.multiply(self._p3_sw, g, out=self._z_sw)
-            z += self._pm_sw
-            uz = self._u_sw
-        np.maximum(z, 1.0, out=z)
-        np.minimum(z, z_max, out=z)
+            s_z, z = i_g, self._z_sw
+        t_wall = float(t_wall_k)
+        x_end = ck.heat_onto_pressure_grid(pe_buf, Q, premix, j_lo, nb, self.th, tau_th, self._Bf1, self._Cf,
+                                           both, self._bdq, k, q_s, self._av1, self._av0, t_wall, self._u, g,
+                                           z, s_z, z_max)
         np.power(z, 0.8, out=z)
-        uz *= z
         loss = loss_k * s_mr**0.2
-        step = np.add(self._u1, self._u0, out=self._step)
+        step = self._step
+        ck.wall_steps(self._u, z, s_z, step)
         q_wall = -loss * float(np.add.reduce(step)) / s_mr  # J
-        step *= self._Bf1
-        step *= loss
-        step[k - 1 :] += bdq
         p0 = p_ivc_pa * s_mr
-        step[0] += p0
-        acc = np.add.accumulate(step, out=self._acc)  # P / C at points 1 .. n-1 (point 0: the IVC state p0)
-        acc *= self._Cf1
-        p_max = acc.item(acc.argmax()) / s_mr
+        acc = self._acc  # P / C at points 1 .. n-1 (point 0: the IVC state p0)
+        p_max = ck.pressure_trace(step, self._Bf1, loss, self._bdq, k, p0, self._Cf1, acc) / s_mr
         if not math.isfinite(p_max):
             raise ArithmeticError("cylinder pressure became non-finite")
         imep = (float(np.dot(acc, self._w_imep1)) + p0 * self._w_imep0) / s_mr
         p_end = acc.item(n - 2)
-        ca10, ca50, ca90 = burn_angles(Q, pe, a, fh, x_end, j_lo, nb - 1, tws, fr, soi_cad, w_s, w_m1, hb)
+        ca10, ca50, ca90 = burn_angles(Q, pe_buf, a, fh, x_end, j_lo, nb - 1, tws, fr, float(soi_cad), w_s,
+                                       w_m1, hb)
         j_sw = self._i_gamma - 1  # m c_v = 1 / (s_mr (g - 1)); T = P V
         t_sw = (acc.item(j_sw - 1) if j_sw > 0 else p0) * self._V_sw
         t_evo = p_end * self._V_end
@@ -414,10 +364,9 @@ class CylinderModel(WorkBuffers):
         tau = self._tau_b[:nb]
         m0, m1, m2 = self._m0_l, self._m1_l, self._m2_l
         bufs = self._nb_bufs.get(nb)
-        if bufs is None:  # per burn-node count: a, A, e^A, fh, their step sums and J (A[0] = J[0] = 0)
-            a, A, eA, fh, J = np.empty(nb), np.zeros(nb), np.empty(nb), np.empty(nb), np.zeros(nb)
-            bufs = self._nb_bufs[nb] = (a, a[1:], a[:-1], np.empty(nb - 1), A, A[1:], eA, eA[1:], eA[:-1],
-                                        fh, fh[1:], fh[:-1], np.empty(nb - 1), np.empty(nb - 1), J, J[1:])
+        if bufs is None:  # per burn-node count: a, A, e^A, fh, fh's step means, J (A[0] = J[0] = 0), Q, pe
+            e, z = np.empty, np.zeros
+            bufs = self._nb_bufs[nb] = (e(nb), z(nb), e(nb), e(nb), e(nb - 1), z(nb), e(nb), e(nb))
         sc = (i0, fs, m0[i0], m1[i0], m2[i0], m0[i0 + 1], m1[i0 + 1], m2[i0 + 1], nb, tau, tau + soi_cad,
               self._v13(soi_cad, nb), bufs)
         self._soi_cache[soi_cad] = sc

@@ -11,7 +11,7 @@ import numpy as np
 
 #: The attributes :meth:`WorkBuffers._make_work_buffers` sets.
 _WORK_BUFFERS = frozenset(
-    ("_both", "_p3", "_u", "_t1", "_t2", "_u1", "_u0", "_step", "_acc", "_p3_sw", "_pm_sw", "_u_sw", "_z_sw")
+    ("_both", "_u", "_step", "_acc", "_bdq", "_z_sw")
 )
 
 
@@ -23,13 +23,10 @@ class WorkBuffers:
 
     def _make_work_buffers(self) -> None:
         n = self.n
-        self._both = np.empty(2 * n)
-        self._p3, self._u, self._t1, self._t2 = self._both[:n], np.empty(n), np.empty(n), np.empty(n)
-        self._u1, self._u0 = self._u[1:], self._u[:-1]
-        self._step, self._acc = np.empty(n - 1), np.empty(n - 1)
-        ig = self._i_gamma
-        self._p3_sw, self._pm_sw, self._u_sw = self._p3[ig:], self._both[n + ig :], self._u[ig:]
-        self._z_sw = np.empty(n - ig)
+        self._both = np.empty(2 * n)  # P3 (points 0..n-1) and 1 - g P_mot (n..2n-1)
+        self._u = np.empty(n)  # fired Woschni factor per point
+        self._step, self._acc, self._bdq = np.empty(n - 1), np.empty(n - 1), np.empty(n - 1)  # per step
+        self._z_sw = np.empty(n - self._i_gamma)  # Woschni combustion term from the gamma switch
 
     def __getstate__(self) -> dict[str, Any]:
         state = {k: v for k, v in self.__dict__.items() if k not in _WORK_BUFFERS}

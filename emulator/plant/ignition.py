@@ -12,6 +12,8 @@ import math
 
 import numpy as np
 
+from ._cycle_kernels import knock_window
+
 WINDOW_CAD = 24.0  #: first knock-integral window after SOI, CAD, as a scalar loop (then vectorised to EVO)
 
 
@@ -28,8 +30,7 @@ class KnockIntegral:
         self.n, self.dth, self.tau_p_exp = int(th.size), float(dth), float(tau_p_exp)
         self.window_steps = max(2, int(math.ceil(WINDOW_CAD / self.dth)))
         self._M_m, self._invV = basis, inv_v
-        self._th_l, self._invV_l = th.tolist(), inv_v.tolist()
-        self._m0_l, self._m1_l, self._m2_l = (row.tolist() for row in basis)
+        self._th_l = th.tolist()
 
     def soc(
         self, i0: int, soi_cad: float, c0: float, c1: float, c2: float, h: float, ea_mr: float
@@ -39,26 +40,14 @@ class KnockIntegral:
         The motored-with-loss pressure at point i is ``c0 M0_i + c1 M1_i + c2 M2_i`` (Pa) and
         ``1/tau = k p^tau_p exp(-ea_mr / (p V))`` with ``h = k dth / 2``. The integral at SOI is interpolated
         linearly in its cell; SOC is where it has grown by one, interpolated linearly in its cell.
-        Typical delays take a few cells, so a scalar loop is used for the first ``window_steps`` cells
-        and a vectorised pass for the rest. Returns None if the charge does not ignite before EVO.
+        Typical delays take a few cells, so a compiled scalar loop (:func:`_cycle_kernels.knock_window`)
+        is used for the first ``window_steps`` cells and a vectorised numpy pass for the rest. Returns None
+        if the charge does not ignite before EVO.
         """
         n, dth, tp = self.n, self.dth, self.tau_p_exp
-        m0, m1, m2, iv = self._m0_l, self._m1_l, self._m2_l, self._invV_l
-        exp, log = math.exp, math.log
-        p = c0 * m0[i0] + c1 * m1[i0] + c2 * m2[i0]
-        r0 = exp(tp * log(p) - ea_mr * iv[i0] / p)
-        p = c0 * m0[i0 + 1] + c1 * m1[i0 + 1] + c2 * m2[i0 + 1]
-        r1 = exp(tp * log(p) - ea_mr * iv[i0 + 1] / p)
-        acc = (r0 + r1) * h  # integral over the SOI cell
-        target = (soi_cad - self._th_l[i0]) / dth * acc + 1.0
-        prev = 0.0
-        i = i0 + 1  # acc = integral from point i0 to point i
         i_stop = min(n - 1, i0 + self.window_steps)
-        while acc < target and i < i_stop:
-            i += 1
-            p = c0 * m0[i] + c1 * m1[i] + c2 * m2[i]
-            r0, r1 = r1, exp(tp * log(p) - ea_mr * iv[i] / p)
-            prev, acc = acc, acc + (r0 + r1) * h
+        frac = (soi_cad - self._th_l[i0]) / dth  # SOI's fraction of its cell
+        i, acc, prev, target = knock_window(self._M_m, self._invV, i0, frac, c0, c1, c2, h, ea_mr, tp, i_stop)
         if acc < target:
             if i >= n - 1:
                 return None
