@@ -103,6 +103,10 @@ def run_sim(seconds: float, rpm: float, quiet: bool = False) -> dict:
         f"in {wall:.3f} s wall"
     )
     print(f"  {eng.time_s / wall:8.1f} simulated-s per wall-s")
+    if cpu > 0:
+        cpu_ms = cpu / eng.time_s * 1e3
+        print(f"  {eng.time_s / cpu:8.1f} simulated-s per CPU-s of this process "
+              f"(goal 200: {cpu_ms:.2f} ms of CPU per simulated s, <= 5 ms)")
     print(f"  {cycles / wall:8.0f} engine cycles per wall-s")
     print(f"  combust() per call (fired): {_pct(fired)}")
     print(f"  combust() cost per simulated s: {comb_ms_per_s:7.2f} ms ({n_events / eng.time_s:.0f} events/s)")
