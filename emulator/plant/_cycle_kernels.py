@@ -164,6 +164,21 @@ def heat_release_burn_grid(fh, a, big_a, e_a, fm, big_j, q, pe, jbs, nb, soc, so
 
 
 @_jit
+def _interp_cell(x, xp, fp, lo):
+    """numpy.interp's value at ``x`` in cell ``lo`` (xp[lo] <= x < xp[lo + 1]): its arithmetic, its NaN
+    fall-back to the other end of the cell."""
+    if xp[lo] == x:
+        return fp[lo]
+    slope = (fp[lo + 1] - fp[lo]) / (xp[lo + 1] - xp[lo])
+    r = slope * (x - xp[lo]) + fp[lo]
+    if r != r:
+        r = slope * (x - xp[lo + 1]) + fp[lo + 1]
+        if r != r and fp[lo] == fp[lo + 1]:
+            r = fp[lo]
+    return r
+
+
+@_jit
 def _interp(x, xp, fp, nxp):
     """numpy.interp(x, xp, fp) at one point (numpy's arithmetic and edge rules; xp strictly increasing)."""
     if x != x:
@@ -180,15 +195,7 @@ def _interp(x, xp, fp, nxp):
             lo = mid
         else:
             hi = mid
-    if xp[lo] == x:
-        return fp[lo]
-    slope = (fp[lo + 1] - fp[lo]) / (xp[lo + 1] - xp[lo])
-    r = slope * (x - xp[lo]) + fp[lo]
-    if r != r:
-        r = slope * (x - xp[lo + 1]) + fp[lo + 1]
-        if r != r and fp[lo] == fp[lo + 1]:
-            r = fp[lo]
-    return r
+    return _interp_cell(x, xp, fp, lo)
 
 
 @_jit
@@ -209,8 +216,17 @@ def heat_onto_pressure_grid(pe, q, premix, j_lo, nb, th, tau_th, bf1, cf, both, 
     n = th.size
     prev = 0.0  # point k - 1: at or before SOC, no heat yet
     cum = 0.0
-    for m in range(k, n):
-        x = _interp(th[m], tau_th, q, nb)
+    last, lo = nb - 1, 0
+    for m in range(k, n):  # numpy.interp(th[k:], tau_th, q): th increases, so the cell only moves on
+        t = th[m]
+        if t < tau_th[0]:
+            x = q[0]
+        elif t >= tau_th[last]:
+            x = q[last]
+        else:
+            while tau_th[lo + 1] <= t:
+                lo += 1
+            x = _interp_cell(t, tau_th, q, lo)
         d = ((x - prev) * q_s) * bf1[m - 1]
         bdq[m - 1] = d
         cum = d if m == k else cum + d
