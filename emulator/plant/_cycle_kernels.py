@@ -164,17 +164,18 @@ def heat_release_burn_grid(fh, a, big_a, e_a, fm, big_j, q, pe, jbs, nb, soc, so
 
 
 @_jit
-def _interp_cell(x, xp, fp, lo):
-    """numpy.interp's value at ``x`` in cell ``lo`` (xp[lo] <= x < xp[lo + 1]): its arithmetic, its NaN
-    fall-back to the other end of the cell."""
-    if xp[lo] == x:
-        return fp[lo]
-    slope = (fp[lo + 1] - fp[lo]) / (xp[lo + 1] - xp[lo])
-    r = slope * (x - xp[lo]) + fp[lo]
+def _interp_cell(x, x0, x1, f0, f1):
+    """numpy.interp's value at ``x`` in its cell x0 <= x < x1 (values f0, f1): its arithmetic, its NaN
+    fall-back to the other end of the cell. Scalars only: a call with array arguments would count their
+    references up and down (about 10 ns per call)."""
+    if x0 == x:
+        return f0
+    slope = (f1 - f0) / (x1 - x0)
+    r = slope * (x - x0) + f0
     if r != r:
-        r = slope * (x - xp[lo + 1]) + fp[lo + 1]
-        if r != r and fp[lo] == fp[lo + 1]:
-            r = fp[lo]
+        r = slope * (x - x1) + f1
+        if r != r and f0 == f1:
+            r = f0
     return r
 
 
@@ -195,7 +196,7 @@ def _interp(x, xp, fp, nxp):
             lo = mid
         else:
             hi = mid
-    return _interp_cell(x, xp, fp, lo)
+    return _interp_cell(x, xp[lo], xp[lo + 1], fp[lo], fp[lo + 1])
 
 
 @_jit
@@ -226,7 +227,7 @@ def heat_onto_pressure_grid(pe, q, premix, j_lo, nb, th, tau_th, bf1, cf, both, 
         else:
             while tau_th[lo + 1] <= t:
                 lo += 1
-            x = _interp_cell(t, tau_th, q, lo)
+            x = _interp_cell(t, tau_th[lo], tau_th[lo + 1], q[lo], q[lo + 1])
         d = ((x - prev) * q_s) * bf1[m - 1]
         bdq[m - 1] = d
         cum = d if m == k else cum + d
