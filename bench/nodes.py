@@ -60,8 +60,8 @@ class RunSpec:
     seed: int | None = None
     duration_s: float | None = None
     extra_emulator_args: tuple[str, ...] = ()
-    extra_controller_args: tuple[str, ...] = ()
     log_name: str = LOG_NAME  #: the bus log's file name in ``out`` (its extension picks the format)
+    extra_controller_args: tuple[str, ...] = ()
 
     @property
     def log(self) -> Path:

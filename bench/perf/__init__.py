@@ -21,8 +21,10 @@ the table says which medians meet theirs. The run's length on a quiet 2-CPU mach
 ``--quick`` 2-3.
 
 Optional, documented in the README: ``--affinity CPUS`` pins the bench and the nodes it starts (they
-inherit it) to those CPUs; ``--rt-priority N`` runs the *realtime* runs' nodes and hub under ``SCHED_FIFO``
-priority N (needs root or CAP_SYS_NICE; lockstep runs stay at normal priority, they never sleep).
+inherit it) to those CPUs; ``--rt-priority N`` runs the *realtime* runs' nodes under ``SCHED_FIFO``
+priority N and the hub under N + 1 (it plays the wire, which no node's work may delay; needs root or
+CAP_SYS_NICE; lockstep runs stay at normal priority, they never sleep); ``--busy-poll`` starts the
+realtime runs' controllers with ``--busy-poll`` (:mod:`controller.pacing`).
 """
 
 from __future__ import annotations
