@@ -75,9 +75,20 @@ def _user_bus(args: argparse.Namespace) -> dict | None:
     return config
 
 
+def _node_scheduling(args: argparse.Namespace, in_process: bool) -> tuple[list[str], list[str]]:
+    """``hil run --rt-priority N`` and ``--busy-poll`` as the nodes' own options (emulator, controller);
+    the nodes check them (one line, exit 2, before any process starts)."""
+    rt = ["--rt-priority", str(args.rt_priority)] if args.rt_priority is not None else []
+    busy = ["--busy-poll"] if args.busy_poll else []
+    if in_process and (rt or busy):
+        raise UsageError("--rt-priority, --busy-poll: only with the nodes as processes (not --in-process)")
+    return rt, rt + busy
+
+
 def _do_run(args: argparse.Namespace) -> int:
     log_name = _log_name(args.log)
     in_process = _in_process(args, args.in_process, "without --in-process")
+    emulator_args, controller_args = _node_scheduling(args, in_process)
     result = run_scenario(
         args.scenario,
         args.law,
@@ -92,6 +103,8 @@ def _do_run(args: argparse.Namespace) -> int:
         duration_s=args.duration,
         progress=sys.stderr,
         log_name=log_name,
+        extra_emulator_args=emulator_args,
+        extra_controller_args=controller_args,
     )
     sys.stdout.write(format_table(result.metrics) + "\n")
     sys.stdout.write(f"log: {result.log}\nmetrics: {result.out_dir / 'metrics.json'}\n")
@@ -309,6 +322,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--in-process",
         action="store_true",
         help="both nodes in this process on an in-memory bus (lockstep only; deterministic, faster)",
+    )
+    run.add_argument(
+        "--rt-priority", type=int, metavar="N",
+        help="both nodes under SCHED_FIFO priority N (root or CAP_SYS_NICE; the embedded hub stays normal)",
+    )  # fmt: skip
+    run.add_argument(
+        "--busy-poll", action="store_true", help="the controller polls ahead of each COMBUSTION frame"
     )
     add_bus_arguments(run)
     run.set_defaults(func=_do_run)

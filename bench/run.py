@@ -93,6 +93,7 @@ def run_scenario(
     extra_emulator_args: list[str] | None = None,
     in_process: bool = False,
     log_name: str = LOG_NAME,
+    extra_controller_args: list[str] | None = None,
 ) -> RunResult:
     """Run one scenario end to end and score it (see the module docstring).
 
@@ -105,7 +106,7 @@ def run_scenario(
     out = Path(out_dir)
     spec = RunSpec(
         Path(scenario_path), law, out, mode, engine_file, model_file, controller_config, seed, duration_s,
-        tuple(extra_emulator_args or ()), log_name,
+        tuple(extra_emulator_args or ()), log_name, tuple(extra_controller_args or ()),
     )  # fmt: skip
     _, ctrl = prepare_nodes(spec, outputs=False)  # every input checked by the nodes, before any process/bus
     try:

@@ -255,3 +255,30 @@ def test_score_with_a_missing_model_file_is_a_one_line_usage_error_naming_where_
     assert main(["score", str(log)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith(f"error: {tmp_path / 'run.json'}: ") and str(missing) in err[0]
+
+
+def test_hil_run_passes_rt_priority_and_busy_poll_to_the_nodes(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    proc = subprocess.run(
+        [sys.executable, "-m", "bench.cli", "run", CASE2, "--mode", "realtime", "--duration", "1",
+         "--rt-priority", "10", "--busy-poll", "--out", str(out)],
+        capture_output=True, text=True, timeout=300, cwd=ROOT,
+    )  # fmt: skip
+    if proc.returncode == 2 and "SCHED_FIFO is not permitted" in proc.stderr:
+        pytest.skip("SCHED_FIFO is not permitted here")
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert json.loads((out / "controller.json").read_text())["busy_poll"] is True
+
+
+def test_hil_run_refuses_rt_priority_in_process_with_one_line(tmp_path: Path, capsys) -> None:
+    code = main(["run", CASE2, "--in-process", "--rt-priority", "10", "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2
+    assert len(err) == 1 and "--rt-priority, --busy-poll: only with the nodes as processes" in err[0]
+
+
+def test_hil_run_with_an_rt_priority_out_of_range_exits_2_before_any_process(tmp_path: Path, capsys) -> None:
+    code = main(["run", CASE2, "--rt-priority", "0", "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert code == 2 and "--rt-priority: expected 1..99, but got 0" in err
+    assert not (tmp_path / "o").exists()
