@@ -51,7 +51,7 @@ from .netservices import EngineServices
 from .plant import CombustionResult, Engine, Targets
 from .rxpath import ReceivePath, SimMode
 from .scenario import Scenario
-from .txpath import PREPARE_LEAD_S, TransmitPath, _Queued
+from .txpath import PREPARE_LEAD_S, TransmitPath, _Queued, polling_windows
 
 SILENT_WAIT_S = 0.05  #: lockstep: the wait for a command while the controller counts as silent, s
 FOREIGN_LOG_PER_TICK = 32  #: foreign frames handled (logged) per scheduler tick; more are shed
@@ -142,6 +142,7 @@ class EngineNode(ReceivePath, TransmitPath, EngineServices):
         self._run_state = 0
         self._foreign_this_tick = 0
         self._command_poll_until = 0.0
+        self._release_spin_s, self._command_poll_s = polling_windows()
         self._rx_cost_s = 0.0  #: running estimate of the wall time one received frame costs (realtime)
         periods = {name: codec.spec(name).cycle_time_s for name in CYCLIC_MESSAGES}
         for name, period in periods.items():

@@ -5,12 +5,14 @@ frames), realtime at the deadline of the event that produced the frames.
 Realtime computes an event that is not a latch :data:`PREPARE_LEAD_S` before its deadline (the plant's
 state at simulated time t does not depend on what the bus brings: received commands act only at a
 latch), then sends its frames at the deadline, the last :data:`RELEASE_SPIN_S` of the wait polling the
-bus instead of sleeping. A frame's lateness is its actual send time past its deadline. A latch waits for
-its own deadline, so a command may come until then.
+bus instead of sleeping (only where the process may use more than one CPU: :func:`polling_windows`).
+A frame's lateness is its actual send time past its deadline. A latch waits for its own deadline, so a
+command may come until then.
 """
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 from typing import Any
 
@@ -25,6 +27,14 @@ PREPARE_LEAD_S = 0.0005
 #: realtime: the last wall seconds before a release are spent polling the bus instead of sleeping in
 #: ``select`` (which wakes 40-180 us late on this VM's timer even under SCHED_FIFO)
 RELEASE_SPIN_S = 0.0002
+
+
+def polling_windows() -> tuple[float, float]:
+    """(:data:`RELEASE_SPIN_S`, :data:`COMMAND_POLL_S`) where this process may run on more than one CPU,
+    else (0, 0): on one CPU a polling node only keeps the peer it waits for from running."""
+    cpus = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else range(os.cpu_count() or 1)
+    return (RELEASE_SPIN_S, COMMAND_POLL_S) if len(cpus) > 1 else (0.0, 0.0)
+
 
 #: (message name, frame, (cylinder, cycle) of a COMBUSTION frame, the lateness list the frame's send
 #: time goes to in realtime)
@@ -42,6 +52,8 @@ class TransmitPath:
     _txq: list[_Queued]
     _report_sent_wall: dict[tuple[int, int], float]
     _command_poll_until: float
+    _release_spin_s: float  #: realtime: polling before a release, s (:func:`polling_windows`)
+    _command_poll_s: float  #: realtime: polling after a COMBUSTION frame for its command, s
     _wall_deadline: Callable[[float], float]
     _receive_until: Callable[..., int]
     _poll_until: Callable[[float], None]
@@ -64,7 +76,7 @@ class TransmitPath:
         """Realtime: the frames an event computed ahead (:data:`PREPARE_LEAD_S`) go out at its
         deadline, in one write where the transport can; frames received meanwhile are handled."""
         deadline = self._wall_deadline(t_sim)
-        self._receive_until(deadline - RELEASE_SPIN_S, keep_time=True)
+        self._receive_until(deadline - self._release_spin_s, keep_time=True)
         self._poll_until(deadline)
         self._flush()
 
@@ -81,7 +93,7 @@ class TransmitPath:
         if key is not None:
             self._report_sent_wall[key] = now = self.clock()
             if self.mode is SimMode.REALTIME:
-                self._command_poll_until = now + COMMAND_POLL_S
+                self._command_poll_until = now + self._command_poll_s
             if len(self._report_sent_wall) > 64:
                 self._report_sent_wall.pop(next(iter(self._report_sent_wall)))
 

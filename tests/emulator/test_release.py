@@ -4,6 +4,8 @@ frame's actual send time past its deadline. A fake clock where a poll of the bus
 
 from __future__ import annotations
 
+import os
+
 import can
 import pytest
 
@@ -12,7 +14,7 @@ from emulator.config import load_engine_file
 from emulator.node import EngineNode, SimMode
 from emulator.plant import Engine
 from emulator.rxpath import COMMAND_POLL_S
-from emulator.txpath import PREPARE_LEAD_S, RELEASE_SPIN_S
+from emulator.txpath import PREPARE_LEAD_S, RELEASE_SPIN_S, polling_windows
 from tests.emulator.conftest import Commander, FakeBus, FakeClock, Recorder, make_scenario
 
 POLL_COST_S = 5e-6  #: wall time one poll of an empty bus (``recv(0)``) costs on the fake clock
@@ -53,6 +55,7 @@ def _realtime_node(codec, duration_s: float = 0.5) -> tuple[EngineNode, PolledBu
     engine.advance = costly_advance  # type: ignore[method-assign]
     node = EngineNode(bus, codec, engine, make_scenario(duration_s), ecu,
                       mode=SimMode.REALTIME, listener=Recorder(), clock=clock)  # fmt: skip
+    node._release_spin_s, node._command_poll_s = RELEASE_SPIN_S, COMMAND_POLL_S  # whatever the CPUs here
     return node, bus, clock
 
 
@@ -139,6 +142,7 @@ def _delayed_run(codec, delay_s: float | None) -> tuple[EngineNode, DelayedAnswe
     bus = DelayedAnswerBus(clock, Commander(codec), delay_s)
     node = EngineNode(bus, codec, Engine(plant, seed=0), make_scenario(0.5), ecu,
                       mode=SimMode.REALTIME, listener=Recorder(), clock=clock)  # fmt: skip
+    node._release_spin_s, node._command_poll_s = RELEASE_SPIN_S, COMMAND_POLL_S  # whatever the CPUs here
     return node, bus, node.run()
 
 
@@ -167,3 +171,13 @@ def test_realtime_engine_stops_polling_for_a_command_that_does_not_come(codec) -
     # polling: COMMAND_POLL_S after each COMBUSTION frame and RELEASE_SPIN_S before each release, no more
     assert polled_s <= n_combustion * COMMAND_POLL_S + releases * (RELEASE_SPIN_S + POLL_COST_S)
     assert polled_s >= 0.5 * n_combustion * COMMAND_POLL_S
+
+
+def test_polling_windows_are_off_where_the_process_has_one_cpu(monkeypatch) -> None:
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0})
+    assert polling_windows() == (0.0, 0.0)
+
+
+def test_polling_windows_are_on_where_the_process_has_two_cpus(monkeypatch) -> None:
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0, 1})
+    assert polling_windows() == (RELEASE_SPIN_S, COMMAND_POLL_S)
