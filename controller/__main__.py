@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import threading
 import time
@@ -178,10 +179,26 @@ def prepare(args: argparse.Namespace) -> ControllerSetup:
         filters = Codec.default().acceptance_filters()
         bus_config = accept_only(resolve_config(args), filters, receive_all=args.receive_all)
         check_scheduling(args.affinity, args.rt_priority)
+        if args.busy_poll:
+            check_busy_poll(args.affinity)
     except (ConfigError, ModelFileError, BusConfigError, StatusFdError, J1939ArgumentError,
             SchedulingError) as exc:  # fmt: skip
         raise UsageError(str(exc)) from None
     return ControllerSetup(config, model, law, bus_config, busy_poll=args.busy_poll)
+
+
+def check_busy_poll(affinity: Sequence[int] | None) -> None:
+    """``--busy-poll`` needs a second CPU: on one, the polling controller keeps the engine it waits for
+    (and everything else) from running.
+
+    :raises ConfigError: the process may use only one CPU (with ``--affinity`` or by its mask).
+    """
+    cpus = set(affinity) if affinity is not None else os.sched_getaffinity(0)
+    if len(cpus) < 2:
+        raise ConfigError(
+            f"--busy-poll: needs at least 2 CPUs, but this process may use {len(cpus)} (on one CPU the "
+            "polling controller keeps the engine from running)"
+        )
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -70,3 +70,11 @@ def test_busy_poll_sleeps_before_any_combustion_frame_came() -> None:
 def test_busy_poll_is_in_the_summary() -> None:
     node, _ = _node_after_one_slot(busy_poll=True)
     assert node.summary(1.0)["busy_poll"] is True
+
+
+def test_busy_poll_on_one_cpu_is_refused_with_one_line(capsys) -> None:
+    from controller.__main__ import main
+
+    assert main(["--busy-poll", "--affinity", "0", "--check"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--busy-poll: needs at least 2 CPUs, but this process may use 1" in err[0]
