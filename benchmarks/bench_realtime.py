@@ -17,6 +17,7 @@ import argparse
 import json
 import os
 import select
+import shutil
 import socket
 import sys
 import tempfile
@@ -26,8 +27,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from bench.perf import _fifo, runs  # noqa: E402
+from bench.perf import fifo, runs  # noqa: E402
+from common.config import bounds_of  # noqa: E402
 from common.sched import SchedulingError, check_scheduling  # noqa: E402
+from emulator.scenario import SetpointEntry  # noqa: E402
 from transport import hub_config  # noqa: E402
 from transport.hub import Hub  # noqa: E402
 
@@ -59,7 +62,7 @@ def realtime_runs(
     hub = Hub(port=0).start()
     out = []
     try:
-        with _fifo(priority, hub):
+        with fifo(priority, hub):
             for k in range(count):
                 scenario = runs.steady_scenario(work, rpm, seconds)
                 args = ("--busy-poll",) if busy_poll else ()
@@ -71,6 +74,7 @@ def realtime_runs(
                 )
     finally:
         hub.stop()
+        shutil.rmtree(work, ignore_errors=True)
     return out
 
 
@@ -84,8 +88,12 @@ def main() -> int:
     parser.add_argument("--wakeup", action="store_true", help="measure select's wake-up lateness instead")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
-    if args.runs < 1 or args.seconds <= 0 or not 400 <= args.rpm <= 2400:
-        parser.error("expected --runs >= 1, --seconds > 0 and --rpm 400..2400")
+    speed = bounds_of(SetpointEntry, "speed_rpm")  # the scenario format's range, not a second copy
+    assert speed is not None
+    if not speed.contains(args.rpm):
+        parser.error(f"--rpm: expected {speed.describe()}, but got {args.rpm:g}")
+    if args.runs < 1 or args.seconds <= 0:
+        parser.error("expected --runs >= 1 and --seconds > 0")
     try:
         check_scheduling(None, args.rt_priority)
     except SchedulingError as exc:
@@ -97,7 +105,7 @@ def main() -> int:
         result = realtime_runs(args.rpm, args.runs, args.seconds, args.rt_priority, args.busy_poll)
         for row in result:
             figures = " ".join(
-                f"{k[:-3]}={v:.3f}" for k, v in row.items() if k.endswith("_ms") and v is not None
+                f"{k[:-3]}={v:.3f}" for k, v in row.items() if k.endswith("_ms") and isinstance(v, float)
             )
             print(figures, "controller processing ms", row["controller_processing_ms"])
     if args.json:

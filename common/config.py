@@ -154,10 +154,15 @@ def param(
     return field(default=default, default_factory=default_factory, metadata=bounds(lo, hi, unit, **rule))
 
 
+def bounds_of(cls: type, name: str) -> Bounds | None:
+    """The range :func:`param` declared for field ``name`` of dataclass ``cls`` (``None`` if none)."""
+    return next(f for f in dataclasses.fields(cls) if f.name == name).metadata.get(_META, _NO_RULE).bounds
+
+
 def unit_of(cls: type, name: str) -> str:
     """The unit :func:`param` declared for field ``name`` of dataclass ``cls`` (``""`` if none)."""
-    rule = next(f for f in dataclasses.fields(cls) if f.name == name).metadata.get(_META, _NO_RULE)
-    return rule.bounds.unit if rule.bounds is not None else ""
+    bounds = bounds_of(cls, name)
+    return bounds.unit if bounds is not None else ""
 
 
 def check_text(key: str, value: str, what: str = "a name", max_chars: int = 80) -> None:

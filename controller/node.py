@@ -96,12 +96,8 @@ class ControllerNode(ControllerServices, Pacing):
 
     :param bus: any object with python-can's ``send``/``recv`` (e.g. :class:`transport.ResilientBus`).
     :param listener: optional log writer that sees every frame received and sent.
-    :param busy_poll: :meth:`run` polls the bus without sleeping from :data:`POLL_AHEAD_S` before the
-        next COMBUSTION frame is due (the last one's arrival plus a firing slot at the EEC1 speed)
-        until it comes, or half a slot after it was due: the frame meets a running node, not one
-        the kernel must wake (40-180 us on a VM, the largest part of the loop latency). The node
-        sleeps the rest of the slot, so a few per cent of a CPU, and realtime scheduling is
-        never throttled.
+    :param busy_poll: :meth:`run` polls the bus without sleeping around each expected COMBUSTION
+        frame (:mod:`controller.pacing`).
     """
 
     def __init__(
@@ -138,6 +134,7 @@ class ControllerNode(ControllerServices, Pacing):
         self._ref_slot = -1
         self._last_combustion_wall: float | None = None  #: the last valid COMBUSTION frame (clock s)
         self._last_combustion_rx: float | None = None  #: the last COMBUSTION frame, valid or not
+        self._combustion_gap_s: float | None = None  #: between the last two COMBUSTION frames (< 1 s)
         self._after_silence = False  #: no COMBUSTION frame for ENGINE_SILENT_S before the next valid one
         self._silent = False
         self.last_commands: dict[int, CylinderCommand] = {}
@@ -218,6 +215,8 @@ class ControllerNode(ControllerServices, Pacing):
         spec = self.codec.spec(name)
         if name == "COMBUSTION":
             last, self._last_combustion_rx = self._last_combustion_rx, t0
+            gap_s = None if last is None else t0 - last
+            self._combustion_gap_s = gap_s if gap_s is not None and 0 < gap_s < ENGINE_SILENT_S else None
             if last is not None and t0 - last > ENGINE_SILENT_S:  # no COMBUSTION frame at all for so long
                 self._e2e.reset()  # a restarted engine's counters start anew: its first frames must pass
                 self._after_silence = True

@@ -2,7 +2,7 @@
 
 Without ``busy_poll`` it sleeps until a frame comes or the J1939 services have something due. With
 ``busy_poll`` it polls without sleeping from :data:`POLL_AHEAD_S` before the next COMBUSTION frame is
-due (the last one's arrival plus one firing slot at the EEC1 speed) until the frame comes, or half a
+due (the last one's arrival plus the gap between the last two) until the frame comes, or half a
 slot after it was due: the frame meets a running node instead of one the kernel must wake (40-180 us
 on a VM, the largest part of the loop latency), and the node still sleeps most of each slot (a few per
 cent of a CPU), so realtime scheduling is never throttled.
@@ -27,7 +27,7 @@ class Pacing:
     _j1939_due: float
     _latest: dict[str, Any]
     _last_combustion_rx: float | None
-    _n: int
+    _combustion_gap_s: float | None  #: clock s between the last two COMBUSTION frames (under 1 s)
 
     def _wait_s(self) -> float:
         """How long the next ``recv`` may wait: until the J1939 services have something due (at most
@@ -44,11 +44,10 @@ class Pacing:
         return wait
 
     def _next_combustion_s(self) -> tuple[float, float] | None:
-        """(clock s when the next COMBUSTION frame is due, firing slot s), or ``None`` before a
-        COMBUSTION and an EEC1 frame with a speed came."""
-        eec1 = self._latest.get("EEC1")
-        speed = float(eec1.signals["EngineSpeed"]) if eec1 is not None else 0.0
-        if self._last_combustion_rx is None or speed <= 0:
+        """(clock s when the next COMBUSTION frame is due, the gap s between the last two), or ``None``
+        before two came. The gap is measured, not computed from a speed: it holds at any time scale of
+        the engine and whatever its speed signal says."""
+        last, gap_s = self._last_combustion_rx, self._combustion_gap_s
+        if last is None or gap_s is None:
             return None
-        slot_s = 720.0 / self._n / (6.0 * speed)
-        return self._last_combustion_rx + slot_s, slot_s
+        return last + gap_s, gap_s

@@ -51,7 +51,7 @@ from .netservices import EngineServices
 from .plant import CombustionResult, Engine, Targets
 from .rxpath import ReceivePath, SimMode
 from .scenario import Scenario
-from .txpath import PREPARE_LEAD_S, TransmitPath, _Queued, polling_windows
+from .txpath import PREPARE_LEAD_S, Queued, TransmitPath, polling_windows
 
 SILENT_WAIT_S = 0.05  #: lockstep: the wait for a command while the controller counts as silent, s
 FOREIGN_LOG_PER_TICK = 32  #: foreign frames handled (logged) per scheduler tick; more are shed
@@ -137,7 +137,7 @@ class EngineNode(ReceivePath, TransmitPath, EngineServices):
         self._report_sent_wall: dict[tuple[int, int], float] = {}
         self._cycle = 0
         self._targets: dict[str, float] = {}
-        self._txq: list[_Queued] = []
+        self._txq: list[Queued] = []
         self._controller_silent = False
         self._run_state = 0
         self._foreign_this_tick = 0
@@ -284,14 +284,14 @@ class EngineNode(ReceivePath, TransmitPath, EngineServices):
                 self.diagnosis.sent(name, values, self.t)
         msg = self.codec.encode(name, values, timestamp=self.t)
         msg.is_rx = False
-        if self.j1939 is not None and name in self._own:  # from the claimed address, once settled
-            if self.j1939.outgoing(msg, self.j1939_now()) is None:
-                return
+        claimed = self.j1939 is not None and name in self._own
+        if claimed and self.j1939.outgoing(msg, self.j1939_now()) is None:
+            return  # from the claimed address, once settled
         if self.faults is not None:
             msg = self.faults.frame(name, msg, self.t)
             if msg is None:
                 return
-        self._transmit(name, msg, key, lateness)
+        self._transmit(name, msg, key, lateness, claimed)
 
     def _send_cyclic(self, name: str) -> None:
         sensors = self.engine.sensors()

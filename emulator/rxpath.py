@@ -79,10 +79,13 @@ class ReceivePath:
 
     def _poll_until(self, deadline_wall: float) -> None:
         """Realtime: until the deadline, handle frames as they come without sleeping (each check is a
-        ``recv(0)``); no frame is started that would not be done by the deadline. A clock that does
-        not move (a test's) ends it, as in :meth:`_wait_out`."""
+        ``recv(0)``); no frame is started that would not be done by the deadline. Under a clock that
+        does not move while polling (a test's) the rest of the wait sleeps instead."""
         last, still = self.clock(), 0
-        while not self.stop.is_set() and still < 100:
+        while not self.stop.is_set():
+            if still >= 100:
+                self._receive_until(deadline_wall, keep_time=True)
+                return
             now = self.clock()
             remaining = deadline_wall - now
             if remaining <= 0:

@@ -7,14 +7,17 @@ state at simulated time t does not depend on what the bus brings: received comma
 latch), then sends its frames at the deadline, the last :data:`RELEASE_SPIN_S` of the wait polling the
 bus instead of sleeping (only where the process may use more than one CPU: :func:`polling_windows`).
 A frame's lateness is its actual send time past its deadline. A latch waits for its own deadline, so a
-command may come until then.
+command may come until then. A frame received between an event's computation and its release is logged
+with that event's simulated time (at most :data:`PREPARE_LEAD_S` x the time scale after it came; the
+log keeps wire order). Frames from the claimed J1939 address are checked again at the release: a
+contending claim handled meanwhile may have taken the address (J1939-81: the loser stays silent).
 """
 
 from __future__ import annotations
 
 import os
 from collections.abc import Callable
-from typing import Any
+from typing import Any, NamedTuple
 
 import can
 
@@ -36,9 +39,14 @@ def polling_windows() -> tuple[float, float]:
     return (RELEASE_SPIN_S, COMMAND_POLL_S) if len(cpus) > 1 else (0.0, 0.0)
 
 
-#: (message name, frame, (cylinder, cycle) of a COMBUSTION frame, the lateness list the frame's send
-#: time goes to in realtime)
-_Queued = tuple[str, can.Message, "tuple[int, int] | None", "list[float] | None"]
+class Queued(NamedTuple):
+    """A frame waiting in the transmit queue."""
+
+    name: str
+    msg: can.Message
+    key: tuple[int, int] | None  #: (cylinder, cycle) of a COMBUSTION frame (its send time is kept)
+    lateness: list[float] | None  #: realtime: where the frame's send time past its deadline goes
+    claimed: bool = False  #: sent from the J1939 address claimed: checked again when it is released
 
 
 class TransmitPath:
@@ -49,7 +57,10 @@ class TransmitPath:
     clock: Callable[[], float]
     listener: can.Listener | None
     stats: Any
-    _txq: list[_Queued]
+    _txq: list[Queued]
+    j1939: Any
+    j1939_now: Callable[[], float]
+    stop: Any
     _report_sent_wall: dict[tuple[int, int], float]
     _command_poll_until: float
     _release_spin_s: float  #: realtime: polling before a release, s (:func:`polling_windows`)
@@ -64,11 +75,13 @@ class TransmitPath:
         msg: can.Message,
         key: tuple[int, int] | None,
         lateness: list[float] | None = None,
+        claimed: bool = False,
     ) -> None:
         """Queue a frame (order kept). Lockstep flushes before every wait (a burst of sends costs a
         fraction of the same sends spread out: each would wake the receiver); realtime at the
         deadline of the event that produced it (:meth:`_release`)."""
-        self._txq.append((name, msg, key, lateness if self.mode is SimMode.REALTIME else None))
+        realtime = self.mode is SimMode.REALTIME
+        self._txq.append(Queued(name, msg, key, lateness if realtime else None, claimed))
         if self.mode is SimMode.LOCKSTEP and len(self._txq) >= TX_BATCH:
             self._flush()
 
@@ -78,6 +91,11 @@ class TransmitPath:
         deadline = self._wall_deadline(t_sim)
         self._receive_until(deadline - self._release_spin_s, keep_time=True)
         self._poll_until(deadline)
+        if self.j1939 is not None:  # a claim handled meanwhile may have taken our address (J1939-81)
+            now = self.j1939_now()
+            self._txq[:] = [
+                q for q in self._txq if not q.claimed or self.j1939.outgoing(q.msg, now) is not None
+            ]
         self._flush()
 
     def _sent(
@@ -85,7 +103,7 @@ class TransmitPath:
     ) -> None:
         """A frame the transport took: counted, logged, its lateness and a COMBUSTION's send time
         kept; the log records only what the transport took."""
-        if lateness is not None:
+        if lateness is not None and not self.stop.is_set():  # a stop releases early: not a lateness
             lateness.append(self._lateness(msg.timestamp))
         self.stats.sent[name] += 1
         if self.listener is not None:
@@ -104,12 +122,12 @@ class TransmitPath:
             return
         send_many = getattr(self.bus, "send_many", None)
         if send_many is None:
-            taken = [self.bus.send(msg) for _, msg, _, _ in self._txq]
+            taken = [self.bus.send(q.msg) for q in self._txq]
         else:
-            taken = send_many([msg for _, msg, _, _ in self._txq])
-        for (name, msg, key, lateness), ok in zip(self._txq, taken, strict=True):
+            taken = send_many([q.msg for q in self._txq])
+        for q, ok in zip(self._txq, taken, strict=True):
             if ok:
-                self._sent(name, msg, key, lateness)
+                self._sent(q.name, q.msg, q.key, q.lateness)
         self._txq.clear()
 
     def _lateness(self, t_sim: float) -> float:

@@ -105,18 +105,20 @@ def machine() -> dict[str, Any]:
 
 
 @contextmanager
-def _fifo(priority: int | None, hub: Hub | None) -> Iterator[None]:
-    """This thread (so the nodes it starts meanwhile) and the hub's thread under SCHED_FIFO ``priority``,
-    then back to normal (a Linux scheduling policy is per thread)."""
+def fifo(priority: int | None, hub: Hub | None) -> Iterator[None]:
+    """This thread (so the nodes it starts meanwhile) under SCHED_FIFO ``priority`` and the hub's thread
+    one above (it plays the wire, which no node's work may delay; at most the policy's maximum), then
+    both back as they were (a Linux scheduling policy is per thread), also when a change fails."""
     if priority is None:
         yield
         return
     hub_thread = getattr(hub, "_thread", None)
     tids = [0] + ([hub_thread.native_id] if hub_thread is not None and hub_thread.native_id else [])
     before = [(tid, os.sched_getscheduler(tid), os.sched_getparam(tid)) for tid in tids]
-    for tid in tids:  # the hub one above the nodes: it plays the wire, which no node's work delays
-        os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority + (tid != 0)))
+    top = os.sched_get_priority_max(os.SCHED_FIFO)
     try:
+        for tid in tids:
+            os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(min(priority + (tid != 0), top)))
         yield
     finally:
         for tid, policy, param in before:
@@ -157,7 +159,7 @@ def _round(
             hub = Hub(port=0).start()
             bus = hub_config(hub.port)
         try:
-            with _fifo(opts.rt_priority, hub):
+            with fifo(opts.rt_priority, hub):
                 for n in opts.speeds_rpm:
                     say(f"round {k + 1}: {tr}: realtime {opts.realtime_s:g} s at {n:g} rpm")
                     scen = runs.steady_scenario(work, n, opts.realtime_s)

@@ -34,11 +34,12 @@ def add_bench_arguments(bench: argparse.ArgumentParser, engine_help: str) -> Non
     )
     bench.add_argument(
         "--rt-priority", type=int, metavar="N",
-        help="realtime runs under SCHED_FIFO priority N (nodes and hub; needs root or CAP_SYS_NICE)",
+        help="realtime runs under SCHED_FIFO priority N (the nodes; the hub N + 1; root or CAP_SYS_NICE)",
     )  # fmt: skip
     bench.add_argument(
         "--busy-poll", action="store_true",
-        help="realtime runs: the controller polls its bus instead of sleeping (one CPU; normal policy)",
+        help="realtime runs: the controller polls its bus from 1 ms before each COMBUSTION frame "
+        "(a few %% of a CPU; needs 2 CPUs)",
     )  # fmt: skip
 
 

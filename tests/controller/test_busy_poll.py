@@ -1,6 +1,6 @@
 """``--busy-poll``: the controller polls without sleeping from POLL_AHEAD_S before the next COMBUSTION
-frame is due (the last one's arrival plus one firing slot at the EEC1 speed) until half a slot after it,
-and sleeps otherwise."""
+frame is due (the last one's arrival plus the gap between the last two) until half a gap after it, and
+sleeps otherwise."""
 
 from __future__ import annotations
 
@@ -22,15 +22,20 @@ class Clock:
         return self.now
 
 
-def _node_after_one_slot(busy_poll: bool) -> tuple[ControllerNode, Clock]:
-    """A node that saw one firing slot of the engine (1200 rpm), COMBUSTION last, at clock 100 s."""
+def _node_after_one_slot(busy_poll: bool, gap_s: float = SLOT_S) -> tuple[ControllerNode, Clock]:
+    """A node that saw two firing slots of the engine (EEC1 at 1200 rpm), their COMBUSTION frames
+    ``gap_s`` apart on its clock, the second one last."""
     clock = Clock()
     codec = Codec()
     node = ControllerNode(MemoryBus(), codec, load_model(None), ControllerConfig(), LawName.ADAPTIVE,
                           clock=clock, busy_poll=busy_poll)  # fmt: skip
+    seen = 0
     for msg in engine_stream(codec, 1):
-        node.on_frame(msg)
         if codec.name_of(msg.arbitration_id) == "COMBUSTION":
+            clock.now += gap_s if seen else 0.0
+            seen += 1
+        node.on_frame(msg)
+        if seen == 2:
             break
     return node, clock
 
@@ -58,6 +63,14 @@ def test_without_busy_poll_the_controller_sleeps_when_the_frame_is_due() -> None
     node, clock = _node_after_one_slot(busy_poll=False)
     clock.now += SLOT_S
     assert node._wait_s() > 0.0
+
+
+def test_busy_poll_window_follows_the_measured_gap_not_the_speed_signal() -> None:
+    node, clock = _node_after_one_slot(busy_poll=True, gap_s=2 * SLOT_S)  # an engine at half time scale
+    clock.now += 1.5 * SLOT_S  # where the speed signal would put the frame: half a gap early
+    assert node._wait_s() == pytest.approx(0.5 * SLOT_S - POLL_AHEAD_S)
+    clock.now += 0.5 * SLOT_S
+    assert node._wait_s() == 0.0
 
 
 def test_busy_poll_sleeps_before_any_combustion_frame_came() -> None:

@@ -40,27 +40,28 @@ class PolledBus(FakeBus):
         return super().recv(timeout)
 
 
-def _realtime_node(codec, duration_s: float = 0.5) -> tuple[EngineNode, PolledBus, FakeClock]:
-    """A realtime node on the polled bus whose plant costs :data:`COMPUTE_COST_S` per advance."""
+def _realtime_node(codec, monkeypatch, duration_s: float = 0.5) -> tuple[EngineNode, PolledBus, FakeClock]:
+    """A realtime node on the polled bus whose plant costs :data:`COMPUTE_COST_S` per advance (patched
+    on the class, so the warm-up's copy of the engine costs the same and advances only itself)."""
     plant, ecu = load_engine_file()
     clock = FakeClock()
     bus = PolledBus(clock, Commander(codec))
     engine = Engine(plant, seed=0)
-    advance = engine.advance
+    advance = Engine.advance
 
-    def costly_advance(dt_s: float) -> None:
-        advance(dt_s)
+    def costly_advance(self: Engine, dt_s: float) -> None:
+        advance(self, dt_s)
         clock.advance(COMPUTE_COST_S)
 
-    engine.advance = costly_advance  # type: ignore[method-assign]
+    monkeypatch.setattr(Engine, "advance", costly_advance)
     node = EngineNode(bus, codec, engine, make_scenario(duration_s), ecu,
                       mode=SimMode.REALTIME, listener=Recorder(), clock=clock)  # fmt: skip
     node._release_spin_s, node._command_poll_s = RELEASE_SPIN_S, COMMAND_POLL_S  # whatever the CPUs here
     return node, bus, clock
 
 
-def test_realtime_frames_leave_at_their_deadline_not_before(codec) -> None:
-    node, bus, _ = _realtime_node(codec)
+def test_realtime_frames_leave_at_their_deadline_not_before(codec, monkeypatch) -> None:
+    node, bus, _ = _realtime_node(codec, monkeypatch)
     node.run()
     late_s = [at - node._wall_deadline(msg.timestamp) for msg, at in zip(bus.sent, bus.sent_at, strict=True)]
     assert len(late_s) > 100
@@ -68,23 +69,24 @@ def test_realtime_frames_leave_at_their_deadline_not_before(codec) -> None:
     assert max(late_s) < 2 * POLL_COST_S  # released at the first poll past the deadline
 
 
-def test_realtime_plant_is_advanced_before_the_deadline_of_the_frame_it_feeds(codec) -> None:
-    node, _, clock = _realtime_node(codec)
+def test_realtime_plant_is_advanced_before_the_deadline_of_the_frame_it_feeds(codec, monkeypatch) -> None:
+    node, _, clock = _realtime_node(codec, monkeypatch)
     advanced: list[tuple[float, float]] = []  # (simulated s reached, fake wall s when it was computed)
-    advance = node.engine.advance
+    advance = Engine.advance  # the costly one
 
-    def recording_advance(dt_s: float) -> None:
-        advance(dt_s)  # costs COMPUTE_COST_S
-        advanced.append((node.t + dt_s, clock.now))
+    def recording_advance(self: Engine, dt_s: float) -> None:
+        advance(self, dt_s)  # costs COMPUTE_COST_S
+        if self is node.engine:  # not the warm-up's copy
+            advanced.append((node.t + dt_s, clock.now))
 
-    node.engine.advance = recording_advance  # type: ignore[method-assign]
+    monkeypatch.setattr(Engine, "advance", recording_advance)
     node.run()
     ahead_s = [node._wall_deadline(t) - wall for t, wall in advanced]
     assert sum(1 for a in ahead_s if a > 0.5 * PREPARE_LEAD_S - COMPUTE_COST_S) > 0.5 * len(ahead_s)
 
 
-def test_realtime_latch_is_never_taken_before_its_deadline(codec) -> None:
-    node, _, clock = _realtime_node(codec)
+def test_realtime_latch_is_never_taken_before_its_deadline(codec, monkeypatch) -> None:
+    node, _, clock = _realtime_node(codec, monkeypatch)
     early_s: list[float] = []
     on_crank = node._on_crank
 
@@ -99,8 +101,8 @@ def test_realtime_latch_is_never_taken_before_its_deadline(codec) -> None:
     assert max(early_s) <= 0.0
 
 
-def test_realtime_lateness_is_measured_when_the_frame_is_sent(codec) -> None:
-    node, _, _ = _realtime_node(codec)
+def test_realtime_lateness_is_measured_when_the_frame_is_sent(codec, monkeypatch) -> None:
+    node, _, _ = _realtime_node(codec, monkeypatch)
     summary = node.run()
     for kind in ("cyclic", "combustion"):
         lateness_ms = summary["lateness_ms"][kind]
@@ -108,9 +110,13 @@ def test_realtime_lateness_is_measured_when_the_frame_is_sent(codec) -> None:
         assert 0.0 <= lateness_ms["p50"] <= lateness_ms["max"] < 2e3 * POLL_COST_S, (kind, lateness_ms)
 
 
+WAKE_COST_S = 100e-6  #: a sleeping ``recv`` that a frame ends returns this late (the kernel's wake-up)
+
+
 class DelayedAnswerBus(PolledBus):
-    """The polled bus whose peer's answers arrive ``delay_s`` after the frame they answer; keeps every
-    ``recv`` as (fake wall s, timeout)."""
+    """The polled bus whose peer's answers arrive ``delay_s`` after the frame they answer (a sleeping
+    ``recv`` returns them :data:`WAKE_COST_S` later, a poll at once); keeps every ``recv`` as (fake
+    wall s, timeout)."""
 
     def __init__(self, clock: FakeClock, responder, delay_s: float | None) -> None:
         super().__init__(clock, responder)
@@ -131,18 +137,20 @@ class DelayedAnswerBus(PolledBus):
         self.recvs.append((self.clock.now, timeout))
         if self.pending and self.pending[0][0] <= self.clock.now + (timeout or 0.0):
             due, msg = self.pending.pop(0)
-            self.clock.now = max(self.clock.now, due)
+            self.clock.now = max(self.clock.now, due + (WAKE_COST_S if timeout else 0.0))
             return msg
         return super().recv(timeout)
 
 
-def _delayed_run(codec, delay_s: float | None) -> tuple[EngineNode, DelayedAnswerBus, dict]:
+def _delayed_run(
+    codec, delay_s: float | None, release_spin_s: float = RELEASE_SPIN_S
+) -> tuple[EngineNode, DelayedAnswerBus, dict]:
     plant, ecu = load_engine_file()
     clock = FakeClock()
     bus = DelayedAnswerBus(clock, Commander(codec), delay_s)
     node = EngineNode(bus, codec, Engine(plant, seed=0), make_scenario(0.5), ecu,
                       mode=SimMode.REALTIME, listener=Recorder(), clock=clock)  # fmt: skip
-    node._release_spin_s, node._command_poll_s = RELEASE_SPIN_S, COMMAND_POLL_S  # whatever the CPUs here
+    node._release_spin_s, node._command_poll_s = release_spin_s, COMMAND_POLL_S  # whatever the CPUs here
     return node, bus, node.run()
 
 
@@ -157,20 +165,19 @@ def _combustion_sent_at(codec, bus: PolledBus) -> list[float]:
 def test_realtime_engine_polls_for_the_command_a_combustion_frame_asks_for(codec) -> None:
     node, bus, summary = _delayed_run(codec, delay_s=0.3e-3)
     assert summary["commands_accepted"] >= 15
-    assert summary["loop_latency_ms"]["p50"] == pytest.approx(0.3, abs=0.02)  # met at once, not woken
+    # met at once by a polling node, not woken (a wake-up would add WAKE_COST_S)
+    assert summary["loop_latency_ms"]["p50"] == pytest.approx(0.3, abs=0.02)
     for sent in _combustion_sent_at(codec, bus)[3:]:
         waits = [timeout for at, timeout in bus.recvs if sent <= at < sent + 0.3e-3]
         assert waits and set(waits) == {0.0}
 
 
 def test_realtime_engine_stops_polling_for_a_command_that_does_not_come(codec) -> None:
-    node, bus, _ = _delayed_run(codec, delay_s=None)  # the controller never answers
+    node, bus, _ = _delayed_run(codec, delay_s=None, release_spin_s=0.0)  # the controller never answers
     polled_s = POLL_COST_S * sum(1 for _, timeout in bus.recvs if timeout == 0.0)
-    releases = len(set(bus.sent_at))
     n_combustion = len(_combustion_sent_at(codec, bus))
-    # polling: COMMAND_POLL_S after each COMBUSTION frame and RELEASE_SPIN_S before each release, no more
-    assert polled_s <= n_combustion * COMMAND_POLL_S + releases * (RELEASE_SPIN_S + POLL_COST_S)
-    assert polled_s >= 0.5 * n_combustion * COMMAND_POLL_S
+    # polling: COMMAND_POLL_S after each COMBUSTION frame (less where the next event comes first), no more
+    assert 0.5 * n_combustion * COMMAND_POLL_S <= polled_s <= n_combustion * (COMMAND_POLL_S + POLL_COST_S)
 
 
 def test_polling_windows_are_off_where_the_process_has_one_cpu(monkeypatch) -> None:
@@ -181,3 +188,36 @@ def test_polling_windows_are_off_where_the_process_has_one_cpu(monkeypatch) -> N
 def test_polling_windows_are_on_where_the_process_has_two_cpus(monkeypatch) -> None:
     monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0, 1})
     assert polling_windows() == (RELEASE_SPIN_S, COMMAND_POLL_S)
+
+
+def test_realtime_frames_computed_before_a_lost_address_claim_are_not_sent_from_it(codec) -> None:
+    from j1939.config import EngineJ1939
+    from tests.j1939.conftest import claim_frame
+
+    plant, ecu = load_engine_file()
+    clock = FakeClock()
+    injected: dict[str, int] = {}
+
+    class ContendingBus(PolledBus):
+        """A claim of the engine's address 0x00 by NAME 0 (which beats every NAME) arrives 1 s into the
+        run while frames the engine computed wait for their release."""
+
+        def recv(self, timeout: float | None = None) -> can.Message | None:
+            if not injected and node.t > 1.0 and node._txq:
+                injected["sent_before"] = len(self.sent)
+                injected["queued"] = len(node._txq)
+                return claim_frame(0, 0x00)
+            return super().recv(timeout)
+
+    bus = ContendingBus(clock, Commander(codec))
+    node = EngineNode(bus, codec, Engine(plant, seed=0), make_scenario(1.5), ecu, mode=SimMode.REALTIME,
+                      listener=Recorder(), clock=clock, j1939=EngineJ1939())  # fmt: skip
+    node.run()
+    assert injected["queued"] > 0
+    services = {"ADDRESS_CLAIMED", "REQUEST", "DM1", "TP_CM", "TP_DT", "ACK"}
+    after = [
+        codec.name_of(m.arbitration_id)
+        for m in bus.sent[injected["sent_before"] :]
+        if m.arbitration_id & 0xFF == 0x00
+    ]
+    assert not [name for name in after if name not in services]  # J1939-81: the node that lost stays silent
