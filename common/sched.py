@@ -28,6 +28,16 @@ def cpus(text: str) -> tuple[int, ...]:
     return found
 
 
+def usable_cpus(affinity: Sequence[int] | None = None) -> int:
+    """How many CPUs this process may run on: ``affinity`` (an ``--affinity`` value) if given, else its
+    CPU mask (the machine's CPU count where the OS keeps no masks)."""
+    if affinity is not None:
+        return len(set(affinity))
+    if hasattr(os, "sched_getaffinity"):
+        return len(os.sched_getaffinity(0))
+    return os.cpu_count() or 1
+
+
 def add_scheduling_arguments(parser: argparse.ArgumentParser, who: str = "this process") -> None:
     """``--affinity CPUS`` and ``--rt-priority N``."""
     parser.add_argument(

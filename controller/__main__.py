@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 import threading
 import time
@@ -28,7 +27,13 @@ from typing import Any
 import can
 
 from common.failure import close_log, one_line, report_failure
-from common.sched import SchedulingError, add_scheduling_arguments, apply_scheduling, check_scheduling
+from common.sched import (
+    SchedulingError,
+    add_scheduling_arguments,
+    apply_scheduling,
+    check_scheduling,
+    usable_cpus,
+)
 from common.status import StatusFdError, StatusWriter, check_status_fd, report_error
 from dbc import Codec
 from j1939.cli import J1939ArgumentError, add_j1939_arguments, apply_j1939_arguments, j1939_line
@@ -193,10 +198,10 @@ def check_busy_poll(affinity: Sequence[int] | None) -> None:
 
     :raises ConfigError: the process may use only one CPU (with ``--affinity`` or by its mask).
     """
-    cpus = set(affinity) if affinity is not None else os.sched_getaffinity(0)
-    if len(cpus) < 2:
+    cpus = usable_cpus(affinity)
+    if cpus < 2:
         raise ConfigError(
-            f"--busy-poll: needs at least 2 CPUs, but this process may use {len(cpus)} (on one CPU the "
+            f"--busy-poll: needs at least 2 CPUs, but this process may use {cpus} (on one CPU the "
             "polling controller keeps the engine from running)"
         )
 

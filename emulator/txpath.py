@@ -15,11 +15,12 @@ contending claim handled meanwhile may have taken the address (J1939-81: the los
 
 from __future__ import annotations
 
-import os
 from collections.abc import Callable
 from typing import Any, NamedTuple
 
 import can
+
+from common.sched import usable_cpus
 
 from .rxpath import COMMAND_POLL_S, SimMode
 
@@ -35,8 +36,7 @@ RELEASE_SPIN_S = 0.0002
 def polling_windows() -> tuple[float, float]:
     """(:data:`RELEASE_SPIN_S`, :data:`COMMAND_POLL_S`) where this process may run on more than one CPU,
     else (0, 0): on one CPU a polling node only keeps the peer it waits for from running."""
-    cpus = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else range(os.cpu_count() or 1)
-    return (RELEASE_SPIN_S, COMMAND_POLL_S) if len(cpus) > 1 else (0.0, 0.0)
+    return (RELEASE_SPIN_S, COMMAND_POLL_S) if usable_cpus() > 1 else (0.0, 0.0)
 
 
 class Queued(NamedTuple):
