@@ -217,7 +217,7 @@ class ControllerNode(ControllerServices, Pacing):
             last, self._last_combustion_rx = self._last_combustion_rx, t0
             gap_s = None if last is None else t0 - last
             self._combustion_gap_s = gap_s if gap_s is not None and 0 < gap_s < ENGINE_SILENT_S else None
-            if last is not None and t0 - last > ENGINE_SILENT_S:  # no COMBUSTION frame at all for so long
+            if gap_s is not None and gap_s > ENGINE_SILENT_S:  # no COMBUSTION frame at all for so long
                 self._e2e.reset()  # a restarted engine's counters start anew: its first frames must pass
                 self._after_silence = True
         if spec.is_protected:

@@ -50,54 +50,40 @@ class ReceivePath:
             self._drain(RX_LATE_MAX)  # late already: still take what came, but only a little
 
     def _receive_until(
-        self, deadline_wall: float, done: Callable[[], bool] = lambda: False, *, keep_time: bool = False
+        self,
+        deadline_wall: float,
+        done: Callable[[], bool] = lambda: False,
+        *,
+        keep_time: bool = False,
+        poll_from: float = math.inf,
     ) -> int:
         """Handle received frames until the wall-clock deadline, ``done()`` or a stop request; returns
-        how many. ``keep_time``: start no frame that would not be done by the deadline. Until
-        ``_command_poll_until`` (realtime, :data:`COMMAND_POLL_S` after a COMBUSTION frame, or until
-        its command came) it polls instead of sleeping."""
+        how many. ``keep_time``: start no frame that would not be done by the deadline. From the wall
+        time ``poll_from`` on, and until ``_command_poll_until`` (realtime, :data:`COMMAND_POLL_S` after
+        a COMBUSTION frame, or until its command came), it polls (``recv(0)``) instead of sleeping; a
+        clock that does not move (a test's) makes it sleep again."""
         handled, last, still = 0, -math.inf, 0
         while not done() and not self.stop.is_set():
             start = self.clock()
-            still, last = (still + 1 if start == last else 0), start  # a clock that does not move: sleep
+            still, last = (still + 1 if start == last else 0), start
             remaining = deadline_wall - start
             if remaining <= 0:
                 break
-            if keep_time and handled and remaining < min(1.5 * self._rx_cost_s, RX_GUARD_MAX_S):
+            spinning = start >= poll_from  # the last stretch before a deadline: no frame it cannot finish
+            if keep_time and (handled or spinning) and remaining < min(1.5 * self._rx_cost_s, RX_GUARD_MAX_S):
                 self._wait_out(deadline_wall)
                 break
-            poll = start < self._command_poll_until and still < 100
-            msg = self.bus.recv(0.0 if poll else min(remaining, 0.05))
+            poll = (spinning or start < self._command_poll_until) and still < 100
+            wake = deadline_wall if spinning else min(deadline_wall, poll_from)  # a sleep ends by then
+            msg = self.bus.recv(0.0 if poll else min(wake - start, 0.05))
             if msg is not None:
                 self._on_frame(msg)
                 handled += 1
-                if keep_time:
+                if keep_time and not spinning:
                     cost = self.clock() - start  # a frame waiting in the socket: read and handle
                     if cost < 0.5 * remaining:
                         self._rx_cost_s += RX_COST_GAIN * (cost - self._rx_cost_s)
         return handled
-
-    def _poll_until(self, deadline_wall: float) -> None:
-        """Realtime: until the deadline, handle frames as they come without sleeping (each check is a
-        ``recv(0)``); no frame is started that would not be done by the deadline. Under a clock that
-        does not move while polling (a test's) the rest of the wait sleeps instead."""
-        last, still = self.clock(), 0
-        while not self.stop.is_set():
-            if still >= 100:
-                self._receive_until(deadline_wall, keep_time=True)
-                return
-            now = self.clock()
-            remaining = deadline_wall - now
-            if remaining <= 0:
-                return
-            if remaining < 1.5 * self._rx_cost_s:
-                self._wait_out(deadline_wall)
-                return
-            still = still + 1 if now == last else 0
-            last = now
-            msg = self.bus.recv(0.0)
-            if msg is not None:
-                self._on_frame(msg)
 
     def _wait_out(self, deadline_wall: float) -> None:
         """Spin until the deadline (at most :data:`RX_GUARD_MAX_S`: a sleep this short overshoots by

@@ -67,7 +67,6 @@ class TransmitPath:
     _command_poll_s: float  #: realtime: polling after a COMBUSTION frame for its command, s
     _wall_deadline: Callable[[float], float]
     _receive_until: Callable[..., int]
-    _poll_until: Callable[[float], None]
 
     def _transmit(
         self,
@@ -89,8 +88,7 @@ class TransmitPath:
         """Realtime: the frames an event computed ahead (:data:`PREPARE_LEAD_S`) go out at its
         deadline, in one write where the transport can; frames received meanwhile are handled."""
         deadline = self._wall_deadline(t_sim)
-        self._receive_until(deadline - self._release_spin_s, keep_time=True)
-        self._poll_until(deadline)
+        self._receive_until(deadline, keep_time=True, poll_from=deadline - self._release_spin_s)
         if self.j1939 is not None:  # a claim handled meanwhile may have taken our address (J1939-81)
             now = self.j1939_now()
             self._txq[:] = [

@@ -69,6 +69,30 @@ def test_realtime_frames_leave_at_their_deadline_not_before(codec, monkeypatch) 
     assert max(late_s) < 2 * POLL_COST_S  # released at the first poll past the deadline
 
 
+class LateWakingBus(PolledBus):
+    """The polled bus where a sleeping ``recv`` that times out returns ``wake_s`` late (a VM's timer)."""
+
+    wake_s = 0.5 * RELEASE_SPIN_S
+
+    def recv(self, timeout: float | None = None) -> can.Message | None:
+        msg = super().recv(timeout)
+        if msg is None and timeout and self.clock is not None:
+            self.clock.advance(self.wake_s)
+        return msg
+
+
+def test_realtime_frames_are_on_time_though_a_sleep_wakes_late(codec, monkeypatch) -> None:
+    node, bus, _ = _realtime_node(codec, monkeypatch)
+    late_bus = LateWakingBus(bus.clock, bus.responder)
+    node.bus = late_bus
+    node.run()
+    late_s = [
+        at - node._wall_deadline(m.timestamp) for m, at in zip(late_bus.sent, late_bus.sent_at, strict=True)
+    ]
+    assert len(late_s) > 100
+    assert max(late_s) < 2 * POLL_COST_S  # the sleep ended RELEASE_SPIN_S early; polling met the deadline
+
+
 def test_realtime_plant_is_advanced_before_the_deadline_of_the_frame_it_feeds(codec, monkeypatch) -> None:
     node, _, clock = _realtime_node(codec, monkeypatch)
     advanced: list[tuple[float, float]] = []  # (simulated s reached, fake wall s when it was computed)
