@@ -60,7 +60,9 @@ class BenchOptions:
     transports: tuple[str, ...] = ("hub",)
     speeds_rpm: tuple[float, ...] = SPEEDS_RPM
     repeats: int = MIN_REPEATS
-    realtime_s: float = 6.0  #: per realtime run (wall = simulated)
+    #: per realtime run (wall = simulated): 1,200 COMBUSTION frames at 1200 rpm, so a p99 is the 12th worst
+    #: event, not the 4th of a 6 s run (whose p99 tails followed the host's noise between runs, issue 19)
+    realtime_s: float = 20.0
     lockstep_s: float = 60.0  #: per lockstep run over the bus
     in_process_s: float = 60.0  #: per in-process lockstep run
     plant_s: float = 300.0  #: per plant repeat

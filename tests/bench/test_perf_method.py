@@ -94,6 +94,11 @@ def test_quick_run_has_the_same_repeats_and_shorter_runs() -> None:
     assert full.speeds_rpm == quick.speeds_rpm == (1200.0, 1500.0, 2100.0)
 
 
+def test_a_full_realtime_repeat_takes_its_p99_over_at_least_1000_combustion_events_at_1200_rpm() -> None:
+    events_per_s = 1200.0 / 120.0 * 6  # one COMBUSTION frame per cylinder per cycle (720 CAD)
+    assert options_for().realtime_s * events_per_s >= 1000
+
+
 def test_given_options_override_the_quick_ones() -> None:
     opts = options_for(quick=True, repeats=7, transports=("hub",), engine_file=None)
     assert opts.repeats == 7 and opts.realtime_s == options_for(quick=True).realtime_s
