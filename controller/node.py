@@ -304,6 +304,10 @@ class ControllerNode(ControllerServices, Pacing):
         return unwrap_counter(field_value, self._slot // self._n + 1, self._cycle_modulo)
 
     # -- control ---------------------------------------------------------------------------------
+    def _slot_s(self, speed_rpm: float) -> float:
+        """One firing slot in seconds: 720 CAD over the firing order's cylinders at ``speed_rpm`` rpm."""
+        return 120.0 / (self._n * speed_rpm)
+
     def measurements(self) -> tuple[Measurements | None, float]:
         """Latest measurements and their age in seconds of engine time (``inf`` when missing)."""
         eec1 = self._latest.get("EEC1")
@@ -312,7 +316,7 @@ class ControllerNode(ControllerServices, Pacing):
         speed = float(eec1.signals["EngineSpeed"])
         if speed <= 0:
             return None, math.inf
-        slot_s = 20.0 / speed  # 120 CAD at ``speed`` rpm
+        slot_s = self._slot_s(speed)
         air = self._latest.get("AIRPATH")
         timeout = self.config.sensor_timeout_s
         if air is not None and (self._slot - air.slot) * slot_s <= timeout:
@@ -436,7 +440,7 @@ class ControllerNode(ControllerServices, Pacing):
             return None
         eec1 = self._latest.get("EEC1")
         speed = float(eec1.signals["EngineSpeed"]) if eec1 is not None else 0.0
-        if speed > 0 and (self._slot - self._ref_slot) * 20.0 / speed > self.config.sensor_timeout_s:
+        if speed > 0 and (self._slot - self._ref_slot) * self._slot_s(speed) > self.config.sensor_timeout_s:
             self.stats.reference_stale_commands += 1
             return None
         return self._ref
