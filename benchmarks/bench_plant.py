@@ -123,12 +123,34 @@ def run_sim(seconds: float, rpm: float, quiet: bool = False) -> dict:
     return figures
 
 
+#: The split pass's chunk, simulated s: its per-event cost is the mean over chunks of each chunk's median.
+SPLIT_CHUNK_S = 10.0
+
+
+def phase_mean(per_event: np.ndarray, chunk: int) -> np.ndarray:
+    """Per-event cost of a timed pass: the median of each chunk of ``chunk`` consecutive events (a
+    scheduler spike stays out), then the mean over the chunks, per column.
+
+    Why not one median over the whole pass: on a shared VM this plant's speed moves between two levels
+    1.5x apart from one 0.3 s window to the next (``hil bench`` issue 19, README Timing); a median over
+    the pass then reports whichever level held most of it, so two runs disagree by the whole 1.5x,
+    while the mean of the chunks' medians is the pass's average, whatever the mix. A pass shorter than
+    two chunks is one chunk.
+    """
+    n = per_event.shape[0] // chunk if per_event.shape[0] >= 2 * chunk else 1
+    size = per_event.shape[0] // n
+    return np.mean(
+        [np.median(per_event[i * size:(i + 1) * size], axis=0) for i in range(n)], axis=0
+    )  # fmt: skip
+
+
 def run_split(seconds: float, rpm: float, quiet: bool = False) -> dict:
     """The closed simulation of :func:`run_sim` with the parts of ``combust()`` timed separately.
 
     ``GasExchangeModel.run`` / ``branch_pressure`` and ``CylinderModel.cycle`` are wrapped (per instance, a
-    few 0.1 us of wrapper overhead each) so the split is reported in its own pass; per-event medians (fired
-    events) and the cost per simulated second they imply (median x events per second).
+    few 0.1 us of wrapper overhead each) so the split is reported in its own pass; per-event costs (fired
+    events, :func:`phase_mean` over chunks of :data:`SPLIT_CHUNK_S`) and the cost per simulated second
+    they imply (per-event cost x events per second).
     """
     cfg = load_engine_config()
     eng = Engine(cfg, seed=0)
@@ -163,7 +185,7 @@ def run_split(seconds: float, rpm: float, quiet: bool = False) -> dict:
         e = pc()
         rows[k] = (b - a, e - b, acc["gx_run"], acc["branch"], acc["cycle"])
     ev_per_s = n_events / eng.time_s
-    med = np.median(rows[n_cyl:], axis=0) * 1e6
+    med = phase_mean(rows[n_cyl:], max(1, int(round(SPLIT_CHUNK_S / dt)))) * 1e6
     parts = {
         "airpath": med[0],
         "gas_exchange": med[2] + med[3],
@@ -175,7 +197,10 @@ def run_split(seconds: float, rpm: float, quiet: bool = False) -> dict:
     figures.update({f"{k}_ms_per_sim_s": round(float(v) * ev_per_s * 1e-3, 2) for k, v in parts.items()})
     figures["branch_pressure_us_per_event"] = round(float(med[3]), 1)
     if not quiet:
-        print(f"split per event (medians, fired events, {ev_per_s:.0f} events/s):")
+        print(
+            f"split per event (mean of {SPLIT_CHUNK_S:g} s chunks' medians, fired events, "
+            f"{ev_per_s:.0f} events/s):"
+        )
         for k, v in parts.items():
             print(f"  {k:13s} {v:7.1f} us/event  {v * ev_per_s * 1e-3:6.2f} ms per simulated s")
         print(

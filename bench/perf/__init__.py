@@ -65,8 +65,9 @@ class BenchOptions:
     realtime_s: float = 20.0
     lockstep_s: float = 60.0  #: per lockstep run over the bus
     in_process_s: float = 60.0  #: per in-process lockstep run
-    plant_s: float = 300.0  #: per plant repeat
-    plant_split_s: float = 60.0  #: the plant's timed split pass
+    #: per plant repeat (3-7 s of wall): the plant's speed on this VM moves 1.5x between 0.3 s windows
+    plant_s: float = 1200.0
+    plant_split_s: float = 300.0  #: the plant's timed split pass (per-event costs over 10 s chunks)
     reference_s: float = 1.0  #: wall seconds per reference operation and round
     campaign_runs: int = 3  #: 20 s runs per campaign repeat
     controller_frames: int = 6000  #: COMBUSTION frames per law (``benchmarks/bench_controller.py``, >= 5000)

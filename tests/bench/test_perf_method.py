@@ -3,14 +3,25 @@ goals' verdicts, the options of a full and of a ``--quick`` run, and the table (
 
 from __future__ import annotations
 
+import importlib.util
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from bench.cli import _parse, main
 from bench.perf import MIN_REPEATS, BenchOptions, markdown, options_for
 from bench.perf.figures import FigureDef, collect, definitions
 from bench.perf.stats import cost_in_reference_ops, meets, summarise
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _bench_plant():
+    spec = importlib.util.spec_from_file_location("bench_plant", ROOT / "benchmarks" / "bench_plant.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
 def test_summary_of_repeats_is_their_median_min_and_max() -> None:
@@ -164,3 +175,16 @@ def test_every_goal_of_the_issue_has_a_figure_at_every_speed() -> None:
     assert goals["lockstep_speedup/hub/1200"] == (50.0, ">=") and goals["plant_speedup/1200"] == (200.0, ">=")
     assert "lockstep_speedup/hub/2100" not in goals  # the lockstep and plant goals are set at 1200 rpm only
     assert goals["controller_p99/hybrid"] == (0.2, "<=")
+
+
+def test_plant_split_of_a_pass_at_two_machine_speeds_is_their_mean_not_either_level() -> None:
+    # 30 us per event for the first 40 % of the pass, 20 us after (a VM's two speed levels), one spike
+    per_event = np.array([30.0] * 400 + [20.0] * 600)[:, None]
+    per_event[10, 0] = 5000.0
+    cost = _bench_plant().phase_mean(per_event, chunk=100)
+    assert cost[0] == pytest.approx(0.4 * 30.0 + 0.6 * 20.0)  # a median over the pass would say 20
+
+
+def test_plant_split_of_a_pass_shorter_than_two_chunks_is_its_median() -> None:
+    per_event = np.array([[1.0, 10.0], [2.0, 20.0], [9.0, 90.0]])
+    assert list(_bench_plant().phase_mean(per_event, chunk=2)) == [2.0, 20.0]
