@@ -14,11 +14,12 @@ Method (issue 19). The bench runs ``repeats`` (>= 5) *rounds*; a round measures 
 4. the controller's processing time per COMBUSTION frame, every law (``benchmarks/bench_controller.py``);
 5. a campaign worker: back-to-back in-process runs of a 20 s scenario (runs per second).
 
-Every figure is the median over the rounds with min and max, every repeat is kept in the JSON with its
-load record (wall, CPU of this process and of the nodes, 1-minute load before and after), and each
-repeat's ratio to the round's reference operation (:mod:`bench.perf.stats`). Nothing here asserts a goal:
-the table says which medians meet theirs. The run's length on a quiet 2-CPU machine: about 6 minutes,
-``--quick`` 2-3.
+Every measurement runs between two short repeats of the reference operations
+(:func:`bench.perf.reference.bracketed`). Every figure is the median over the rounds with min and max,
+every repeat is kept in the JSON with its load record (wall, CPU of this process and of the nodes,
+1-minute load before and after), and each repeat's ratio to the reference operations measured around it
+(:mod:`bench.perf.stats`). Nothing here asserts a goal: the table says which medians meet theirs. The
+run's length on a quiet 2-CPU machine: about 12 minutes, ``--quick`` 3.
 
 Optional, documented in the README: ``--affinity CPUS`` pins the bench and the nodes it starts (they
 inherit it) to those CPUs; ``--rt-priority N`` runs the *realtime* runs' nodes under ``SCHED_FIFO``
@@ -69,6 +70,7 @@ class BenchOptions:
     plant_s: float = 1200.0
     plant_split_s: float = 300.0  #: the plant's timed split pass (per-event costs over 10 s chunks)
     reference_s: float = 1.0  #: wall seconds per reference operation and round
+    bracket_s: float = 0.25  #: wall seconds per reference operation before and after each measurement
     campaign_runs: int = 3  #: 20 s runs per campaign repeat
     controller_frames: int = 6000  #: COMBUSTION frames per law (``benchmarks/bench_controller.py``, >= 5000)
     quick: bool = False
@@ -81,7 +83,7 @@ class BenchOptions:
 #: ``--quick``: the same rounds and figures, shorter repeats.
 QUICK = {
     "realtime_s": 2.0, "lockstep_s": 10.0, "in_process_s": 10.0, "plant_s": 60.0, "plant_split_s": 20.0,
-    "reference_s": 0.3, "campaign_runs": 1,
+    "reference_s": 0.3, "bracket_s": 0.1, "campaign_runs": 1,
 }  # fmt: skip
 
 
@@ -154,6 +156,10 @@ def _round(
     """One round: every measurement once, appended to ``out[measure]`` (see the module docstring)."""
     say(f"round {k + 1}/{opts.repeats}: reference operations")
     out["reference"].append(reference.measure(opts.reference_s))
+
+    def bracketed(measurement: Callable[..., dict[str, Any]], *args: Any) -> dict[str, Any]:
+        return reference.bracketed(opts.bracket_s, measurement, *args)
+
     for tr in transports:
         hub: Hub | None = None
         if tr == "vcan":
@@ -166,11 +172,11 @@ def _round(
                 for n in opts.speeds_rpm:
                     say(f"round {k + 1}: {tr}: realtime {opts.realtime_s:g} s at {n:g} rpm")
                     scen = runs.steady_scenario(work, n, opts.realtime_s)
-                    r = runs.bus_run(
-                        scen, work / f"{tr}-rt-{n:g}-{k}", "realtime", bus, hub, opts.engine_file,
-                        ("--busy-poll",) if opts.busy_poll else (),
+                    r = bracketed(
+                        runs.bus_run, scen, work / f"{tr}-rt-{n:g}-{k}", "realtime", bus, hub,
+                        opts.engine_file, ("--busy-poll",) if opts.busy_poll else (),
                     )  # fmt: skip
-                    rec = {**runs.realtime_figures(r), "meter": r["meter"]}
+                    rec = {**runs.realtime_figures(r), "meter": r["meter"], "reference": r["reference"]}
                     if k == 0 and n == opts.speeds_rpm[0]:
                         out.setdefault("bus_load", []).append(runs.bus_load(r["emulator"]))
                     out.setdefault(f"realtime/{tr}/{n:g}", []).append(rec)
@@ -181,28 +187,36 @@ def _round(
             for n in opts.speeds_rpm:
                 say(f"round {k + 1}: {tr}: lockstep {opts.lockstep_s:g} s simulated at {n:g} rpm")
                 scen = runs.steady_scenario(work, n, opts.lockstep_s)
-                r = runs.bus_run(scen, work / f"{tr}-ls-{n:g}-{k}", "lockstep", bus, hub, opts.engine_file)
+                r = bracketed(
+                    runs.bus_run, scen, work / f"{tr}-ls-{n:g}-{k}", "lockstep", bus, hub, opts.engine_file
+                )
                 cpu = runs.bus_cpu_s(r["meter"])
                 fig = runs.lockstep_figures(r["emulator"], r["meter"], cpu_s=cpu, baseline=base_cpu)
-                out.setdefault(f"lockstep/{tr}/{n:g}", []).append({**fig, "meter": r["meter"]})
+                out.setdefault(f"lockstep/{tr}/{n:g}", []).append(
+                    {**fig, "meter": r["meter"], "reference": r["reference"]}
+                )
         finally:
             if hub is not None:
                 hub.stop()
     for n in opts.speeds_rpm:
         say(f"round {k + 1}: in process: lockstep {opts.in_process_s:g} s simulated at {n:g} rpm")
         scen = runs.steady_scenario(work, n, opts.in_process_s)
-        r = runs.in_process_run(scen, work / f"inproc-{n:g}-{k}", opts.engine_file)
+        r = bracketed(runs.in_process_run, scen, work / f"inproc-{n:g}-{k}", opts.engine_file)
         fig = runs.lockstep_figures(r["emulator"], r["meter"], cpu_s=r["meter"]["cpu_s"], baseline=(0.0, 0.0))
-        out.setdefault(f"in_process/{n:g}", []).append({**fig, "meter": r["meter"]})
+        out.setdefault(f"in_process/{n:g}", []).append(
+            {**fig, "meter": r["meter"], "reference": r["reference"]}
+        )
     for n in opts.speeds_rpm:
         say(f"round {k + 1}: plant alone: {opts.plant_s:g} s simulated at {n:g} rpm")
-        out.setdefault(f"plant/{n:g}", []).append(runs.plant_repeat(n, opts.plant_s, opts.plant_split_s))
+        out.setdefault(f"plant/{n:g}", []).append(
+            bracketed(runs.plant_repeat, n, opts.plant_s, opts.plant_split_s)
+        )
     say(f"round {k + 1}: controller processing per COMBUSTION frame, every law")
-    out.setdefault("controller", []).append(runs.controller_repeat(opts.controller_frames))
+    out.setdefault("controller", []).append(bracketed(runs.controller_repeat, opts.controller_frames))
     say(f"round {k + 1}: campaign: {opts.campaign_runs} in-process run(s) of {CAMPAIGN_SCENARIO.name}")
-    out.setdefault("campaign", []).append(
-        runs.campaign_repeat(CAMPAIGN_SCENARIO, work / f"campaign-{k}", opts.campaign_runs, opts.engine_file)
-    )
+    out.setdefault("campaign", []).append(bracketed(
+        runs.campaign_repeat, CAMPAIGN_SCENARIO, work / f"campaign-{k}", opts.campaign_runs, opts.engine_file
+    ))  # fmt: skip
 
 
 def run_bench(

@@ -2,8 +2,10 @@
 
 ``python -m bench.perf.agree A.json B.json [--tolerance 0.2]`` prints one row per figure both runs have:
 each run's median (min..max), the relative difference of the medians, |a - b| / min(a, b), and whether it
-is within the tolerance; the last line counts them. Exit 0 when every figure agrees, 1 when one does not,
-2 for a bad file or option.
+is within the tolerance, then the same for the medians of the figure's ratios to the reference operation
+(the figure in the machine's own speed of the moment, :mod:`bench.perf.stats`); the last lines count
+both. Exit 0 when every figure's median agrees, 1 when one does not (the ratios do not decide it), 2 for
+a bad file or option.
 """
 
 from __future__ import annotations
@@ -34,8 +36,11 @@ def agreement(a: dict[str, Any], b: dict[str, Any], tolerance: float = 0.2) -> l
         if y is None or x.get("median") is None or y.get("median") is None:
             continue
         diff = relative_difference(float(x["median"]), float(y["median"]))
+        rx, ry = (fig.get("ratio", {}).get("median") for fig in (x, y))
+        ratio_diff = None if rx is None or ry is None else relative_difference(float(rx), float(ry))
         rows.append({"id": key, "label": x.get("label", key), "unit": x.get("unit", ""), "a": x, "b": y,
-                     "difference": diff, "agree": diff <= tolerance})  # fmt: skip
+                     "difference": diff, "agree": diff <= tolerance, "ratio_difference": ratio_diff,
+                     "ratio_agree": None if ratio_diff is None else ratio_diff <= tolerance})  # fmt: skip
     return rows
 
 
@@ -46,18 +51,22 @@ def _cell(fig: dict[str, Any]) -> str:
 def markdown(rows: Sequence[dict[str, Any]], tolerance: float) -> str:
     lines = [
         "| figure | unit | run A median (min..max) | run B median (min..max) | difference "
-        f"| within {tolerance:.0%} |",
-        "|---|---|---|---|---|---|",
+        f"| within {tolerance:.0%} | ratio difference | within {tolerance:.0%} |",
+        "|---|---|---|---|---|---|---|---|",
     ]
+    verdict = {True: "yes", False: "**no**", None: "—"}
     for r in rows:
-        verdict = "yes" if r["agree"] else "**no**"
+        ratio = "—" if r["ratio_difference"] is None else f"{r['ratio_difference']:.1%}"
         lines.append(
             f"| {r['label']} | {r['unit']} | {_cell(r['a'])} | {_cell(r['b'])} "
-            f"| {r['difference']:.1%} | {verdict} |"
+            f"| {r['difference']:.1%} | {verdict[r['agree']]} | {ratio} | {verdict[r['ratio_agree']]} |"
         )
     n_ok = sum(r["agree"] for r in rows)
+    with_ratio = [r for r in rows if r["ratio_agree"] is not None]
     lines.append("")
     lines.append(f"{n_ok} of {len(rows)} medians within {tolerance:.0%}")
+    n_ratio = sum(r["ratio_agree"] for r in with_ratio)
+    lines.append(f"{n_ratio} of {len(with_ratio)} ratios within {tolerance:.0%}")
     return "\n".join(lines)
 
 

@@ -121,8 +121,9 @@ def definitions(transports: Sequence[str], speeds: Sequence[float]) -> list[Figu
 def collect(defn: FigureDef, records: Sequence[dict[str, Any]], references: Sequence[dict[str, Any]]) -> dict:
     """One figure over the rounds: its summary, its ratio's summary and whether the median meets the goal.
 
-    :param records: the measurement's record per round (``None`` where it did not run).
-    :param references: the reference record per round (same order).
+    :param records: the measurement's record per round (``None`` where it did not run); a record with a
+        ``reference`` of its own (:func:`bench.perf.reference.bracketed`) is divided by that one.
+    :param references: the reference record per round (same order), for a record without its own.
     """
     values: list[float | None] = []
     ratios: list[float | None] = []
@@ -133,7 +134,8 @@ def collect(defn: FigureDef, records: Sequence[dict[str, Any]], references: Sequ
         else:
             value_ms = value
         values.append(value)
-        ref_us = ref[defn.reference]["cpu_us"]
+        own = rec.get("reference") if rec else None
+        ref_us = (own or ref)[defn.reference]["cpu_us"]
         ratios.append(cost_in_reference_ops(value_ms, defn.kind, ref_us))
     summary = summarise(values)
     return {

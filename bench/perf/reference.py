@@ -8,6 +8,11 @@
 
 Each is timed in batches until a repeat has run for at least ``seconds``; a repeat's figure is the mean
 time of one operation in microseconds (wall), with its CPU time alongside.
+
+Besides the round's own repeat, :func:`bracketed` measures both operations right before and right after
+each measurement: this VM's speed moves between two levels 1.7x apart within a round (the reference's
+CPU time in one run: 6.5-7.7 or 10.6-12.7 us), so a figure's ratio is taken against the machine's speed
+of the moment it was measured, not that of the round's start.
 """
 
 from __future__ import annotations
@@ -15,7 +20,7 @@ from __future__ import annotations
 import itertools
 import time
 from collections.abc import Callable
-from typing import Any
+from typing import Any, TypeVar
 
 import can
 import cantools
@@ -90,3 +95,24 @@ def cantools_codec(seconds: float) -> dict[str, Any]:
 def measure(seconds: float) -> dict[str, dict[str, Any]]:
     """One repeat of every reference operation."""
     return {"virtual_bus": virtual_bus(seconds), "cantools_codec": cantools_codec(seconds)}
+
+
+R = TypeVar("R", bound=dict)
+
+
+def bracketed(seconds: float, measurement: Callable[..., R], *args: Any) -> R:
+    """``measurement(*args)`` (it returns its record) between two repeats of every reference operation
+    of ``seconds`` each; the record gains ``reference``: per operation, the CPU us per call ``before``,
+    ``after`` and their mean ``cpu_us`` (what the figure's ratio is taken against)."""
+    before = measure(seconds)
+    record = measurement(*args)
+    after = measure(seconds)
+    record["reference"] = {
+        name: {
+            "cpu_us": round((before[name]["cpu_us"] + after[name]["cpu_us"]) / 2.0, 4),
+            "before": before[name]["cpu_us"],
+            "after": after[name]["cpu_us"],
+        }
+        for name in REFERENCES
+    }
+    return record

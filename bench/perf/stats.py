@@ -1,8 +1,9 @@
 """The statistics of ``hil bench``: repeats -> median with min and max, ratios to a reference, load.
 
-A *figure* is measured once per round; a round also measures the reference operations (see
-:mod:`bench.perf.reference`), so every repeat carries its own ratio and a figure's ratio is the median
-of its per-round ratios: load that changes between rounds moves a figure and its reference together.
+A *figure* is measured once per round, between two repeats of the reference operations (see
+:mod:`bench.perf.reference`, ``bracketed``), so every repeat carries its own ratio, taken against the
+machine's speed around it, and a figure's ratio is the median of its per-round ratios: a machine whose
+speed moves within a round (this VM's: two levels 1.7x apart) moves a figure and its reference together.
 
 The reference operation's *CPU* time is the divisor: it stands for the machine's speed, and unlike its wall
 time it does not follow the load of the moment (measured: a reference's wall time moved 7-73 us between

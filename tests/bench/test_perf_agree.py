@@ -10,8 +10,9 @@ import pytest
 from bench.perf.agree import agreement, main, relative_difference
 
 
-def _figure(label: str, median: float) -> dict:
-    return {"label": label, "unit": "ms", "median": median, "min": median, "max": median}
+def _figure(label: str, median: float, ratio: float | None = None) -> dict:
+    fig = {"label": label, "unit": "ms", "median": median, "min": median, "max": median}
+    return fig if ratio is None else {**fig, "ratio": {"median": ratio}}
 
 
 def _doc(**medians: float) -> dict:
@@ -45,3 +46,15 @@ def test_cli_exit_codes(tmp_path: Path, capsys) -> None:
     assert main([str(a), str(bad)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "bad.json: not a hil bench document" in err[0]
+
+
+def test_ratios_are_compared_beside_the_medians_but_do_not_decide_the_exit(tmp_path: Path, capsys) -> None:
+    # run B on a machine 1.5x slower at that moment: its figure and its reference op both moved
+    a, b = tmp_path / "a.json", tmp_path / "b.json"
+    a.write_text(json.dumps({"figures": {"lat": _figure("lat", 1.0, ratio=100.0)}}))
+    b.write_text(json.dumps({"figures": {"lat": _figure("lat", 1.5, ratio=105.0)}}))
+    rows = agreement(json.loads(a.read_text()), json.loads(b.read_text()))
+    assert (rows[0]["agree"], rows[0]["ratio_agree"]) == (False, True)
+    assert main([str(a), str(b)]) == 1
+    out = capsys.readouterr().out
+    assert "0 of 1 medians within 20%" in out and "1 of 1 ratios within 20%" in out

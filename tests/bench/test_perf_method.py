@@ -188,3 +188,48 @@ def test_plant_split_of_a_pass_at_two_machine_speeds_is_their_mean_not_either_le
 def test_plant_split_of_a_pass_shorter_than_two_chunks_is_its_median() -> None:
     per_event = np.array([[1.0, 10.0], [2.0, 20.0], [9.0, 90.0]])
     assert list(_bench_plant().phase_mean(per_event, chunk=2)) == [2.0, 20.0]
+
+
+def test_a_figure_with_its_own_bracketing_reference_is_divided_by_that_not_the_rounds() -> None:
+    defn = FigureDef("c", "latency", "m", "p99_ms", "ms", "time_ms", "virtual_bus")
+    own = {"virtual_bus": {"cpu_us": 15.0, "before": 10.0, "after": 20.0}}
+    fig = collect(defn, [{"p99_ms": 1.5, "reference": own}], [{"virtual_bus": {"us": 10.0, "cpu_us": 10.0}}])
+    assert fig["ratio"]["median"] == pytest.approx(100.0)  # 1.5 ms / 15 us, not / the round's 10 us
+
+
+def test_bracketed_measurement_keeps_its_record_and_gains_the_mean_of_the_references_around_it() -> None:
+    from bench.perf.reference import REFERENCES, bracketed
+
+    rec = bracketed(0.01, lambda x: {"figure": x}, 7.0)
+    assert rec["figure"] == 7.0
+    for name in REFERENCES:
+        ref = rec["reference"][name]
+        assert ref["before"] > 0 and ref["after"] > 0
+        assert ref["cpu_us"] == pytest.approx((ref["before"] + ref["after"]) / 2.0, abs=1e-4)
+
+
+def test_every_measurement_of_a_round_carries_the_reference_measured_around_it(monkeypatch, tmp_path) -> None:
+    import bench.perf as perf
+    from bench.perf import reference, runs
+
+    speeds = iter(range(1, 1000))  # each reference repeat one machine speed: before and after differ
+    monkeypatch.setattr(reference, "measure", lambda s: {n: {"us": 1.0, "cpu_us": float(next(speeds))}
+                                                         for n in reference.REFERENCES})  # fmt: skip
+    emu = {"sim_time_s": 2.0, "wall_time_s": 1.0, "engine_cycles": 20, "frames_sent": {"EEC1": 10},
+           "frames_received": {}, "loop_latency_ms": None,
+           "lateness_ms": {"cyclic": None, "combustion": None}}  # fmt: skip
+    meter = {"wall_s": 1.0, "cpu_s": 1.0, "children_cpu_s": 1.0, "load1_before": 0.0, "load1_after": 0.0}
+    node_run = {"emulator": emu, "controller": {}, "meter": meter}
+    monkeypatch.setattr(runs, "bus_run", lambda *a, **k: dict(node_run))
+    monkeypatch.setattr(runs, "in_process_run", lambda *a: dict(node_run))
+    monkeypatch.setattr(runs, "plant_repeat", lambda *a: {"speedup": 1.0, "meter": meter})
+    monkeypatch.setattr(runs, "controller_repeat", lambda *a: {"adaptive_p99_ms": 0.1, "meter": meter})
+    monkeypatch.setattr(runs, "campaign_repeat", lambda *a: {"runs_per_s": 1.0, "meter": meter})
+    out: dict[str, list] = {"reference": []}
+    perf._round(0, options_for(quick=True, speeds_rpm=(1200.0,)), tmp_path, ["hub"], out, lambda t: None)
+    measured = {key: recs[0] for key, recs in out.items() if key not in ("reference", "bus_load")}
+    assert set(measured) == {"realtime/hub/1200", "lockstep/hub/1200", "in_process/1200", "plant/1200",
+                             "controller", "campaign"}  # fmt: skip
+    for key, rec in measured.items():
+        ref = rec["reference"]["virtual_bus"]
+        assert ref["after"] > ref["before"] and ref["cpu_us"] == (ref["before"] + ref["after"]) / 2, key
