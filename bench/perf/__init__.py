@@ -19,7 +19,7 @@ Every measurement runs between two short repeats of the reference operations
 every repeat is kept in the JSON with its load record (wall, CPU of this process and of the nodes,
 1-minute load before and after), and each repeat's ratio to the reference operations measured around it
 (:mod:`bench.perf.stats`). Nothing here asserts a goal: the table says which medians meet theirs. The
-run's length on a quiet 2-CPU machine: about 12 minutes, ``--quick`` 3.
+run's length on a quiet 2-CPU machine: about 12 minutes, ``--quick`` 3.5.
 
 Optional, documented in the README: ``--affinity CPUS`` pins the bench and the nodes it starts (they
 inherit it) to those CPUs; ``--rt-priority N`` runs the *realtime* runs' nodes under ``SCHED_FIFO``

@@ -4,8 +4,10 @@
 each run's median (min..max), the relative difference of the medians, |a - b| / min(a, b), and whether it
 is within the tolerance, then the same for the medians of the figure's ratios to the reference operation
 (the figure in the machine's own speed of the moment, :mod:`bench.perf.stats`); the last lines count
-both. Exit 0 when every figure's median agrees, 1 when one does not (the ratios do not decide it), 2 for
-a bad file or option.
+both and give each run's machine speed: the range of the reference operations' CPU time over every
+repeat of the run (the rounds' own and those around each measurement), which says whether the machine
+itself held still. Exit 0 when every figure's median agrees, 1 when one does not (the ratios do not
+decide it), 2 for a bad file or option.
 """
 
 from __future__ import annotations
@@ -42,6 +44,28 @@ def agreement(a: dict[str, Any], b: dict[str, Any], tolerance: float = 0.2) -> l
                      "difference": diff, "agree": diff <= tolerance, "ratio_difference": ratio_diff,
                      "ratio_agree": None if ratio_diff is None else ratio_diff <= tolerance})  # fmt: skip
     return rows
+
+
+def machine_speed(doc: dict[str, Any]) -> dict[str, tuple[float, float]]:
+    """Per reference operation, (min, max) CPU us per call over every repeat a bench document holds:
+    the rounds' own (``reference_repeats``) and the ones before and after each measurement."""
+    seen: dict[str, list[float]] = {}
+    for ref in doc.get("reference_repeats", []):
+        for name, r in ref.items():
+            seen.setdefault(name, []).append(float(r["cpu_us"]))
+    for records in doc.get("measures", {}).values():
+        for rec in records:
+            for name, r in ((rec or {}).get("reference") or {}).items():
+                seen.setdefault(name, []).extend(float(r[k]) for k in ("before", "after"))
+    return {name: (min(v), max(v)) for name, v in seen.items() if v}
+
+
+def _speed_line(label: str, doc: dict[str, Any]) -> str:
+    ranges = machine_speed(doc)
+    if not ranges:
+        return f"run {label}: no reference operations recorded"
+    text = "; ".join(f"{n} {lo:.2f}..{hi:.2f} us ({hi / lo:.2f}x)" for n, (lo, hi) in ranges.items())
+    return f"run {label}: reference operations' CPU time per call over the run: {text}"
 
 
 def _cell(fig: dict[str, Any]) -> str:
@@ -96,6 +120,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     rows = agreement(a, b, args.tolerance)
     sys.stdout.write(markdown(rows, args.tolerance) + "\n")
+    sys.stdout.write(f"{_speed_line('A', a)}\n{_speed_line('B', b)}\n")
     return 0 if rows and all(r["agree"] for r in rows) else 1
 
 

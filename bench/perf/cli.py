@@ -25,7 +25,9 @@ def add_bench_arguments(bench: argparse.ArgumentParser, engine_help: str) -> Non
     bench.add_argument("--out", required=True, metavar="FILE.json", help="every repeat and every figure")
     bench.add_argument("--markdown", metavar="FILE.md", help="the figures table (default: --out with .md)")
     bench.add_argument("--engine", metavar="NAME|FILE", help=engine_help)
-    bench.add_argument("--quick", action="store_true", help="shorter repeats (about 3 minutes instead of 12)")
+    bench.add_argument(
+        "--quick", action="store_true", help="shorter repeats (about 3.5 minutes instead of 12)"
+    )
     bench.add_argument(
         "--repeats", type=int, metavar="N", help="rounds, each figure's median over them (>= 5)"
     )

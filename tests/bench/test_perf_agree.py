@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from bench.perf.agree import agreement, main, relative_difference
+from bench.perf.agree import agreement, machine_speed, main, relative_difference
 
 
 def _figure(label: str, median: float, ratio: float | None = None) -> dict:
@@ -58,3 +58,12 @@ def test_ratios_are_compared_beside_the_medians_but_do_not_decide_the_exit(tmp_p
     assert main([str(a), str(b)]) == 1
     out = capsys.readouterr().out
     assert "0 of 1 medians within 20%" in out and "1 of 1 ratios within 20%" in out
+
+
+def test_machine_speed_is_the_range_of_every_reference_repeat_of_the_run() -> None:
+    around = {"virtual_bus": {"cpu_us": 9.0, "before": 6.5, "after": 11.5}}
+    doc = {
+        "reference_repeats": [{"virtual_bus": {"cpu_us": 7.0}}, {"virtual_bus": {"cpu_us": 7.5}}],
+        "measures": {"plant/1200": [{"reference": around}, None, {"speedup": 1.0}]},
+    }
+    assert machine_speed(doc) == {"virtual_bus": (6.5, 11.5)}
