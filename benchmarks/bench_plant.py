@@ -131,13 +131,17 @@ def phase_mean(per_event: np.ndarray, chunk: int) -> np.ndarray:
     """Per-event cost of a timed pass: the median of each chunk of ``chunk`` consecutive events (a
     scheduler spike stays out), then the mean over the chunks, per column.
 
-    Why not one median over the whole pass: on a shared VM this plant's speed moves between two levels
-    1.5x apart from one 0.3 s window to the next (``hil bench`` issue 19, README Timing); a median over
+    Why not one median over the whole pass: on a shared VM this plant's speed moves between levels up
+    to 1.5x apart from one second to the next (``hil bench`` issue 19, README Timing); a median over
     the pass then reports whichever level held most of it, so two runs disagree by the whole 1.5x,
     while the mean of the chunks' medians is the pass's average, whatever the mix. A pass shorter than
     two chunks is one chunk.
+
+    :raises ValueError: an empty pass.
     """
-    n = per_event.shape[0] // chunk if per_event.shape[0] >= 2 * chunk else 1
+    if per_event.shape[0] == 0:
+        raise ValueError("phase_mean: a pass without events (split pass too short)")
+    n = max(1, per_event.shape[0] // chunk)
     size = per_event.shape[0] // n
     return np.mean(
         [np.median(per_event[i * size:(i + 1) * size], axis=0) for i in range(n)], axis=0

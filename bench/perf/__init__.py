@@ -66,7 +66,8 @@ class BenchOptions:
     realtime_s: float = 20.0
     lockstep_s: float = 60.0  #: per lockstep run over the bus
     in_process_s: float = 60.0  #: per in-process lockstep run
-    #: per plant repeat (3-7 s of wall): the plant's speed on this VM moves 1.5x between 0.3 s windows
+    #: per plant repeat (3-10 s of wall, by speed): on this VM the plant's speed moved 240-358x between
+    #: back-to-back 1 s runs (README, Timing), so a repeat must span more than one of its levels
     plant_s: float = 1200.0
     plant_split_s: float = 300.0  #: the plant's timed split pass (per-event costs over 10 s chunks)
     reference_s: float = 1.0  #: wall seconds per reference operation and round
@@ -145,6 +146,22 @@ def _say(progress: TextIO | None, text: str) -> None:
         progress.flush()
 
 
+def _realtime_run(
+    priority: int | None,
+    scenario: Path,
+    out: Path,
+    bus: dict[str, Any],
+    hub: Hub | None,
+    engine_file: str | None,
+    controller_args: tuple[str, ...],
+) -> dict[str, Any]:
+    """One realtime run (:func:`bench.perf.runs.bus_run`) with its nodes and the hub under ``priority``
+    (:func:`fifo`); the reference operations around it stay at normal priority, as every other
+    measurement's, and no two FIFO busy stretches meet between runs."""
+    with fifo(priority, hub):
+        return runs.bus_run(scenario, out, "realtime", bus, hub, engine_file, controller_args)
+
+
 def _round(
     k: int,
     opts: BenchOptions,
@@ -168,18 +185,17 @@ def _round(
             hub = Hub(port=0).start()
             bus = hub_config(hub.port)
         try:
-            with fifo(opts.rt_priority, hub):
-                for n in opts.speeds_rpm:
-                    say(f"round {k + 1}: {tr}: realtime {opts.realtime_s:g} s at {n:g} rpm")
-                    scen = runs.steady_scenario(work, n, opts.realtime_s)
-                    r = bracketed(
-                        runs.bus_run, scen, work / f"{tr}-rt-{n:g}-{k}", "realtime", bus, hub,
-                        opts.engine_file, ("--busy-poll",) if opts.busy_poll else (),
-                    )  # fmt: skip
-                    rec = {**runs.realtime_figures(r), "meter": r["meter"], "reference": r["reference"]}
-                    if k == 0 and n == opts.speeds_rpm[0]:
-                        out.setdefault("bus_load", []).append(runs.bus_load(r["emulator"]))
-                    out.setdefault(f"realtime/{tr}/{n:g}", []).append(rec)
+            for n in opts.speeds_rpm:
+                say(f"round {k + 1}: {tr}: realtime {opts.realtime_s:g} s at {n:g} rpm")
+                scen = runs.steady_scenario(work, n, opts.realtime_s)
+                r = bracketed(
+                    _realtime_run, opts.rt_priority, scen, work / f"{tr}-rt-{n:g}-{k}", bus, hub,
+                    opts.engine_file, ("--busy-poll",) if opts.busy_poll else (),
+                )  # fmt: skip
+                rec = {**runs.realtime_figures(r), "meter": r["meter"], "reference": r["reference"]}
+                if k == 0 and n == opts.speeds_rpm[0]:
+                    out.setdefault("bus_load", []).append(runs.bus_load(r["emulator"]))
+                out.setdefault(f"realtime/{tr}/{n:g}", []).append(rec)
             # start-up baseline: the CPU of a 1 s run is subtracted from the longer runs' (see runs.py)
             base_scen = runs.steady_scenario(work, opts.speeds_rpm[0], runs.BASELINE_S)
             base = runs.bus_run(base_scen, work / f"{tr}-base-{k}", "lockstep", bus, hub, opts.engine_file)

@@ -38,7 +38,7 @@ def agreement(a: dict[str, Any], b: dict[str, Any], tolerance: float = 0.2) -> l
         if y is None or x.get("median") is None or y.get("median") is None:
             continue
         diff = relative_difference(float(x["median"]), float(y["median"]))
-        rx, ry = (fig.get("ratio", {}).get("median") for fig in (x, y))
+        rx, ry = ((fig.get("ratio") or {}).get("median") for fig in (x, y))
         ratio_diff = None if rx is None or ry is None else relative_difference(float(rx), float(ry))
         rows.append({"id": key, "label": x.get("label", key), "unit": x.get("unit", ""), "a": x, "b": y,
                      "difference": diff, "agree": diff <= tolerance, "ratio_difference": ratio_diff,

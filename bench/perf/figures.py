@@ -26,8 +26,9 @@ class FigureDef:
     :param measure: the measurement's key in the bench document (e.g. ``realtime/hub/1200``).
     :param field: the figure's name in that measurement's records.
     :param kind: ``time_ms`` (lower is better) or ``rate`` (per wall second, higher is better).
-    :param reference: the reference operation its ratio is taken against (its CPU time in the same round:
-        the machine's speed without the load of the moment, see :mod:`bench.perf.stats`).
+    :param reference: the reference operation its ratio is taken against (its CPU time measured around
+        the same repeat, else in the same round: the machine's speed without the load of the moment, see
+        :mod:`bench.perf.stats`).
     """
 
     id: str

@@ -55,7 +55,8 @@ def cost_in_reference_ops(value: float | None, kind: Kind, reference_us: float |
 
     :param value: the figure: milliseconds for ``time_ms``; per wall second (x real time, runs/s) for
         ``rate``.
-    :param reference_us: the reference operation's CPU time in the same round, microseconds.
+    :param reference_us: the reference operation's CPU time around the same repeat (else in the same
+        round), microseconds.
     """
     if value is None or reference_us is None or reference_us <= 0.0:
         return None

@@ -100,7 +100,8 @@ def test_quick_run_has_the_same_repeats_and_shorter_runs() -> None:
     full, quick = options_for(), options_for(quick=True)
     assert full.repeats == quick.repeats == MIN_REPEATS
     assert quick.quick and not full.quick
-    for name in ("realtime_s", "lockstep_s", "in_process_s", "plant_s", "reference_s"):
+    for name in ("realtime_s", "lockstep_s", "in_process_s", "plant_s", "plant_split_s", "reference_s",
+                 "bracket_s"):  # fmt: skip
         assert getattr(quick, name) < getattr(full, name), name
     assert full.speeds_rpm == quick.speeds_rpm == (1200.0, 1500.0, 2100.0)
 
@@ -190,6 +191,16 @@ def test_plant_split_of_a_pass_shorter_than_two_chunks_is_its_median() -> None:
     assert list(_bench_plant().phase_mean(per_event, chunk=2)) == [2.0, 20.0]
 
 
+def test_plant_split_of_a_pass_of_exactly_two_chunks_is_the_mean_of_their_medians() -> None:
+    per_event = np.array([[1.0], [1.0], [3.0], [3.0]])
+    assert list(_bench_plant().phase_mean(per_event, chunk=2)) == [2.0]
+
+
+def test_plant_split_of_an_empty_pass_is_refused() -> None:
+    with pytest.raises(ValueError, match="a pass without events"):
+        _bench_plant().phase_mean(np.empty((0, 5)), chunk=10)
+
+
 def test_a_figure_with_its_own_bracketing_reference_is_divided_by_that_not_the_rounds() -> None:
     defn = FigureDef("c", "latency", "m", "p99_ms", "ms", "time_ms", "virtual_bus")
     own = {"virtual_bus": {"cpu_us": 15.0, "before": 10.0, "after": 20.0}}
@@ -208,13 +219,11 @@ def test_bracketed_measurement_keeps_its_record_and_gains_the_mean_of_the_refere
         assert ref["cpu_us"] == pytest.approx((ref["before"] + ref["after"]) / 2.0, abs=1e-4)
 
 
-def test_every_measurement_of_a_round_carries_the_reference_measured_around_it(monkeypatch, tmp_path) -> None:
-    import bench.perf as perf
+def _fake_round_runs(monkeypatch, measure) -> None:
+    """Every measurement of a round replaced by a fake record; ``measure`` stands for the references."""
     from bench.perf import reference, runs
 
-    speeds = iter(range(1, 1000))  # each reference repeat one machine speed: before and after differ
-    monkeypatch.setattr(reference, "measure", lambda s: {n: {"us": 1.0, "cpu_us": float(next(speeds))}
-                                                         for n in reference.REFERENCES})  # fmt: skip
+    monkeypatch.setattr(reference, "measure", measure)
     emu = {"sim_time_s": 2.0, "wall_time_s": 1.0, "engine_cycles": 20, "frames_sent": {"EEC1": 10},
            "frames_received": {}, "loop_latency_ms": None,
            "lateness_ms": {"cyclic": None, "combustion": None}}  # fmt: skip
@@ -225,6 +234,15 @@ def test_every_measurement_of_a_round_carries_the_reference_measured_around_it(m
     monkeypatch.setattr(runs, "plant_repeat", lambda *a: {"speedup": 1.0, "meter": meter})
     monkeypatch.setattr(runs, "controller_repeat", lambda *a: {"adaptive_p99_ms": 0.1, "meter": meter})
     monkeypatch.setattr(runs, "campaign_repeat", lambda *a: {"runs_per_s": 1.0, "meter": meter})
+
+
+def test_every_measurement_of_a_round_carries_the_reference_measured_around_it(monkeypatch, tmp_path) -> None:
+    import bench.perf as perf
+    from bench.perf import reference
+
+    speeds = iter(range(1, 1000))  # each reference repeat one machine speed: before and after differ
+    _fake_round_runs(monkeypatch, lambda s: {n: {"us": 1.0, "cpu_us": float(next(speeds))}
+                                             for n in reference.REFERENCES})  # fmt: skip
     out: dict[str, list] = {"reference": []}
     perf._round(0, options_for(quick=True, speeds_rpm=(1200.0,)), tmp_path, ["hub"], out, lambda t: None)
     measured = {key: recs[0] for key, recs in out.items() if key not in ("reference", "bus_load")}
@@ -233,3 +251,42 @@ def test_every_measurement_of_a_round_carries_the_reference_measured_around_it(m
     for key, rec in measured.items():
         ref = rec["reference"]["virtual_bus"]
         assert ref["after"] > ref["before"] and ref["cpu_us"] == (ref["before"] + ref["after"]) / 2, key
+
+
+def test_with_rt_priority_only_the_realtime_runs_are_fifo_not_the_references_around_them(
+    monkeypatch, tmp_path
+) -> None:
+    import contextlib
+
+    import bench.perf as perf
+    from bench.perf import reference, runs
+
+    fifo_now: list[bool] = [False]
+    policy_seen: dict[str, list[bool]] = {"reference": [], "realtime run": []}
+
+    @contextlib.contextmanager
+    def fake_fifo(priority, hub):
+        fifo_now[0] = priority is not None
+        try:
+            yield
+        finally:
+            fifo_now[0] = False
+
+    def measure(seconds):
+        policy_seen["reference"].append(fifo_now[0])
+        return {n: {"us": 1.0, "cpu_us": 1.0} for n in reference.REFERENCES}
+
+    _fake_round_runs(monkeypatch, measure)
+    fake_bus_run = runs.bus_run
+
+    def bus_run(*args, **kwargs):
+        if args[2] == "realtime":
+            policy_seen["realtime run"].append(fifo_now[0])
+        return fake_bus_run(*args, **kwargs)
+
+    monkeypatch.setattr(runs, "bus_run", bus_run)
+    monkeypatch.setattr(perf, "fifo", fake_fifo)
+    opts = options_for(quick=True, speeds_rpm=(1200.0, 2100.0), rt_priority=20)
+    perf._round(0, opts, tmp_path, ["hub"], {"reference": []}, lambda t: None)
+    assert policy_seen["realtime run"] == [True, True]
+    assert policy_seen["reference"] and not any(policy_seen["reference"])
