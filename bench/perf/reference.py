@@ -17,6 +17,7 @@ of the moment it was measured, not that of the round's start.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import time
 from collections.abc import Callable
@@ -81,10 +82,16 @@ def virtual_bus(seconds: float) -> dict[str, Any]:
         rx.shutdown()
 
 
+@functools.cache
+def _eec1() -> Any:
+    """cantools' EEC1 message from the project's DBC, loaded once (about 50 ms; measured twice around
+    every measurement of a round)."""
+    return cantools.database.load_file(str(Codec.default().path)).get_message_by_name("EEC1")
+
+
 def cantools_codec(seconds: float) -> dict[str, Any]:
     """cantools encode + decode of EEC1 from the project's DBC (cantools' own code path)."""
-    db = cantools.database.load_file(str(Codec.default().path))
-    message = db.get_message_by_name("EEC1")
+    message = _eec1()
 
     def op() -> None:
         message.decode(message.encode(_EEC1))
