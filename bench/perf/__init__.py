@@ -146,6 +146,11 @@ def _say(progress: TextIO | None, text: str) -> None:
         progress.flush()
 
 
+def _record(figures: dict[str, Any], run: dict[str, Any]) -> dict[str, Any]:
+    """A node run's repeat record: its figures, with the run's meter and the reference around it."""
+    return {**figures, "meter": run["meter"], "reference": run["reference"]}
+
+
 def _realtime_run(
     priority: int | None,
     scenario: Path,
@@ -192,7 +197,7 @@ def _round(
                     _realtime_run, opts.rt_priority, scen, work / f"{tr}-rt-{n:g}-{k}", bus, hub,
                     opts.engine_file, ("--busy-poll",) if opts.busy_poll else (),
                 )  # fmt: skip
-                rec = {**runs.realtime_figures(r), "meter": r["meter"], "reference": r["reference"]}
+                rec = _record(runs.realtime_figures(r), r)
                 if k == 0 and n == opts.speeds_rpm[0]:
                     out.setdefault("bus_load", []).append(runs.bus_load(r["emulator"]))
                 out.setdefault(f"realtime/{tr}/{n:g}", []).append(rec)
@@ -208,9 +213,7 @@ def _round(
                 )
                 cpu = runs.bus_cpu_s(r["meter"])
                 fig = runs.lockstep_figures(r["emulator"], r["meter"], cpu_s=cpu, baseline=base_cpu)
-                out.setdefault(f"lockstep/{tr}/{n:g}", []).append(
-                    {**fig, "meter": r["meter"], "reference": r["reference"]}
-                )
+                out.setdefault(f"lockstep/{tr}/{n:g}", []).append(_record(fig, r))
         finally:
             if hub is not None:
                 hub.stop()
@@ -219,9 +222,7 @@ def _round(
         scen = runs.steady_scenario(work, n, opts.in_process_s)
         r = bracketed(runs.in_process_run, scen, work / f"inproc-{n:g}-{k}", opts.engine_file)
         fig = runs.lockstep_figures(r["emulator"], r["meter"], cpu_s=r["meter"]["cpu_s"], baseline=(0.0, 0.0))
-        out.setdefault(f"in_process/{n:g}", []).append(
-            {**fig, "meter": r["meter"], "reference": r["reference"]}
-        )
+        out.setdefault(f"in_process/{n:g}", []).append(_record(fig, r))
     for n in opts.speeds_rpm:
         say(f"round {k + 1}: plant alone: {opts.plant_s:g} s simulated at {n:g} rpm")
         out.setdefault(f"plant/{n:g}", []).append(
